@@ -1,0 +1,90 @@
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Ridgeline: safe, short, smooth 3-D UAV paths over real terrain.
+#[derive(Debug, Parser)]
+#[command(name = "ridgeline", version, about)]
+pub struct Cli {
+    /// Solver threads (rayon pool); default: one per core.
+    #[arg(long, global = true, env = "RIDGELINE_THREADS")]
+    pub threads: Option<usize>,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Plan one path and print it with its cost breakdown and metrics.
+    Plan(PlanArgs),
+    /// Run algorithms × seeded runs on one scenario and print the comparison table.
+    Study(StudyArgs),
+    /// List the scenario presets with their full definitions (JSON).
+    Scenarios,
+    /// List the algorithms with their parameters and defaults (JSON).
+    Algorithms,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    #[default]
+    Text,
+    Json,
+}
+
+/// Where the scenario comes from, and its budget.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// A preset: paper-s1, paper-s2.
+    #[arg(
+        long,
+        conflicts_with = "scenario_file",
+        required_unless_present = "scenario_file"
+    )]
+    pub scenario: Option<String>,
+    /// A scenario as JSON, in the shape the HTTP API accepts. Its `terrain` is
+    /// `builtin:NAME` or the path of an ESRI ASCII grid (.asc).
+    #[arg(long)]
+    pub scenario_file: Option<PathBuf>,
+    /// Population size (default: the preset's, or 50).
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Iterations (default: the preset's, or 200).
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Stop a run once it has used this many objective evaluations.
+    #[arg(long)]
+    pub max_evaluations: Option<u64>,
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// nqsma, mtbo, dbo, gwo or woa.
+    #[arg(long, default_value = "nqsma")]
+    pub algorithm: String,
+    /// Algorithm parameters as a JSON object, e.g. '{"alpha": 0.6}'.
+    #[arg(long)]
+    pub params: Option<String>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Comma-separated algorithms to compare.
+    #[arg(long, value_delimiter = ',', default_value = "nqsma,mtbo,dbo,gwo,woa")]
+    pub algorithms: Vec<String>,
+    /// Seeded runs per algorithm.
+    #[arg(long, default_value_t = 20)]
+    pub runs: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Leave wall times out of the output, so that two runs print identical bytes.
+    #[arg(long)]
+    pub no_timings: bool,
+}

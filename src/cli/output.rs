@@ -1,0 +1,104 @@
+//! Text renderings for people; `--format json` prints the structs instead.
+
+use crate::planning::plan::PlanResult;
+use crate::planning::study::StudyReport;
+use std::fmt::Write;
+
+pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
+    let mut s = String::new();
+    let m = &r.report.metrics;
+    let _ = writeln!(
+        s,
+        "{} on {scenario}, seed {}: cost {:.4} after {} evaluations ({} iterations, {:?}, {:.3} s)",
+        r.algorithm.name(),
+        r.seed,
+        r.report.breakdown.total,
+        r.evaluations,
+        r.iterations,
+        r.stop_reason,
+        r.elapsed_seconds
+    );
+    let _ = writeln!(s, "\npath (x, y, z in m):");
+    for (i, p) in r.path.iter().enumerate() {
+        let _ = writeln!(s, "  {i:>2}  {:>9.2} {:>9.2} {:>8.2}", p[0], p[1], p[2]);
+    }
+    let _ = writeln!(
+        s,
+        "\ncost breakdown ({} profile):",
+        r.report.breakdown.profile
+    );
+    for t in &r.report.breakdown.terms {
+        let _ = writeln!(
+            s,
+            "  {:<18} {:>12.4} {:<4} × {:<8} = {:>12.4}",
+            t.name, t.value, t.unit, t.weight, t.contribution
+        );
+    }
+    let _ = writeln!(s, "  {:<18} {:>44.4}", "total", r.report.breakdown.total);
+    let _ = writeln!(s, "\nmetrics:");
+    let _ = writeln!(s, "  length               {:.2} m", m.length_m);
+    let _ = writeln!(s, "  RMS altitude change  {:.2} m", m.rms_altitude_change_m);
+    let _ = writeln!(
+        s,
+        "  total turning        {:.2}° (max {:.2}°)",
+        m.total_turning_deg, m.max_turn_deg
+    );
+    let _ = writeln!(
+        s,
+        "  min terrain clearance {:.2} m",
+        m.min_terrain_clearance_m
+    );
+    if let Some(c) = m.closest_obstacle_m {
+        let _ = writeln!(s, "  closest obstacle     {c:.2} m");
+    }
+    let _ = writeln!(s, "  max climb            {:.2}°", m.max_climb_deg);
+    let _ = writeln!(s, "  flight time          {:.2} s", m.flight_time_s);
+    let f = &r.report.feasibility;
+    if f.feasible {
+        let _ = writeln!(s, "\nfeasible: yes");
+    } else {
+        let _ = writeln!(s, "\nfeasible: NO");
+        for v in &f.violations {
+            let _ = writeln!(
+                s,
+                "  {}: {:.4} {} ({})",
+                v.constraint, v.measure, v.unit, v.detail
+            );
+        }
+    }
+    s
+}
+
+pub fn study_text(r: &StudyReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: {} runs per algorithm, seed {}, population {}, {} iterations\n",
+        r.scenario, r.runs, r.seed, r.population, r.iterations
+    );
+    let _ = writeln!(
+        s,
+        "| algorithm | best | mean | std | median | worst | feasible | evaluations | evals to 1 % | time (s) |"
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for a in &r.algorithms {
+        let time = a
+            .mean_seconds
+            .map_or("–".to_string(), |t| format!("{t:.3}"));
+        let _ = writeln!(
+            s,
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {:.0} | {:.0} | {time} |",
+            a.algorithm,
+            a.best,
+            a.mean,
+            a.std,
+            a.median,
+            a.worst,
+            a.feasible_runs,
+            a.runs,
+            a.mean_evaluations,
+            a.mean_evaluations_to_1pct
+        );
+    }
+    s
+}

@@ -1,0 +1,162 @@
+use super::args::{Cli, Command, Format, PlanArgs, ScenarioArgs, StudyArgs};
+use super::output;
+use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
+use crate::planning::plan::{plan, PlanSettings};
+use crate::planning::presets::{self, preset, PRESET_NAMES};
+use crate::planning::study::{run_study, StudySpec};
+use crate::planning::{Scenario, ScenarioSpec, UavProblem};
+use crate::terrain::{self, Terrain};
+use std::error::Error;
+use std::sync::Arc;
+
+type CliResult<T> = Result<T, Box<dyn Error>>;
+
+/// Runs one command, printing its result to stdout.
+pub fn execute(cli: Cli) -> CliResult<()> {
+    if let Some(threads) = cli.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()?;
+    }
+    match cli.command {
+        Command::Plan(args) => plan_command(args),
+        Command::Study(args) => study_command(args),
+        Command::Scenarios => {
+            println!("{}", serde_json::to_string_pretty(&presets::presets())?);
+            Ok(())
+        }
+        Command::Algorithms => {
+            println!("{}", serde_json::to_string_pretty(&catalogue())?);
+            Ok(())
+        }
+    }
+}
+
+/// A loaded scenario with the budget it asks for.
+struct Loaded {
+    name: String,
+    problem: UavProblem,
+    budget: Budget,
+}
+
+fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
+    let (name, spec, population, iterations) = match (&args.scenario, &args.scenario_file) {
+        (Some(name), _) => {
+            let p = preset(name).ok_or_else(|| {
+                format!(
+                    "unknown scenario {name:?}; presets are {}",
+                    PRESET_NAMES.join(", ")
+                )
+            })?;
+            (p.name.to_string(), p.scenario, p.population, p.iterations)
+        }
+        (None, Some(path)) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let spec: ScenarioSpec = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: invalid scenario: {e}", path.display()))?;
+            (path.display().to_string(), spec, 50, 200)
+        }
+        (None, None) => return Err("give --scenario or --scenario-file".into()),
+    };
+    let terrain = resolve_terrain(&spec.terrain)?;
+    let scenario = Scenario::new(spec, terrain).map_err(|e| format!("invalid scenario: {e}"))?;
+    let mut budget = Budget::new(
+        args.population.unwrap_or(population),
+        args.iterations.unwrap_or(iterations),
+    );
+    if let Some(max) = args.max_evaluations {
+        budget = budget.with_max_evaluations(max);
+    }
+    Ok(Loaded {
+        name,
+        problem: UavProblem::paper(Arc::new(scenario))?,
+        budget,
+    })
+}
+
+/// `builtin:NAME` or the path of an ESRI ASCII grid.
+fn resolve_terrain(id: &str) -> CliResult<Arc<Terrain>> {
+    if let Some(name) = id.strip_prefix("builtin:") {
+        return terrain::builtin(name).map(Arc::new).ok_or_else(|| {
+            format!(
+                "unknown built-in terrain {name:?}; built-ins are {}",
+                terrain::BUILTIN_NAMES.join(", ")
+            )
+            .into()
+        });
+    }
+    let file = std::fs::File::open(id).map_err(|e| format!("cannot open terrain {id}: {e}"))?;
+    let grid = terrain::read_asc(
+        std::io::BufReader::new(file),
+        id,
+        &terrain::ReadLimits::default(),
+    )
+    .map_err(|e| format!("terrain {id}: {e}"))?;
+    Ok(Arc::new(grid))
+}
+
+/// `{"name": name, ...params}` through the same deserializer the API uses.
+fn algorithm(name: &str, params: Option<&str>) -> CliResult<AlgorithmSpec> {
+    let mut value = match params {
+        Some(text) => serde_json::from_str::<serde_json::Value>(text)
+            .map_err(|e| format!("--params is not JSON: {e}"))?,
+        None => serde_json::json!({}),
+    };
+    let object = value
+        .as_object_mut()
+        .ok_or("--params must be a JSON object")?;
+    object.insert("name".into(), name.into());
+    let spec: AlgorithmSpec = serde_json::from_value(value).map_err(|e| {
+        format!(
+            "algorithm {name:?}: {e} (algorithms: {})",
+            AlgorithmSpec::NAMES.join(", ")
+        )
+    })?;
+    spec.validate()?;
+    Ok(spec)
+}
+
+fn plan_command(args: PlanArgs) -> CliResult<()> {
+    let loaded = load(&args.scenario)?;
+    let settings = PlanSettings {
+        algorithm: algorithm(&args.algorithm, args.params.as_deref())?,
+        budget: loaded.budget.clone(),
+        seed: args.seed,
+    };
+    let result = plan(&loaded.problem, &settings, &mut NoObserver)?;
+    match args.scenario.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&result)?),
+        Format::Text => print!("{}", output::plan_text(&loaded.name, &result)),
+    }
+    Ok(())
+}
+
+fn study_command(args: StudyArgs) -> CliResult<()> {
+    let loaded = load(&args.scenario)?;
+    let algorithms = args
+        .algorithms
+        .iter()
+        .map(|a| algorithm(a.trim(), None))
+        .collect::<CliResult<Vec<_>>>()?;
+    let spec = StudySpec {
+        algorithms,
+        runs: args.runs,
+        seed: args.seed,
+        budget: loaded.budget.clone(),
+    };
+    if spec.runs == 0 {
+        return Err("--runs must be at least 1".into());
+    }
+    let mut report = run_study(&loaded.problem, &loaded.name, &spec)?;
+    if args.no_timings {
+        for a in &mut report.algorithms {
+            a.mean_seconds = None;
+        }
+    }
+    match args.scenario.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
+        Format::Text => print!("{}", output::study_text(&report)),
+    }
+    Ok(())
+}

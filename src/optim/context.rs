@@ -1,0 +1,104 @@
+//! What a solver sees of the run: the problem, the RNG, the clock and the
+//! evaluation counter.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::problem::{Bounds, Problem};
+
+/// The run state handed to a [`Solver`](super::Solver) by the executor.
+///
+/// All randomness comes from the one seeded [`ChaCha8Rng`], drawn
+/// sequentially; objective evaluations (the only parallel part) use no
+/// randomness, so a run is bit-identical on any number of threads.
+pub struct Context<'a> {
+    problem: &'a dyn Problem,
+    rng: ChaCha8Rng,
+    iteration: usize,
+    max_iterations: usize,
+    evaluations: u64,
+}
+
+/// `NaN` costs are treated as the worst possible cost.
+fn sanitize(cost: f64) -> f64 {
+    if cost.is_nan() {
+        f64::INFINITY
+    } else {
+        cost
+    }
+}
+
+impl<'a> Context<'a> {
+    /// A fresh context: RNG seeded with `ChaCha8Rng::seed_from_u64(seed)`,
+    /// iteration 0, no evaluations.
+    pub fn new(problem: &'a dyn Problem, seed: u64, max_iterations: usize) -> Context<'a> {
+        Context {
+            problem,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            iteration: 0,
+            max_iterations,
+            evaluations: 0,
+        }
+    }
+
+    /// Evaluates one point (counts one evaluation; `NaN` becomes `+inf`).
+    pub fn evaluate(&mut self, x: &[f64]) -> f64 {
+        self.evaluations += 1;
+        sanitize(self.problem.evaluate(x))
+    }
+
+    /// Evaluates many points in parallel (rayon), results in input order.
+    /// Counts `xs.len()` evaluations; `NaN` becomes `+inf`.
+    pub fn evaluate_batch(&mut self, xs: &[Vec<f64>]) -> Vec<f64> {
+        self.evaluations += xs.len() as u64;
+        let problem = self.problem;
+        xs.par_iter()
+            .map(|x| sanitize(problem.evaluate(x)))
+            .collect()
+    }
+
+    /// The run's random number generator.
+    pub fn rng(&mut self) -> &mut ChaCha8Rng {
+        &mut self.rng
+    }
+
+    /// The search box (borrowed from the problem, not from the context, so
+    /// it can be held while drawing random numbers).
+    pub fn bounds(&self) -> &'a Bounds {
+        self.problem.bounds()
+    }
+
+    /// Number of decision variables.
+    pub fn dimension(&self) -> usize {
+        self.problem.dimension()
+    }
+
+    /// 0-based index t of the iteration being computed (0 during `init`).
+    pub fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    /// The budget's iteration count T.
+    pub fn max_iterations(&self) -> usize {
+        self.max_iterations
+    }
+
+    /// Evaluations counted so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// `t / T` of the iteration being computed, in `[0, 1)`.
+    pub fn progress_fraction(&self) -> f64 {
+        if self.max_iterations == 0 {
+            0.0
+        } else {
+            self.iteration as f64 / self.max_iterations as f64
+        }
+    }
+
+    pub(crate) fn set_iteration(&mut self, iteration: usize) {
+        self.iteration = iteration;
+    }
+}

@@ -1,0 +1,160 @@
+//! The one driver loop: validation, evaluation counting, convergence
+//! recording, budget enforcement and cancellation, for every algorithm.
+
+use std::time::Instant;
+
+use super::budget::Budget;
+use super::context::Context;
+use super::error::OptimError;
+use super::observer::{Control, Observer, Progress};
+use super::outcome::{ConvergencePoint, Outcome, StopReason};
+use super::problem::Problem;
+use super::solver::Solver;
+use super::spec::AlgorithmSpec;
+
+/// Runs `algorithm` on `problem` within `budget`, seeded with `seed`.
+///
+/// The result is a pure function of (problem, algorithm, budget's
+/// population and iterations, seed), whatever the rayon thread count; the
+/// deadline, evaluation limit and observer only decide *when* it stops.
+///
+/// Stopping rules, checked after initialisation (evaluation limit and
+/// deadline) and after every iteration (observer, then deadline, then
+/// evaluation limit):
+/// - the observer answers [`Control::Stop`] ⇒ [`StopReason::Cancelled`];
+/// - the deadline has passed ⇒ [`StopReason::Deadline`];
+/// - `evaluations >= max_evaluations` ⇒ [`StopReason::EvaluationBudget`].
+///   Evaluations are counted, not pre-empted, so a run overshoots the limit
+///   by at most one iteration's evaluations (or the initialisation's, which
+///   always runs in full);
+/// - otherwise after T iterations ⇒ [`StopReason::IterationsCompleted`].
+///   Once all T iterations have run this is the reason, even if a limit was
+///   also reached by the last one.
+pub fn run(
+    problem: &dyn Problem,
+    algorithm: &AlgorithmSpec,
+    budget: &Budget,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<Outcome, OptimError> {
+    algorithm.validate()?;
+    let min = algorithm.min_population();
+    if budget.population < min {
+        return Err(OptimError::budget(
+            "budget.population",
+            format!(
+                "must be >= {min} for {}, got {}",
+                algorithm.name(),
+                budget.population
+            ),
+        ));
+    }
+    let mut solver = algorithm.build_solver(budget.population)?;
+    run_solver(problem, solver.as_mut(), budget, seed, observer)
+}
+
+/// The driver loop for any [`Solver`] (used by [`run`]; also lets a custom
+/// solver be run with the same bookkeeping). Validates everything except
+/// the algorithm-specific minimum population, which the solver's `init`
+/// must check.
+pub fn run_solver(
+    problem: &dyn Problem,
+    solver: &mut dyn Solver,
+    budget: &Budget,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<Outcome, OptimError> {
+    let start = Instant::now();
+    validate(problem, budget)?;
+    let max_iterations = budget.iterations;
+    let mut ctx = Context::new(problem, seed, max_iterations);
+    solver.init(&mut ctx)?;
+
+    // Reserve modestly: `iterations` comes from user input.
+    let mut convergence = Vec::with_capacity(max_iterations.min(10_000) + 1);
+    let point = |iteration: usize, ctx: &Context<'_>, solver: &dyn Solver| ConvergencePoint {
+        iteration,
+        evaluations: ctx.evaluations(),
+        best_cost: solver.best().1,
+    };
+    convergence.push(point(0, &ctx, solver));
+
+    let mut completed = 0;
+    let mut stop = limit_reached(budget, ctx.evaluations());
+    while stop.is_none() && completed < max_iterations {
+        ctx.set_iteration(completed);
+        solver.next_iter(&mut ctx);
+        completed += 1;
+        convergence.push(point(completed, &ctx, solver));
+        let progress = Progress {
+            iteration: completed,
+            max_iterations,
+            evaluations: ctx.evaluations(),
+            best_cost: solver.best().1,
+        };
+        let control = observer.observe(&progress);
+        if completed == max_iterations {
+            break;
+        }
+        stop = if control == Control::Stop {
+            Some(StopReason::Cancelled)
+        } else {
+            limit_reached(budget, ctx.evaluations())
+        };
+    }
+
+    let (best_position, best_cost) = solver.best();
+    Ok(Outcome {
+        best_position: best_position.to_vec(),
+        best_cost,
+        evaluations: ctx.evaluations(),
+        iterations: completed,
+        convergence,
+        stop_reason: stop.unwrap_or(StopReason::IterationsCompleted),
+        elapsed_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn validate(problem: &dyn Problem, budget: &Budget) -> Result<(), OptimError> {
+    let bounds_dim = problem.bounds().dimension();
+    if problem.dimension() != bounds_dim {
+        return Err(OptimError::DimensionMismatch {
+            what: "problem bounds".into(),
+            expected: problem.dimension(),
+            found: bounds_dim,
+        });
+    }
+    if budget.population > Budget::MAX_POPULATION {
+        return Err(OptimError::budget(
+            "budget.population",
+            format!(
+                "must be <= {}, got {}",
+                Budget::MAX_POPULATION,
+                budget.population
+            ),
+        ));
+    }
+    if budget.iterations < 1 {
+        return Err(OptimError::budget(
+            "budget.iterations",
+            format!("must be >= 1, got {}", budget.iterations),
+        ));
+    }
+    if budget.max_evaluations == Some(0) {
+        return Err(OptimError::budget(
+            "budget.max_evaluations",
+            "must be >= 1, got 0",
+        ));
+    }
+    Ok(())
+}
+
+fn limit_reached(budget: &Budget, evaluations: u64) -> Option<StopReason> {
+    if budget.deadline.is_some_and(|d| Instant::now() >= d) {
+        Some(StopReason::Deadline)
+    } else if budget.max_evaluations.is_some_and(|m| evaluations >= m) {
+        Some(StopReason::EvaluationBudget)
+    } else {
+        None
+    }
+}

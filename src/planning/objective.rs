@@ -1,0 +1,197 @@
+//! The objective as a weighted sum of cost terms (OMPL's
+//! `MultiOptimizationObjective`): each term is a small type, a cost profile
+//! is a list of terms and weights over the same decoded path.
+
+use super::dynamics::{self, DynamicsViolations};
+use super::geometry::Point;
+use super::sampling::{sampled_violations, SampledViolations};
+use super::scenario::Scenario;
+use super::terms;
+use serde::Serialize;
+use std::cell::OnceCell;
+
+/// Whether a term is minimised (a cost) or must be zero (a constraint).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TermKind {
+    Cost,
+    Constraint,
+}
+
+/// What a term sees: the scenario and the decoded path, with the shared
+/// measurements (one sampling pass, one dynamics pass) computed at most once.
+pub struct EvalContext<'a> {
+    pub scenario: &'a Scenario,
+    pub points: &'a [Point],
+    sampled: OnceCell<SampledViolations>,
+    dynamics: OnceCell<DynamicsViolations>,
+}
+
+impl<'a> EvalContext<'a> {
+    pub fn new(scenario: &'a Scenario, points: &'a [Point]) -> Self {
+        Self {
+            scenario,
+            points,
+            sampled: OnceCell::new(),
+            dynamics: OnceCell::new(),
+        }
+    }
+
+    pub fn sampled(&self) -> &SampledViolations {
+        self.sampled
+            .get_or_init(|| sampled_violations(self.scenario, self.points))
+    }
+
+    pub fn dynamics(&self) -> &DynamicsViolations {
+        self.dynamics
+            .get_or_init(|| dynamics::violations(self.points, self.scenario.vehicle()))
+    }
+}
+
+/// One term of an objective.
+pub trait CostTerm: Send + Sync {
+    /// Stable identifier, used in breakdowns and violation lists.
+    fn name(&self) -> &'static str;
+    fn kind(&self) -> TermKind;
+    /// Unit of [`CostTerm::value`], for reports.
+    fn unit(&self) -> &'static str;
+    /// The raw value: a cost, or a constraint's violation measure (≥ 0).
+    fn value(&self, ctx: &EvalContext<'_>) -> f64;
+}
+
+struct WeightedTerm {
+    term: Box<dyn CostTerm>,
+    weight: f64,
+}
+
+/// One term's share of a cost.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TermValue {
+    pub name: &'static str,
+    pub kind: TermKind,
+    pub unit: &'static str,
+    pub value: f64,
+    pub weight: f64,
+    /// What the term adds to the total: weight · value for a cost,
+    /// weight · (1 + value) for a violated constraint, 0 for a satisfied one.
+    pub contribution: f64,
+}
+
+/// Every term of one evaluation, and their sums.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CostBreakdown {
+    pub profile: &'static str,
+    pub terms: Vec<TermValue>,
+    /// Σ of the cost terms' contributions.
+    pub cost: f64,
+    /// Σ of the constraint terms' contributions.
+    pub penalty: f64,
+    /// cost + penalty: what the optimizer minimised.
+    pub total: f64,
+}
+
+/// A cost profile: terms with weights.
+///
+/// A constraint with violation measure v > 0 adds λ·(1 + v). The constant
+/// part makes every infeasible path cost more than any feasible path that is
+/// not absurdly long (λ defaults to 1000, above any difference in the paper's
+/// cost between sensible paths), so the optimizers' optima are feasible
+/// rather than grazing obstacles; the v part still guides an infeasible
+/// population towards feasibility.
+pub struct Objective {
+    profile: &'static str,
+    terms: Vec<WeightedTerm>,
+}
+
+impl Objective {
+    /// The paper's profile: f = w1·L + w2·H + w3·S + penalties (terrain
+    /// clearance, obstacles, altitude limits, turn speed, climb angle).
+    pub fn paper(scenario: &Scenario) -> Objective {
+        let w = scenario.weights();
+        let lambda = scenario.penalty_weight();
+        let terms: Vec<(Box<dyn CostTerm>, f64)> = vec![
+            (Box::new(terms::Length), w.length),
+            (Box::new(terms::AltitudeChange), w.altitude),
+            (Box::new(terms::Turning), w.smoothness),
+            (Box::new(terms::TERRAIN_CLEARANCE), lambda),
+            (Box::new(terms::OBSTACLES), lambda),
+            (Box::new(terms::ALTITUDE_LIMITS), lambda),
+            (Box::new(terms::TURN_SPEED), lambda),
+            (Box::new(terms::CLIMB_ANGLE), lambda),
+        ];
+        Objective {
+            profile: "paper",
+            terms: terms
+                .into_iter()
+                .map(|(term, weight)| WeightedTerm { term, weight })
+                .collect(),
+        }
+    }
+
+    pub fn profile(&self) -> &'static str {
+        self.profile
+    }
+
+    fn contribution(kind: TermKind, weight: f64, value: f64) -> f64 {
+        match kind {
+            TermKind::Cost => weight * value,
+            TermKind::Constraint if value > 0.0 => weight * (1.0 + value),
+            TermKind::Constraint => 0.0,
+        }
+    }
+
+    /// The total cost (the hot path).
+    pub fn cost(&self, ctx: &EvalContext<'_>) -> f64 {
+        self.terms
+            .iter()
+            .map(|t| Self::contribution(t.term.kind(), t.weight, t.term.value(ctx)))
+            .sum()
+    }
+
+    /// Every term, with its contribution.
+    pub fn breakdown(&self, ctx: &EvalContext<'_>) -> CostBreakdown {
+        let terms: Vec<TermValue> = self
+            .terms
+            .iter()
+            .map(|t| {
+                let kind = t.term.kind();
+                let value = t.term.value(ctx);
+                TermValue {
+                    name: t.term.name(),
+                    kind,
+                    unit: t.term.unit(),
+                    value,
+                    weight: t.weight,
+                    contribution: Self::contribution(kind, t.weight, value),
+                }
+            })
+            .collect();
+        let sum = |k: TermKind| -> f64 {
+            terms
+                .iter()
+                .filter(|t| t.kind == k)
+                .map(|t| t.contribution)
+                .sum()
+        };
+        let (cost, penalty) = (sum(TermKind::Cost), sum(TermKind::Constraint));
+        CostBreakdown {
+            profile: self.profile,
+            terms,
+            cost,
+            penalty,
+            total: cost + penalty,
+        }
+    }
+
+    /// The constraint terms that are violated, with their measures.
+    pub fn violated(&self, ctx: &EvalContext<'_>) -> Vec<(&'static str, f64, &'static str)> {
+        self.terms
+            .iter()
+            .filter(|t| t.term.kind() == TermKind::Constraint)
+            .filter_map(|t| {
+                let v = t.term.value(ctx);
+                (v > 0.0).then(|| (t.term.name(), v, t.term.unit()))
+            })
+            .collect()
+    }
+}

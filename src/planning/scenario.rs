@@ -1,0 +1,265 @@
+//! The UAV planning problem definition, validated on construction.
+
+use super::error::ValidationErrors;
+use super::geometry::Point;
+use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
+use super::obstacle::Obstacle;
+use super::path::MAX_WAYPOINTS;
+use crate::terrain::Terrain;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Most obstacles a scenario may carry (each costs a test per segment).
+pub const MAX_OBSTACLES: usize = 256;
+/// Finest sampling step along segments (m): bounds the work per evaluation
+/// when obstacles are tiny.
+pub const MIN_SAMPLE_STEP: f64 = 0.25;
+
+/// A scenario as clients write it (JSON, the CLI's `--scenario-file`, and
+/// later the HTTP API). Turn it into a [`Scenario`] to use it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Terrain id, e.g. `builtin:paper`.
+    pub terrain: String,
+    /// [x, y, z]: local metres, z absolute.
+    pub start: [f64; 3],
+    pub goal: [f64; 3],
+    /// Free waypoints between start and goal (1–64; paper: 10).
+    #[serde(default = "default_waypoints")]
+    pub waypoints: usize,
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+    pub altitude: AltitudeLimits,
+    /// Least height above ground anywhere along the path (m).
+    #[serde(default = "default_min_clearance")]
+    pub min_clearance: f64,
+    #[serde(default)]
+    pub vehicle: VehicleLimits,
+    #[serde(default)]
+    pub weights: Weights,
+    /// λ of the penalties: a violated constraint with measure v adds λ·(1 + v).
+    #[serde(default = "default_penalty_weight")]
+    pub penalty_weight: f64,
+}
+
+fn default_waypoints() -> usize {
+    10
+}
+fn default_min_clearance() -> f64 {
+    10.0
+}
+fn default_penalty_weight() -> f64 {
+    1000.0
+}
+
+/// A validated scenario with everything the objective needs precomputed.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    spec: ScenarioSpec,
+    terrain: Arc<Terrain>,
+    start: Point,
+    goal: Point,
+    sample_step: f64,
+    z_range: (f64, f64),
+}
+
+impl Scenario {
+    /// Validates `spec` against `terrain`, collecting every problem found.
+    pub fn new(spec: ScenarioSpec, terrain: Arc<Terrain>) -> Result<Scenario, ValidationErrors> {
+        let mut errors = ValidationErrors::default();
+        if spec.waypoints == 0 || spec.waypoints > MAX_WAYPOINTS {
+            errors.push(
+                "/waypoints",
+                format!(
+                    "must be between 1 and {MAX_WAYPOINTS}, got {}",
+                    spec.waypoints
+                ),
+            );
+        }
+        if spec.obstacles.len() > MAX_OBSTACLES {
+            errors.push(
+                "/obstacles",
+                format!(
+                    "at most {MAX_OBSTACLES} obstacles are allowed, got {}",
+                    spec.obstacles.len()
+                ),
+            );
+        }
+        for (i, o) in spec.obstacles.iter().enumerate() {
+            o.validate(&format!("/obstacles/{i}"), &mut errors);
+        }
+        spec.altitude.validate(&mut errors);
+        spec.vehicle.validate(&mut errors);
+        spec.weights.validate(&mut errors);
+        if errors.check_finite("/min_clearance", spec.min_clearance) && spec.min_clearance < 0.0 {
+            errors.push(
+                "/min_clearance",
+                format!("must be ≥ 0 m, got {}", spec.min_clearance),
+            );
+        }
+        if errors.check_finite("/penalty_weight", spec.penalty_weight) && spec.penalty_weight <= 0.0
+        {
+            errors.push(
+                "/penalty_weight",
+                format!("must be greater than 0, got {}", spec.penalty_weight),
+            );
+        }
+        if spec.altitude.reference == AltitudeReference::AboveGround
+            && spec.min_clearance >= spec.altitude.max
+        {
+            errors.push(
+                "/min_clearance",
+                format!(
+                    "must be below the above-ground ceiling altitude.max ({} m), got {} m",
+                    spec.altitude.max, spec.min_clearance
+                ),
+            );
+        }
+        let limits_ok = errors.is_empty();
+        for (name, p) in [("start", spec.start), ("goal", spec.goal)] {
+            check_endpoint(name, p, &spec, &terrain, limits_ok, &mut errors);
+        }
+        if spec.start == spec.goal {
+            errors.push("/goal", "must differ from start");
+        }
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+
+        let min_radius = spec
+            .obstacles
+            .iter()
+            .map(Obstacle::radius)
+            .fold(f64::INFINITY, f64::min);
+        let sample_step = terrain
+            .cell_size()
+            .min(min_radius / 2.0)
+            .max(MIN_SAMPLE_STEP);
+        let stats = terrain.stats();
+        let z_range = match spec.altitude.reference {
+            AltitudeReference::Absolute => (spec.altitude.min, spec.altitude.max),
+            AltitudeReference::AboveGround => (
+                stats.min + spec.altitude.min.max(spec.min_clearance),
+                stats.max + spec.altitude.max,
+            ),
+        };
+        Ok(Scenario {
+            start: Point::from(spec.start),
+            goal: Point::from(spec.goal),
+            spec,
+            terrain,
+            sample_step,
+            z_range,
+        })
+    }
+
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+    pub fn terrain_arc(&self) -> &Arc<Terrain> {
+        &self.terrain
+    }
+    pub fn start(&self) -> Point {
+        self.start
+    }
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+    pub fn waypoints(&self) -> usize {
+        self.spec.waypoints
+    }
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.spec.obstacles
+    }
+    pub fn altitude(&self) -> &AltitudeLimits {
+        &self.spec.altitude
+    }
+    pub fn min_clearance(&self) -> f64 {
+        self.spec.min_clearance
+    }
+    pub fn vehicle(&self) -> &VehicleLimits {
+        &self.spec.vehicle
+    }
+    pub fn weights(&self) -> &Weights {
+        &self.spec.weights
+    }
+    pub fn penalty_weight(&self) -> f64 {
+        self.spec.penalty_weight
+    }
+    /// Spacing of the constraint samples along segments: at most one DEM
+    /// cell, and at most half the smallest obstacle radius.
+    pub fn sample_step(&self) -> f64 {
+        self.sample_step
+    }
+    /// Absolute altitude range a waypoint may take (the encoding's z box).
+    pub fn z_range(&self) -> (f64, f64) {
+        self.z_range
+    }
+}
+
+/// Start and goal must be usable as they are: inside the area, clear of the
+/// ground, within the altitude limits and outside every obstacle.
+fn check_endpoint(
+    name: &str,
+    p: [f64; 3],
+    spec: &ScenarioSpec,
+    terrain: &Terrain,
+    limits_ok: bool,
+    errors: &mut ValidationErrors,
+) {
+    // Check every coordinate (no short circuit) so that each bad one is named.
+    let finite = (0..3)
+        .filter(|&i| !errors.check_finite(&format!("/{name}/{i}"), p[i]))
+        .count()
+        == 0;
+    if !finite {
+        return;
+    }
+    let extent = terrain.extent();
+    if !extent.contains(p[0], p[1]) {
+        errors.push(
+            format!("/{name}"),
+            format!(
+                "({}, {}) lies outside the terrain, which spans x {}..{} and y {}..{}",
+                p[0], p[1], extent.x_min, extent.x_max, extent.y_min, extent.y_max
+            ),
+        );
+        return;
+    }
+    if !limits_ok {
+        return;
+    }
+    let ground = terrain.height_at(p[0], p[1]);
+    if p[2] - ground < spec.min_clearance {
+        errors.push(
+            format!("/{name}/2"),
+            format!(
+                "altitude {} m is {:.1} m above the ground ({:.1} m), less than min_clearance {} m",
+                p[2],
+                p[2] - ground,
+                ground,
+                spec.min_clearance
+            ),
+        );
+    }
+    let v = spec.altitude.violation(p[2], ground);
+    if v > 0.0 {
+        errors.push(
+            format!("/{name}/2"),
+            format!(
+                "altitude {} m is outside the {:?} altitude limits {}..{} m",
+                p[2], spec.altitude.reference, spec.altitude.min, spec.altitude.max
+            ),
+        );
+    }
+    let point = Point::from(p);
+    for (i, o) in spec.obstacles.iter().enumerate() {
+        if o.signed_clearance(&point) < 0.0 {
+            errors.push(format!("/{name}"), format!("lies inside obstacle {i}"));
+        }
+    }
+}

@@ -1,0 +1,158 @@
+//! Studies: several algorithms × seeded runs on one scenario, summarised as
+//! the paper's Table 2 (best, mean, std, worst) plus feasibility, effort and
+//! mean convergence.
+
+use super::plan::{plan, PlanResult, PlanSettings};
+use super::problem::UavProblem;
+use crate::optim::{AlgorithmSpec, Budget, NoObserver, OptimError};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// What to compare.
+#[derive(Clone, Debug)]
+pub struct StudySpec {
+    pub algorithms: Vec<AlgorithmSpec>,
+    pub runs: usize,
+    pub seed: u64,
+    pub budget: Budget,
+}
+
+/// One algorithm's row of the table.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AlgorithmSummary {
+    pub algorithm: String,
+    pub runs: usize,
+    pub feasible_runs: usize,
+    pub best: f64,
+    pub mean: f64,
+    /// Sample standard deviation (n − 1) of the final costs.
+    pub std: f64,
+    pub median: f64,
+    pub worst: f64,
+    pub mean_evaluations: f64,
+    /// Mean evaluations until a run's best came within 1 % of its final cost.
+    pub mean_evaluations_to_1pct: f64,
+    /// Mean wall time of a run (s); runs share the machine's cores, so this
+    /// is not a benchmark (see `cargo bench`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_seconds: Option<f64>,
+    /// Mean over runs of the best cost after each iteration (index 0 = after initialisation).
+    pub mean_convergence: Vec<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StudyReport {
+    pub scenario: String,
+    pub runs: usize,
+    pub seed: u64,
+    pub population: usize,
+    pub iterations: usize,
+    pub algorithms: Vec<AlgorithmSummary>,
+}
+
+/// The seed of run `run` of a study seeded `seed` (SplitMix64), shared by
+/// all algorithms so that run r of each starts from the same seed.
+pub fn run_seed(seed: u64, run: usize) -> u64 {
+    let mut z = seed.wrapping_add((run as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Runs every algorithm × run as parallel tasks on the current rayon pool.
+/// The table is a pure function of the inputs (timings aside).
+pub fn run_study(
+    problem: &UavProblem,
+    scenario_name: &str,
+    spec: &StudySpec,
+) -> Result<StudyReport, OptimError> {
+    for a in &spec.algorithms {
+        a.validate()?;
+    }
+    let tasks: Vec<(usize, usize)> = (0..spec.algorithms.len())
+        .flat_map(|a| (0..spec.runs).map(move |r| (a, r)))
+        .collect();
+    let results: Vec<PlanResult> = tasks
+        .par_iter()
+        .map(|&(a, r)| {
+            let settings = PlanSettings {
+                algorithm: spec.algorithms[a].clone(),
+                budget: spec.budget.clone(),
+                seed: run_seed(spec.seed, r),
+            };
+            plan(problem, &settings, &mut NoObserver)
+        })
+        .collect::<Result<_, _>>()?;
+    let algorithms = results
+        .chunks(spec.runs.max(1))
+        .zip(&spec.algorithms)
+        .map(|(runs, a)| summarise(a.name(), runs))
+        .collect();
+    Ok(StudyReport {
+        scenario: scenario_name.to_string(),
+        runs: spec.runs,
+        seed: spec.seed,
+        population: spec.budget.population,
+        iterations: spec.budget.iterations,
+        algorithms,
+    })
+}
+
+/// Summarises the runs of one algorithm.
+pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
+    let n = runs.len();
+    let mut costs: Vec<f64> = runs.iter().map(|r| r.report.breakdown.total).collect();
+    costs.sort_by(f64::total_cmp);
+    let mean = costs.iter().sum::<f64>() / n.max(1) as f64;
+    let std = if n > 1 {
+        (costs.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
+    let median = match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => costs[n / 2],
+        _ => (costs[n / 2 - 1] + costs[n / 2]) / 2.0,
+    };
+    let points = runs.iter().map(|r| r.convergence.len()).max().unwrap_or(0);
+    let mean_convergence = (0..points)
+        .map(|i| {
+            runs.iter()
+                .map(|r| {
+                    let c = &r.convergence;
+                    c.get(i).or(c.last()).map_or(f64::NAN, |p| p.best_cost)
+                })
+                .sum::<f64>()
+                / n as f64
+        })
+        .collect();
+    let to_1pct = runs
+        .iter()
+        .map(|r| {
+            let last = r.convergence.last().map_or(f64::NAN, |p| p.best_cost);
+            let target = last + 0.01 * last.abs();
+            r.convergence
+                .iter()
+                .find(|p| p.best_cost <= target)
+                .map_or(r.evaluations, |p| p.evaluations) as f64
+        })
+        .sum::<f64>()
+        / n.max(1) as f64;
+    AlgorithmSummary {
+        algorithm: name.to_string(),
+        runs: n,
+        feasible_runs: runs
+            .iter()
+            .filter(|r| r.report.feasibility.feasible)
+            .count(),
+        best: costs.first().copied().unwrap_or(f64::NAN),
+        mean,
+        std,
+        median,
+        worst: costs.last().copied().unwrap_or(f64::NAN),
+        mean_evaluations: runs.iter().map(|r| r.evaluations as f64).sum::<f64>() / n.max(1) as f64,
+        mean_evaluations_to_1pct: to_1pct,
+        mean_seconds: Some(runs.iter().map(|r| r.elapsed_seconds).sum::<f64>() / n.max(1) as f64),
+        mean_convergence,
+    }
+}

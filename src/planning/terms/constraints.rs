@@ -1,0 +1,65 @@
+//! The constraints of the paper's profile. Each measures its violation from
+//! the shared sampling or dynamics pass, so a constraint is just a name, a
+//! unit and which measurement it reads.
+
+use crate::planning::objective::{CostTerm, EvalContext, TermKind};
+
+/// A constraint term: its violation measure is 0 when satisfied.
+pub struct Constraint {
+    name: &'static str,
+    unit: &'static str,
+    measure: fn(&EvalContext<'_>) -> f64,
+}
+
+impl CostTerm for Constraint {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn kind(&self) -> TermKind {
+        TermKind::Constraint
+    }
+    fn unit(&self) -> &'static str {
+        self.unit
+    }
+    fn value(&self, ctx: &EvalContext<'_>) -> f64 {
+        (self.measure)(ctx)
+    }
+}
+
+/// Flying lower than `min_clearance` above the ground:
+/// ∫ max(0, ground + clearance − z) ds.
+pub const TERRAIN_CLEARANCE: Constraint = Constraint {
+    name: "terrain_clearance",
+    unit: "m²",
+    measure: |ctx| ctx.sampled().terrain,
+};
+
+/// Entering obstacles: ∫ Σ max(0, r − d) ds, the paper's Σ max(0, d − r)
+/// with its sign corrected.
+pub const OBSTACLES: Constraint = Constraint {
+    name: "obstacles",
+    unit: "m²",
+    measure: |ctx| ctx.sampled().obstacles,
+};
+
+/// Leaving the altitude band (absolute or above ground): ∫ distance outside ds.
+pub const ALTITUDE_LIMITS: Constraint = Constraint {
+    name: "altitude_limits",
+    unit: "m²",
+    measure: |ctx| ctx.sampled().altitude,
+};
+
+/// Corners too sharp to fly at the minimum speed: Σ max(0, v_min − v_corner)
+/// (see `planning::dynamics`).
+pub const TURN_SPEED: Constraint = Constraint {
+    name: "turn_speed",
+    unit: "m/s",
+    measure: |ctx| ctx.dynamics().turn_speed,
+};
+
+/// Segments steeper than `max_climb_deg`: Σ of the excess angle.
+pub const CLIMB_ANGLE: Constraint = Constraint {
+    name: "climb_angle",
+    unit: "deg",
+    measure: |ctx| ctx.dynamics().climb,
+};

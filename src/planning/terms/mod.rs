@@ -1,0 +1,14 @@
+//! The cost terms: the paper's three costs, one type per file, and the
+//! constraints turned into penalties.
+
+mod altitude_change;
+mod constraints;
+mod length;
+mod turning;
+
+pub use altitude_change::{rms_altitude_change, AltitudeChange};
+pub use constraints::{
+    Constraint, ALTITUDE_LIMITS, CLIMB_ANGLE, OBSTACLES, TERRAIN_CLEARANCE, TURN_SPEED,
+};
+pub use length::{path_length, Length};
+pub use turning::{total_turning, Turning};

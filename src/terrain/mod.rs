@@ -1,0 +1,23 @@
+//! Terrain: digital elevation models as regular grids of f32 heights.
+//!
+//! - [`Terrain`] (`grid`): the grid, bilinear [`Terrain::height_at`] (the hot
+//!   path of path evaluation), statistics, extent.
+//! - [`read_asc`] / [`parse_asc`] (`asc`): ESRI ASCII grids, with size limits
+//!   ([`ReadLimits`]) and NODATA filling ([`fill_nodata`]).
+//! - `synthetic`: deterministic presets ([`paper`], [`builtin`]) and
+//!   generators ([`hills`], [`plane`], [`flat`]).
+//!
+//! Conventions: node-registered samples, square cells, row 0 is the
+//! southernmost row, y grows northwards with the row index.
+
+pub mod asc;
+pub mod error;
+pub mod fill;
+pub mod grid;
+pub mod synthetic;
+
+pub use asc::{parse_asc, read_asc, ReadLimits};
+pub use error::TerrainError;
+pub use fill::fill_nodata;
+pub use grid::{Extent, HeightStats, Terrain, TerrainInfo, MAX_CELLS_HARD};
+pub use synthetic::{builtin, flat, hills, paper, plane, HillsSpec, BUILTIN_NAMES};

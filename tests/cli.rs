@@ -1,0 +1,132 @@
+//! The `ridgeline` binary, run as a user would.
+
+use std::process::Command;
+
+fn ridgeline(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ridgeline"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn stdout(args: &[&str]) -> String {
+    let out = ridgeline(args);
+    assert!(
+        out.status.success(),
+        "ridgeline {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8")
+}
+
+#[test]
+fn study_json_has_every_algorithm_and_repeats_exactly() {
+    let args = [
+        "study",
+        "--scenario",
+        "paper-s1",
+        "--runs",
+        "3",
+        "--seed",
+        "1",
+        "--iterations",
+        "30",
+        "--format",
+        "json",
+        "--no-timings",
+    ];
+    let first = stdout(&args);
+    assert_eq!(
+        first,
+        stdout(&args),
+        "two identical studies printed different output"
+    );
+    let v: serde_json::Value = serde_json::from_str(&first).expect("one JSON object");
+    assert_eq!(v["scenario"], "paper-s1");
+    assert_eq!(v["runs"], 3);
+    let names: Vec<_> = v["algorithms"]
+        .as_array()
+        .expect("algorithms")
+        .iter()
+        .map(|a| a["algorithm"].as_str().expect("name").to_string())
+        .collect();
+    assert_eq!(names, ["nqsma", "mtbo", "dbo", "gwo", "woa"]);
+    for a in v["algorithms"].as_array().expect("algorithms") {
+        for key in [
+            "feasible_runs",
+            "best",
+            "mean",
+            "std",
+            "worst",
+            "mean_evaluations",
+        ] {
+            assert!(a[key].is_number(), "{key} missing in {a}");
+        }
+        assert_eq!(a["mean_convergence"].as_array().expect("curve").len(), 31);
+        assert!(a.get("mean_seconds").is_none());
+    }
+}
+
+#[test]
+fn plan_prints_path_breakdown_and_metrics() {
+    let out = stdout(&[
+        "plan",
+        "--scenario",
+        "paper-s1",
+        "--algorithm",
+        "gwo",
+        "--seed",
+        "7",
+        "--iterations",
+        "20",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(v["path"].as_array().expect("path").len(), 12);
+    assert_eq!(v["path"][0], serde_json::json!([100.0, 500.0, 100.0]));
+    assert!(v["breakdown"]["total"].is_number());
+    assert!(v["metrics"]["flight_time_s"].as_f64().expect("time") > 0.0);
+    assert!(v["feasibility"]["feasible"].is_boolean());
+    assert_eq!(v["convergence"].as_array().expect("curve").len(), 21);
+    let text = stdout(&["plan", "--scenario", "paper-s2", "--iterations", "5"]);
+    assert!(
+        text.contains("cost breakdown") && text.contains("flight time"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bad_input_fails_with_a_message_not_a_panic() {
+    for (args, needle) in [
+        (vec!["plan", "--scenario", "nowhere"], "unknown scenario"),
+        (
+            vec!["plan", "--scenario", "paper-s1", "--algorithm", "sa"],
+            "algorithm",
+        ),
+        (
+            vec![
+                "plan",
+                "--scenario",
+                "paper-s1",
+                "--params",
+                "{\"alpha\": 7}",
+            ],
+            "alpha",
+        ),
+        (
+            vec!["plan", "--scenario", "paper-s1", "--population", "0"],
+            "population",
+        ),
+        (
+            vec!["study", "--scenario-file", "/nonexistent.json"],
+            "cannot read",
+        ),
+    ] {
+        let out = ridgeline(&args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    }
+}

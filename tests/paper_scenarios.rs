@@ -1,0 +1,109 @@
+//! The paper's scenarios: every algorithm finds feasible paths in every
+//! seeded run, and results do not depend on the thread count.
+
+use ridgeline::optim::{AlgorithmSpec, Budget};
+use ridgeline::planning::plan::{plan, PlanSettings};
+use ridgeline::planning::presets::preset;
+use ridgeline::planning::study::{run_study, StudySpec};
+use ridgeline::planning::{Scenario, UavProblem};
+use ridgeline::terrain;
+use std::sync::Arc;
+
+fn problem(name: &str) -> UavProblem {
+    let p = preset(name).expect("preset");
+    let t = terrain::builtin("paper").expect("paper terrain");
+    UavProblem::paper(Arc::new(
+        Scenario::new(p.scenario, Arc::new(t)).expect("valid preset"),
+    ))
+    .expect("problem")
+}
+
+fn all_algorithms() -> Vec<AlgorithmSpec> {
+    AlgorithmSpec::NAMES
+        .iter()
+        .map(|n| AlgorithmSpec::from_name(n).expect("known"))
+        .collect()
+}
+
+fn assert_all_feasible(name: &str) {
+    let spec = StudySpec {
+        algorithms: all_algorithms(),
+        runs: 20,
+        seed: 1,
+        budget: Budget::new(50, 200),
+    };
+    let report = run_study(&problem(name), name, &spec).expect("study");
+    for a in &report.algorithms {
+        assert_eq!(
+            a.feasible_runs, 20,
+            "{name}: {} found feasible paths in only {}/20 runs (worst {})",
+            a.algorithm, a.feasible_runs, a.worst
+        );
+        assert!(
+            a.worst < 1000.0,
+            "{name}: {} worst {} carries a penalty",
+            a.algorithm,
+            a.worst
+        );
+        assert_eq!(a.mean_convergence.len(), 201);
+    }
+}
+
+#[test]
+fn paper_s1_every_algorithm_feasible_in_20_of_20_runs() {
+    assert_all_feasible("paper-s1");
+}
+
+#[test]
+fn paper_s2_every_algorithm_feasible_in_20_of_20_runs() {
+    assert_all_feasible("paper-s2");
+}
+
+#[test]
+fn presets_block_the_straight_line() {
+    for name in ["paper-s1", "paper-s2"] {
+        let p = problem(name);
+        let s = p.scenario();
+        // Waypoints evenly along the straight start–goal line.
+        let n = s.waypoints();
+        let line: Vec<_> = (1..=n)
+            .map(|k| s.start() + (s.goal() - s.start()) * (k as f64 / (n + 1) as f64))
+            .collect();
+        let x = p.encode(&line);
+        assert_eq!(p.decode(&x)[1..=n], line[..], "encode/decode round trip");
+        let report = p.report(&x);
+        assert!(
+            !report.feasibility.feasible,
+            "{name}: straight line is feasible"
+        );
+        assert!(report
+            .feasibility
+            .violations
+            .iter()
+            .any(|v| v.constraint == "obstacles"));
+    }
+}
+
+#[test]
+fn uav_plans_are_identical_on_1_and_4_threads() {
+    let p = problem("paper-s2");
+    for spec in all_algorithms() {
+        let settings = PlanSettings {
+            algorithm: spec.clone(),
+            budget: Budget::new(30, 40),
+            seed: 42,
+        };
+        let on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool")
+                .install(|| plan(&p, &settings, &mut ridgeline::optim::NoObserver))
+                .expect("plan")
+        };
+        let (mut one, mut four) = (on(1), on(4));
+        one.elapsed_seconds = 0.0;
+        four.elapsed_seconds = 0.0;
+        assert_eq!(one, four, "{} differs across thread counts", spec.name());
+    }
+}
