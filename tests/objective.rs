@@ -175,8 +175,9 @@ fn absolute_and_above_ground_altitude_limits() {
         p(900.0, 500.0, 100.0),
     ];
     let v = term(&s, &pts, "altitude_limits");
-    // Upper sum: each ramp's last piece (of 20) ends 10 m too high.
-    let expected = 4000.0 + 2.0 * 10.0 * (200f64.hypot(360.0) / 20.0);
+    // Absolute limits are integrated exactly: each ramp exceeds 450 m over
+    // its last 10/360 of 411.8 m, by up to 10 m.
+    let expected = 4000.0 + 2.0 * 0.5 * 10.0 * (200f64.hypot(360.0) * 10.0 / 360.0);
     assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
 
     // A slope z = 0.1·x with a 120 m AGL ceiling: climbing to 200 m at once

@@ -76,7 +76,8 @@ pub struct PlanArgs {
 pub struct StudyArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Comma-separated algorithms to compare.
+    /// Comma-separated algorithms to compare; `name+key=value+…` sets
+    /// parameters, e.g. `nqsma,nqsma+sine_cosine=false` for an ablation.
     #[arg(long, value_delimiter = ',', default_value = "nqsma,mtbo,dbo,gwo,woa")]
     pub algorithms: Vec<String>,
     /// Seeded runs per algorithm.

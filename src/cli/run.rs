@@ -96,6 +96,23 @@ fn resolve_terrain(id: &str) -> CliResult<Arc<Terrain>> {
     Ok(Arc::new(grid))
 }
 
+/// `name` or `name+key=value+…` (values are JSON scalars), e.g.
+/// `nqsma+sine_cosine=false`: a variant for ablation studies.
+fn algorithm_variant(entry: &str) -> CliResult<AlgorithmSpec> {
+    let mut parts = entry.split('+');
+    let name = parts.next().unwrap_or_default().trim();
+    let mut params = serde_json::Map::new();
+    for part in parts {
+        let (key, value) = part
+            .split_once('=')
+            .ok_or_else(|| format!("{entry:?}: expected key=value after '+', got {part:?}"))?;
+        let value = serde_json::from_str(value.trim())
+            .unwrap_or_else(|_| serde_json::Value::String(value.trim().to_string()));
+        params.insert(key.trim().to_string(), value);
+    }
+    algorithm(name, Some(&serde_json::Value::Object(params).to_string()))
+}
+
 /// `{"name": name, ...params}` through the same deserializer the API uses.
 fn algorithm(name: &str, params: Option<&str>) -> CliResult<AlgorithmSpec> {
     let mut value = match params {
@@ -137,7 +154,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     let algorithms = args
         .algorithms
         .iter()
-        .map(|a| algorithm(a.trim(), None))
+        .map(|a| algorithm_variant(a))
         .collect::<CliResult<Vec<_>>>()?;
     let spec = StudySpec {
         algorithms,
@@ -149,6 +166,10 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         return Err("--runs must be at least 1".into());
     }
     let mut report = run_study(&loaded.problem, &loaded.name, &spec)?;
+    // Variants are reported under the label they were asked for.
+    for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
+        summary.algorithm = label.trim().to_string();
+    }
     if args.no_timings {
         for a in &mut report.algorithms {
             a.mean_seconds = None;

@@ -13,6 +13,16 @@ pub enum AltitudeReference {
     AboveGround,
 }
 
+impl AltitudeReference {
+    /// The name used in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AltitudeReference::Absolute => "absolute",
+            AltitudeReference::AboveGround => "above_ground",
+        }
+    }
+}
+
 /// z ∈ [min, max], measured as `reference` says.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

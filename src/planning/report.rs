@@ -100,8 +100,14 @@ fn describe(constraint: &str, scenario: &Scenario, m: &Metrics) -> String {
             -m.closest_obstacle_m.unwrap_or(0.0)
         ),
         "altitude_limits" => format!(
-            "altitude leaves the {:?} band {}..{} m (path spans {:.1}..{:.1} m absolute)",
-            alt.reference, alt.min, alt.max, m.min_altitude_m, m.max_altitude_m
+            "altitude leaves the {} band {}..{} m (path spans {:.1}..{:.1} m absolute, {:.1}..{:.1} m above ground)",
+            alt.reference.as_str(),
+            alt.min,
+            alt.max,
+            m.min_altitude_m,
+            m.max_altitude_m,
+            m.min_terrain_clearance_m,
+            m.max_height_above_ground_m
         ),
         "turn_speed" => format!(
             "sharpest turn {:.1}° allows {:.2} m/s, below speed_min {} m/s",

@@ -28,11 +28,12 @@ pub const MIN_CHORD_SAMPLES: usize = 8;
 /// Violation measures of the sampled constraints (0 = satisfied).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SampledViolations {
-    /// Σ max(0, ground + min_clearance − z) · ds over pieces.
+    /// Σ max(0, ground + min_clearance − z) · ds over DEM pieces.
     pub terrain: f64,
     /// ∫ Σ_obstacles max(0, r − d) ds (the paper's sign corrected).
     pub obstacles: f64,
-    /// Σ distance outside the altitude limits · ds over pieces.
+    /// Absolute limits: ∫ distance outside ds, exact (z is linear along a
+    /// segment). Above-ground limits: the upper sum over DEM pieces.
     pub altitude: f64,
 }
 
@@ -50,9 +51,6 @@ pub struct GroundExtremes {
 struct Piece {
     /// Length of the piece (m).
     length: f64,
-    /// Absolute altitude at the piece's ends.
-    z0: f64,
-    z1: f64,
     /// min and max over the piece of (ground − z).
     lowest: f64,
     highest: f64,
@@ -111,44 +109,85 @@ impl Crossings {
     }
 }
 
-/// Calls `f` for every piece of a → b between grid-line crossings.
-fn for_each_piece(terrain: &Terrain, a: &Point, b: &Point, mut f: impl FnMut(Piece)) {
-    let length = (b - a).norm();
-    let (ox, oy) = terrain.origin();
-    let cell = terrain.cell_size();
-    let mut cx = Crossings::new(a.x, b.x, ox, cell);
-    let mut cy = Crossings::new(a.y, b.y, oy, cell);
-    let at = |t: f64| a + (b - a) * t;
-    let ground_minus_z = |t: f64| {
-        let p = at(t);
-        terrain.height_at(p.x, p.y) - p.z
-    };
-    let mut t0 = 0.0;
-    let mut q0 = ground_minus_z(0.0);
-    while t0 < 1.0 {
-        let t1 = cx.peek().min(cy.peek()).min(1.0);
-        if cx.peek() <= t1 {
+/// Calls `f(t0, t1)` for the stretches of a → b, within [from, to], that
+/// lie between crossings of the lines `origin + k·spacing` on both axes.
+fn for_each_stretch(
+    a: &Point,
+    b: &Point,
+    (from, to): (f64, f64),
+    origin: (f64, f64),
+    spacing: f64,
+    mut f: impl FnMut(f64, f64),
+) {
+    let start = a + (b - a) * from;
+    let mut cx = Crossings::new(start.x, b.x, origin.0, spacing);
+    let mut cy = Crossings::new(start.y, b.y, origin.1, spacing);
+    // Crossings count in the parameter of start → b; map them back.
+    let scale = 1.0 - from;
+    let mut t0 = from;
+    while t0 < to {
+        let next = cx.peek().min(cy.peek());
+        let t1 = (from + next * scale).min(to);
+        if from + cx.peek() * scale <= t1 {
             cx.advance();
         }
-        if cy.peek() <= t1 {
+        if from + cy.peek() * scale <= t1 {
             cy.advance();
         }
         // Crossings closer than rounding noise add nothing but work.
-        if t1 - t0 < 1e-12 && t1 < 1.0 {
+        if t1 - t0 < 1e-12 && t1 < to {
             continue;
         }
-        let qm = ground_minus_z(0.5 * (t0 + t1));
-        let q1 = ground_minus_z(t1);
-        let (lowest, highest) = quadratic_range(q0, qm, q1);
-        f(Piece {
-            length: length * (t1 - t0),
-            z0: a.z + (b.z - a.z) * t0,
-            z1: a.z + (b.z - a.z) * t1,
-            lowest,
-            highest,
-        });
+        f(t0, t1);
         t0 = t1;
-        q0 = q1;
+    }
+}
+
+/// Calls `f` for every piece of a → b, within [from, to], between the DEM's
+/// grid lines.
+fn for_each_piece(
+    terrain: &Terrain,
+    a: &Point,
+    b: &Point,
+    range: (f64, f64),
+    mut f: impl FnMut(Piece),
+) {
+    let length = (b - a).norm();
+    let ground_minus_z = |t: f64| {
+        let p = a + (b - a) * t;
+        terrain.height_at(p.x, p.y) - p.z
+    };
+    let mut q0 = ground_minus_z(range.0);
+    for_each_stretch(
+        a,
+        b,
+        range,
+        terrain.origin(),
+        terrain.cell_size(),
+        |t0, t1| {
+            let qm = ground_minus_z(0.5 * (t0 + t1));
+            let q1 = ground_minus_z(t1);
+            let (lowest, highest) = quadratic_range(q0, qm, q1);
+            f(Piece {
+                length: length * (t1 - t0),
+                lowest,
+                highest,
+            });
+            q0 = q1;
+        },
+    );
+}
+
+/// ∫ max(0, z − limit) ds along a straight stretch of `length` whose
+/// altitude goes linearly from z0 to z1.
+fn linear_excess(z0: f64, z1: f64, limit: f64, length: f64) -> f64 {
+    let (lo, hi) = (z0.min(z1), z0.max(z1));
+    if hi <= limit {
+        0.0
+    } else if lo >= limit {
+        length * (0.5 * (z0 + z1) - limit)
+    } else {
+        length * (hi - limit).powi(2) / (2.0 * (hi - lo))
     }
 }
 
@@ -215,28 +254,58 @@ fn obstacle_intrusion(obstacle: &Obstacle, a: &Point, b: &Point, step: f64) -> f
 }
 
 /// The violation measures of `points` in `scenario` (the hot path).
+///
+/// Each segment is first walked block by block ([`Terrain::block_range_at`]):
+/// where the block's height range proves every ground-relative constraint
+/// holds, the DEM pieces are skipped, since they would all measure 0.
 pub fn sampled_violations(scenario: &Scenario, points: &[Point]) -> SampledViolations {
     let terrain = scenario.terrain();
     let clearance = scenario.min_clearance();
     let limits = scenario.altitude();
+    let above_ground = limits.reference == AltitudeReference::AboveGround;
+    // Least height above ground every point must keep.
+    let floor = if above_ground {
+        clearance.max(limits.min)
+    } else {
+        clearance
+    };
     let step = scenario.sample_step();
     let mut v = SampledViolations::default();
     for pair in points.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
-        for_each_piece(terrain, a, b, |p| {
-            // Worst shortfall below ground + clearance: max(ground − z) + clearance.
-            v.terrain += (p.highest + clearance).max(0.0) * p.length;
-            let outside = match limits.reference {
-                AltitudeReference::Absolute => {
-                    (limits.min - p.z0.min(p.z1)).max(0.0) + (p.z0.max(p.z1) - limits.max).max(0.0)
+        let length = (b - a).norm();
+        if !above_ground {
+            v.altitude += linear_excess(a.z, b.z, limits.max, length)
+                + linear_excess(-a.z, -b.z, -limits.min, length);
+        }
+        let z_at = |t: f64| a.z + (b.z - a.z) * t;
+        for_each_stretch(
+            a,
+            b,
+            (0.0, 1.0),
+            terrain.origin(),
+            terrain.block_size(),
+            |t0, t1| {
+                let mid = a + (b - a) * (0.5 * (t0 + t1));
+                let (g_lo, g_hi) = terrain.block_range_at(mid.x, mid.y);
+                let (z_lo, z_hi) = (z_at(t0).min(z_at(t1)), z_at(t0).max(z_at(t1)));
+                let high_enough = z_lo - g_hi >= floor;
+                let low_enough = !above_ground || z_hi - g_lo <= limits.max;
+                if high_enough && low_enough {
+                    return;
                 }
-                // Height above ground = −(ground − z).
-                AltitudeReference::AboveGround => {
-                    (limits.min + p.highest).max(0.0) + (-p.lowest - limits.max).max(0.0)
-                }
-            };
-            v.altitude += outside * p.length;
-        });
+                for_each_piece(terrain, a, b, (t0, t1), |p| {
+                    // Worst shortfall below ground + clearance: max(ground − z) + clearance.
+                    v.terrain += (p.highest + clearance).max(0.0) * p.length;
+                    if above_ground {
+                        // Height above ground = −(ground − z).
+                        let outside =
+                            (limits.min + p.highest).max(0.0) + (-p.lowest - limits.max).max(0.0);
+                        v.altitude += outside * p.length;
+                    }
+                });
+            },
+        );
         for o in scenario.obstacles() {
             v.obstacles += obstacle_intrusion(o, a, b, step);
         }
@@ -251,7 +320,7 @@ pub fn ground_extremes(terrain: &Terrain, points: &[Point]) -> GroundExtremes {
         max_height: f64::NEG_INFINITY,
     };
     for pair in points.windows(2) {
-        for_each_piece(terrain, &pair[0], &pair[1], |p| {
+        for_each_piece(terrain, &pair[0], &pair[1], (0.0, 1.0), |p| {
             e.min_height = e.min_height.min(-p.highest);
             e.max_height = e.max_height.max(-p.lowest);
         });
@@ -262,6 +331,59 @@ pub fn ground_extremes(terrain: &Terrain, points: &[Point]) -> GroundExtremes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The block-level skip must never change a measure: compare with a
+    /// walk over every DEM piece on random paths near and far from the ground.
+    #[test]
+    fn block_skipping_is_exact() {
+        use crate::planning::presets::preset;
+        use rand::{Rng, SeedableRng};
+        use std::sync::Arc;
+        let terrain = Arc::new(crate::terrain::paper());
+        for reference in [AltitudeReference::Absolute, AltitudeReference::AboveGround] {
+            let mut spec = preset("paper-s1").unwrap().scenario;
+            if reference == AltitudeReference::AboveGround {
+                spec.altitude = crate::planning::AltitudeLimits {
+                    reference,
+                    min: 20.0,
+                    max: 300.0,
+                };
+            }
+            let s = Scenario::new(spec, terrain.clone()).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let mut violating = 0;
+            for _ in 0..200 {
+                let pts: Vec<Point> = (0..6)
+                    .map(|_| {
+                        Point::new(
+                            rng.random_range(0.0..1000.0),
+                            rng.random_range(0.0..1000.0),
+                            rng.random_range(0.0..400.0),
+                        )
+                    })
+                    .collect();
+                let mut full = SampledViolations::default();
+                for pair in pts.windows(2) {
+                    for_each_piece(&terrain, &pair[0], &pair[1], (0.0, 1.0), |p| {
+                        full.terrain += (p.highest + s.min_clearance()).max(0.0) * p.length;
+                        if reference == AltitudeReference::AboveGround {
+                            full.altitude += ((20.0 + p.highest).max(0.0)
+                                + (-p.lowest - 300.0).max(0.0))
+                                * p.length;
+                        }
+                    });
+                }
+                let fast = sampled_violations(&s, &pts);
+                violating += usize::from(full.terrain > 0.0);
+                assert!((fast.terrain - full.terrain).abs() <= 1e-9 * full.terrain.max(1.0));
+                if reference == AltitudeReference::AboveGround {
+                    assert!((fast.altitude - full.altitude).abs() <= 1e-9 * full.altitude.max(1.0));
+                }
+            }
+            // Both cases occur: paths that touch the ground and paths that do not.
+            assert!((10..=190).contains(&violating), "{violating}");
+        }
+    }
 
     #[test]
     fn quadratic_range_finds_an_interior_peak() {

@@ -238,7 +238,7 @@ fn check_endpoint(
         errors.push(
             format!("/{name}/2"),
             format!(
-                "altitude {} m is {:.1} m above the ground ({:.1} m), less than min_clearance {} m",
+                "altitude {} m leaves {:.1} m to the ground below ({:.1} m); min_clearance is {} m",
                 p[2],
                 p[2] - ground,
                 ground,
@@ -251,8 +251,12 @@ fn check_endpoint(
         errors.push(
             format!("/{name}/2"),
             format!(
-                "altitude {} m is outside the {:?} altitude limits {}..{} m",
-                p[2], spec.altitude.reference, spec.altitude.min, spec.altitude.max
+                "altitude {} m (ground {:.1} m) is outside the {} altitude limits {}..{} m",
+                p[2],
+                ground,
+                spec.altitude.reference.as_str(),
+                spec.altitude.min,
+                spec.altitude.max
             ),
         );
     }

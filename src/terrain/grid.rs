@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::blocks::{BlockRanges, BLOCK_CELLS};
 use super::error::TerrainError;
 
 /// Hard upper bound on the number of samples of any [`Terrain`], whatever the
@@ -94,6 +95,7 @@ pub struct Terrain {
     extent: Extent,
     stats: HeightStats,
     filled_cells: usize,
+    blocks: BlockRanges,
 }
 
 impl Terrain {
@@ -173,7 +175,9 @@ impl Terrain {
             max: f64::from(max),
             mean: sum / expected as f64,
         };
+        let blocks = BlockRanges::new(cols, rows, &heights);
         Ok(Terrain {
+            blocks,
             name: name.into(),
             cols,
             rows,
@@ -188,6 +192,19 @@ impl Terrain {
             stats,
             filled_cells: 0,
         })
+    }
+
+    /// Side of a block of [`BLOCK_CELLS`] cells (m).
+    pub fn block_size(&self) -> f64 {
+        self.cell_size * BLOCK_CELLS as f64
+    }
+
+    /// (min, max) ground height anywhere in the block containing (x, y):
+    /// a bound on [`Terrain::height_at`] over that block.
+    pub fn block_range_at(&self, x: f64, y: f64) -> (f64, f64) {
+        let (fx, fy) = self.frac(x, y);
+        let per = BLOCK_CELLS as f64;
+        self.blocks.range((fx / per) as i64, (fy / per) as i64)
     }
 
     /// Records how many NODATA cells were filled (used by the readers).

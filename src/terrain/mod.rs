@@ -11,6 +11,7 @@
 //! southernmost row, y grows northwards with the row index.
 
 pub mod asc;
+pub mod blocks;
 pub mod error;
 pub mod fill;
 pub mod grid;
