@@ -130,3 +130,57 @@ fn bad_input_fails_with_a_message_not_a_panic() {
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
     }
 }
+
+#[test]
+fn scenario_files_plan_on_real_terrain_and_match_presets() {
+    // The preset written out as a file plans exactly like the preset.
+    let common = [
+        "--algorithm",
+        "mtbo",
+        "--seed",
+        "3",
+        "--iterations",
+        "15",
+        "--format",
+        "json",
+    ];
+    let from_file = stdout(
+        &[
+            &["plan", "--scenario-file", "examples/paper-s1.scenario.json"],
+            &common[..],
+        ]
+        .concat(),
+    );
+    let from_preset = stdout(&[&["plan", "--scenario", "paper-s1"], &common[..]].concat());
+    let strip = |s: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(s).expect("JSON");
+        v["elapsed_seconds"] = serde_json::Value::Null;
+        v
+    };
+    assert_eq!(strip(&from_file), strip(&from_preset));
+
+    // A UTM DEM from ../shared/data (90 m cells, 240–1070 m of relief).
+    let out = stdout(&[
+        "plan",
+        "--scenario-file",
+        "examples/jacksboro.scenario.json",
+        "--algorithm",
+        "gwo",
+        "--seed",
+        "1",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(v["feasibility"]["feasible"], true, "{}", v["feasibility"]);
+    assert_eq!(
+        v["path"][0],
+        serde_json::json!([740000.0, 4045000.0, 500.0])
+    );
+    assert!(
+        v["metrics"]["min_terrain_clearance_m"]
+            .as_f64()
+            .expect("clearance")
+            >= 50.0
+    );
+}

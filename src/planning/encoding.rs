@@ -2,9 +2,12 @@
 //! Cartesian encoding now, SPSO's spherical one later).
 
 use super::geometry::Point;
+use super::limits::AltitudeReference;
 use super::path::PathBuf;
 use super::scenario::Scenario;
 use crate::optim::{Bounds, OptimError};
+use crate::terrain::Terrain;
+use std::sync::Arc;
 
 /// Maps decision vectors to polylines start → waypoints → goal.
 pub trait Encoding: Send + Sync {
@@ -28,10 +31,17 @@ pub trait Encoding: Send + Sync {
 /// artefact: the paper's terrain corner, or a point hundreds of kilometres
 /// away on a UTM grid. Centring makes the origin the middle of the search box
 /// on every terrain, and makes refraction opposition symmetric.
+///
+/// With above-ground altitude limits the third coordinate is the height
+/// above the ground under the waypoint, so the box is the allowed band
+/// itself rather than [lowest ground + min, highest ground + max], which on
+/// rugged terrain is mostly underground or out of the band.
 #[derive(Clone, Debug)]
 pub struct CartesianEncoding {
     start: Point,
     goal: Point,
+    /// Present when z is encoded as height above this ground.
+    ground: Option<Arc<Terrain>>,
     centre: [f64; 3],
     half: [f64; 3],
     bounds: Bounds,
@@ -46,13 +56,23 @@ impl CartesianEncoding {
         let upper = [e.x_max, e.y_max, z_hi.max(z_lo)];
         let centre = std::array::from_fn(|i| 0.5 * (lower[i] + upper[i]));
         let half = std::array::from_fn(|i| 0.5 * (upper[i] - lower[i]));
+        let ground = (scenario.altitude().reference == AltitudeReference::AboveGround)
+            .then(|| scenario.terrain_arc().clone());
         Ok(Self {
             start: scenario.start(),
             goal: scenario.goal(),
+            ground,
             centre,
             half,
             bounds: Bounds::cube(3 * n, -1.0, 1.0)?,
         })
+    }
+}
+
+impl CartesianEncoding {
+    /// What the encoded z is measured from at (x, y).
+    fn ground_at(&self, x: f64, y: f64) -> f64 {
+        self.ground.as_ref().map_or(0.0, |t| t.height_at(x, y))
     }
 }
 
@@ -61,7 +81,7 @@ impl Encoding for CartesianEncoding {
         points
             .iter()
             .flat_map(|p| {
-                let c = [p.x, p.y, p.z];
+                let c = [p.x, p.y, p.z - self.ground_at(p.x, p.y)];
                 std::array::from_fn::<f64, 3, _>(|i| {
                     if self.half[i] > 0.0 {
                         (c[i] - self.centre[i]) / self.half[i]
@@ -86,12 +106,59 @@ impl Encoding for CartesianEncoding {
         out.clear();
         out.push(self.start);
         for w in x.chunks_exact(3) {
+            let (px, py) = (c[0] + h[0] * w[0], c[1] + h[1] * w[1]);
             out.push(Point::new(
-                c[0] + h[0] * w[0],
-                c[1] + h[1] * w[1],
-                c[2] + h[2] * w[2],
+                px,
+                py,
+                c[2] + h[2] * w[2] + self.ground_at(px, py),
             ));
         }
         out.push(self.goal);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::limits::AltitudeLimits;
+    use crate::planning::presets::preset;
+
+    fn scenario(reference: AltitudeReference) -> Scenario {
+        let mut spec = preset("paper-s1").unwrap().scenario;
+        spec.altitude = AltitudeLimits {
+            reference,
+            min: 20.0,
+            max: 300.0,
+        };
+        Scenario::new(spec, Arc::new(crate::terrain::paper())).unwrap()
+    }
+
+    #[test]
+    fn unit_box_maps_onto_the_area_and_round_trips() {
+        for reference in [AltitudeReference::Absolute, AltitudeReference::AboveGround] {
+            let s = scenario(reference);
+            let e = CartesianEncoding::new(&s).unwrap();
+            assert_eq!(e.dimension(), 30);
+            assert!(e.bounds().lower().iter().all(|&l| l == -1.0));
+            let mut path = PathBuf::default();
+            // The box's corners are the area's corners.
+            e.decode(&[-1.0; 30], &mut path);
+            let p = path.as_slice()[1];
+            assert_eq!((p.x, p.y), (0.0, 0.0));
+            let ground = s.terrain().height_at(0.0, 0.0);
+            let expected_z = match reference {
+                AltitudeReference::Absolute => 20.0,
+                AltitudeReference::AboveGround => ground + 20.0,
+            };
+            assert!((p.z - expected_z).abs() < 1e-9, "{reference:?}: {}", p.z);
+            let x: Vec<f64> = (0..30).map(|i| (i as f64 / 15.0) - 1.0).collect();
+            e.decode(&x, &mut path);
+            let back = e.encode(&path.as_slice()[1..11]);
+            for (a, b) in x.iter().zip(&back) {
+                assert!((a - b).abs() < 1e-12);
+            }
+            assert_eq!(path.as_slice()[0], s.start());
+            assert_eq!(path.as_slice()[11], s.goal());
+        }
     }
 }

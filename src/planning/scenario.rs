@@ -136,13 +136,11 @@ impl Scenario {
             .cell_size()
             .min(min_radius / 2.0)
             .max(MIN_SAMPLE_STEP);
-        let stats = terrain.stats();
         let z_range = match spec.altitude.reference {
             AltitudeReference::Absolute => (spec.altitude.min, spec.altitude.max),
-            AltitudeReference::AboveGround => (
-                stats.min + spec.altitude.min.max(spec.min_clearance),
-                stats.max + spec.altitude.max,
-            ),
+            AltitudeReference::AboveGround => {
+                (spec.altitude.min.max(spec.min_clearance), spec.altitude.max)
+            }
         };
         Ok(Scenario {
             start: Point::from(spec.start),
@@ -195,7 +193,8 @@ impl Scenario {
     pub fn sample_step(&self) -> f64 {
         self.sample_step
     }
-    /// Absolute altitude range a waypoint may take (the encoding's z box).
+    /// The encoding's vertical range: absolute altitudes, or heights above
+    /// ground when the altitude limits are above ground.
     pub fn z_range(&self) -> (f64, f64) {
         self.z_range
     }
