@@ -5,8 +5,10 @@
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use ridgeline::optim::Problem;
+use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver, Problem};
+use ridgeline::planning::plan::{plan, PlanSettings};
 use ridgeline::planning::presets::preset;
+use ridgeline::planning::Point;
 use ridgeline::planning::{Scenario, UavProblem};
 use ridgeline::terrain;
 use std::sync::Arc;
@@ -33,15 +35,42 @@ fn candidates(p: &UavProblem) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// 1000 small perturbations of a converged plan: what a late population sees.
+fn near_optimum(p: &UavProblem) -> Vec<Vec<f64>> {
+    let settings = PlanSettings {
+        algorithm: AlgorithmSpec::from_name("gwo").expect("gwo"),
+        budget: Budget::new(50, 200),
+        seed: 1,
+    };
+    let best = plan(p, &settings, &mut NoObserver).expect("plan");
+    let points: Vec<Point> = best.path[1..best.path.len() - 1]
+        .iter()
+        .map(|q| Point::new(q[0], q[1], q[2]))
+        .collect();
+    let x = p.encode(&points);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    (0..1000)
+        .map(|_| {
+            x.iter()
+                .map(|v| (v + rng.random_range(-0.01..0.01)).clamp(-1.0, 1.0))
+                .collect()
+        })
+        .collect()
+}
+
 fn evaluations(c: &mut Criterion) {
     let mut group = c.benchmark_group("objective");
     group.throughput(Throughput::Elements(1000));
     for name in ["paper-s1", "paper-s2"] {
         let p = problem(name);
-        let xs = candidates(&p);
-        group.bench_with_input(BenchmarkId::new("random_1000", name), &xs, |b, xs| {
-            b.iter(|| xs.iter().map(|x| p.evaluate(black_box(x))).sum::<f64>())
-        });
+        for (label, xs) in [
+            ("random_1000", candidates(&p)),
+            ("near_optimum_1000", near_optimum(&p)),
+        ] {
+            group.bench_with_input(BenchmarkId::new(label, name), &xs, |b, xs| {
+                b.iter(|| xs.iter().map(|x| p.evaluate(black_box(x))).sum::<f64>())
+            });
+        }
     }
     group.finish();
 }
