@@ -14,6 +14,7 @@
 //!   so the same seed gives bit-identical results on any thread count.
 
 pub mod budget;
+pub mod cmaes;
 pub mod context;
 pub mod dbo;
 pub mod error;
