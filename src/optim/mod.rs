@@ -21,6 +21,7 @@ pub mod error;
 pub mod executor;
 pub mod gwo;
 pub mod init;
+pub mod lshade;
 pub mod mtbo;
 pub mod nqsma;
 pub mod observer;
@@ -29,6 +30,7 @@ pub mod population;
 pub mod problem;
 pub mod solver;
 pub mod spec;
+pub mod spso;
 pub mod test_functions;
 pub mod woa;
 
