@@ -14,6 +14,7 @@ pub mod problem;
 pub mod report;
 pub mod sampling;
 pub mod scenario;
+pub mod statistics;
 pub mod terms;
 
 pub use encoding::{CartesianEncoding, Encoding};
