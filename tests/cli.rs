@@ -184,3 +184,76 @@ fn scenario_files_plan_on_real_terrain_and_match_presets() {
             >= 50.0
     );
 }
+
+#[test]
+fn evaluate_scores_a_given_path_like_the_planner_did() {
+    let dir = std::env::temp_dir().join(format!("ridgeline-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let plan = stdout(&[
+        "plan",
+        "--scenario",
+        "paper-s2",
+        "--algorithm",
+        "dbo",
+        "--seed",
+        "4",
+        "--iterations",
+        "30",
+        "--format",
+        "json",
+    ]);
+    let plan_file = dir.join("plan.json");
+    std::fs::write(&plan_file, &plan).expect("write");
+    let scored = stdout(&[
+        "evaluate",
+        "--scenario",
+        "paper-s2",
+        "--path",
+        plan_file.to_str().expect("utf-8"),
+        "--format",
+        "json",
+    ]);
+    let (p, s): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(&plan).expect("plan"),
+        serde_json::from_str(&scored).expect("score"),
+    );
+    assert_eq!(p["breakdown"], s["breakdown"]);
+    assert_eq!(p["feasibility"], s["feasibility"]);
+
+    // The straight line hits the hill and the columns.
+    let line = dir.join("line.json");
+    std::fs::write(&line, "[[100, 500, 100], [500, 100, 300]]").expect("write");
+    let v: serde_json::Value = serde_json::from_str(&stdout(&[
+        "evaluate",
+        "--scenario",
+        "paper-s1",
+        "--path",
+        line.to_str().expect("utf-8"),
+        "--format",
+        "json",
+    ]))
+    .expect("JSON");
+    let violated: Vec<_> = v["feasibility"]["violations"]
+        .as_array()
+        .expect("violations")
+        .iter()
+        .map(|x| x["constraint"].as_str().expect("name").to_string())
+        .collect();
+    assert_eq!(violated, ["terrain_clearance", "obstacles"]);
+
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, "[[100, 500, 100], [1500, 100, 300]]").expect("write");
+    let out = ridgeline(&[
+        "evaluate",
+        "--scenario",
+        "paper-s1",
+        "--path",
+        bad.to_str().expect("utf-8"),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/path/1") && err.contains("outside the terrain"),
+        "{err}"
+    );
+}

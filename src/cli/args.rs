@@ -18,6 +18,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// Run algorithms × seeded runs on one scenario and print the comparison table.
     Study(StudyArgs),
+    /// Score a given path (start, waypoints, goal) without optimizing.
+    Evaluate(EvaluateArgs),
     /// List the scenario presets with their full definitions (JSON).
     Scenarios,
     /// List the algorithms with their parameters and defaults (JSON).
@@ -88,4 +90,13 @@ pub struct StudyArgs {
     /// Leave wall times out of the output, so that two runs print identical bytes.
     #[arg(long)]
     pub no_timings: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// JSON file: `[[x, y, z], ...]` or `{"path": [[x, y, z], ...]}` (a plan's JSON output works).
+    #[arg(long)]
+    pub path: PathBuf,
 }

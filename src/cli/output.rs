@@ -2,11 +2,11 @@
 
 use crate::planning::plan::PlanResult;
 use crate::planning::study::StudyReport;
+use crate::planning::PathReport;
 use std::fmt::Write;
 
 pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
     let mut s = String::new();
-    let m = &r.report.metrics;
     let _ = writeln!(
         s,
         "{} on {scenario}, seed {}: cost {:.4} after {} evaluations ({} iterations, {:?}, {:.3} s)",
@@ -22,19 +22,23 @@ pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
     for (i, p) in r.path.iter().enumerate() {
         let _ = writeln!(s, "  {i:>2}  {:>9.2} {:>9.2} {:>8.2}", p[0], p[1], p[2]);
     }
-    let _ = writeln!(
-        s,
-        "\ncost breakdown ({} profile):",
-        r.report.breakdown.profile
-    );
-    for t in &r.report.breakdown.terms {
+    s.push_str(&report_text(&r.report));
+    s
+}
+
+/// Breakdown, metrics and feasibility of one path.
+pub fn report_text(r: &PathReport) -> String {
+    let mut s = String::new();
+    let m = &r.metrics;
+    let _ = writeln!(s, "\ncost breakdown ({} profile):", r.breakdown.profile);
+    for t in &r.breakdown.terms {
         let _ = writeln!(
             s,
             "  {:<18} {:>12.4} {:<4} × {:<8} = {:>12.4}",
             t.name, t.value, t.unit, t.weight, t.contribution
         );
     }
-    let _ = writeln!(s, "  {:<18} {:>44.4}", "total", r.report.breakdown.total);
+    let _ = writeln!(s, "  {:<18} {:>44.4}", "total", r.breakdown.total);
     let _ = writeln!(s, "\nmetrics:");
     let _ = writeln!(s, "  length               {:.2} m", m.length_m);
     let _ = writeln!(s, "  RMS altitude change  {:.2} m", m.rms_altitude_change_m);
@@ -53,7 +57,7 @@ pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
     }
     let _ = writeln!(s, "  max climb            {:.2}°", m.max_climb_deg);
     let _ = writeln!(s, "  flight time          {:.2} s", m.flight_time_s);
-    let f = &r.report.feasibility;
+    let f = &r.feasibility;
     if f.feasible {
         let _ = writeln!(s, "\nfeasible: yes");
     } else {

@@ -1,6 +1,7 @@
-use super::args::{Cli, Command, Format, PlanArgs, ScenarioArgs, StudyArgs};
+use super::args::{Cli, Command, EvaluateArgs, Format, PlanArgs, ScenarioArgs, StudyArgs};
 use super::output;
 use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
+use crate::planning::given_path::evaluate_given_path;
 use crate::planning::plan::{plan, PlanSettings};
 use crate::planning::presets::{self, preset, PRESET_NAMES};
 use crate::planning::study::{run_study, StudySpec};
@@ -21,6 +22,7 @@ pub fn execute(cli: Cli) -> CliResult<()> {
     match cli.command {
         Command::Plan(args) => plan_command(args),
         Command::Study(args) => study_command(args),
+        Command::Evaluate(args) => evaluate_command(args),
         Command::Scenarios => {
             println!("{}", serde_json::to_string_pretty(&presets::presets())?);
             Ok(())
@@ -178,6 +180,28 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     match args.scenario.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
         Format::Text => print!("{}", output::study_text(&report)),
+    }
+    Ok(())
+}
+
+fn evaluate_command(args: EvaluateArgs) -> CliResult<()> {
+    let loaded = load(&args.scenario)?;
+    let text = std::fs::read_to_string(&args.path)
+        .map_err(|e| format!("cannot read {}: {e}", args.path.display()))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not JSON: {e}", args.path.display()))?;
+    let points = value.get("path").cloned().unwrap_or(value);
+    let path: Vec<[f64; 3]> = serde_json::from_value(points).map_err(|e| {
+        format!(
+            "{}: expected [[x, y, z], ...] or {{\"path\": [...]}}: {e}",
+            args.path.display()
+        )
+    })?;
+    let report = evaluate_given_path(loaded.problem.scenario(), &path)
+        .map_err(|e| format!("invalid path: {e}"))?;
+    match args.scenario.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
+        Format::Text => print!("{}", output::report_text(&report)),
     }
     Ok(())
 }

@@ -6,6 +6,7 @@ pub mod dynamics;
 pub mod encoding;
 pub mod error;
 pub mod geometry;
+pub mod given_path;
 pub mod limits;
 pub mod objective;
 pub mod obstacle;
