@@ -14,7 +14,7 @@ use std::sync::Arc;
 fn paper_s1() -> UavProblem {
     let p = preset("paper-s1").expect("preset");
     let t = terrain::builtin("paper").expect("paper terrain");
-    UavProblem::paper(Arc::new(
+    UavProblem::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(t)).expect("scenario"),
     ))
     .expect("problem")

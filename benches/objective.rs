@@ -16,7 +16,7 @@ use std::sync::Arc;
 fn problem(name: &str) -> UavProblem {
     let p = preset(name).expect("preset");
     let t = terrain::builtin("paper").expect("paper terrain");
-    UavProblem::paper(Arc::new(
+    UavProblem::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(t)).expect("scenario"),
     ))
     .expect("problem")

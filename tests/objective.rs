@@ -25,6 +25,8 @@ fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
         vehicle: VehicleLimits::paper(),
         weights: Weights::paper(),
         penalty_weight: 1000.0,
+        objective: Default::default(),
+        encoding: Default::default(),
     }
 }
 

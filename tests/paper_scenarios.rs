@@ -12,14 +12,14 @@ use std::sync::Arc;
 fn problem(name: &str) -> UavProblem {
     let p = preset(name).expect("preset");
     let t = terrain::builtin("paper").expect("paper terrain");
-    UavProblem::paper(Arc::new(
+    UavProblem::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(t)).expect("valid preset"),
     ))
     .expect("problem")
 }
 
-fn all_algorithms() -> Vec<AlgorithmSpec> {
-    AlgorithmSpec::NAMES
+fn algorithms(names: &[&str]) -> Vec<AlgorithmSpec> {
+    names
         .iter()
         .map(|n| AlgorithmSpec::from_name(n).expect("known"))
         .collect()
@@ -27,7 +27,7 @@ fn all_algorithms() -> Vec<AlgorithmSpec> {
 
 fn assert_all_feasible(name: &str) {
     let spec = StudySpec {
-        algorithms: all_algorithms(),
+        algorithms: algorithms(AlgorithmSpec::PAPER_NAMES),
         runs: 20,
         seed: 1,
         budget: Budget::new(50, 200),
@@ -87,7 +87,7 @@ fn presets_block_the_straight_line() {
 #[test]
 fn uav_plans_are_identical_on_1_and_4_threads() {
     let p = problem("paper-s2");
-    for spec in all_algorithms() {
+    for spec in algorithms(AlgorithmSpec::NAMES) {
         let settings = PlanSettings {
             algorithm: spec.clone(),
             budget: Budget::new(30, 40),

@@ -64,7 +64,7 @@ pub struct ScenarioArgs {
 pub struct PlanArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// nqsma, mtbo, dbo, gwo or woa.
+    /// nqsma, mtbo, dbo, gwo, woa, spso, cmaes or lshade.
     #[arg(long, default_value = "nqsma")]
     pub algorithm: String,
     /// Algorithm parameters as a JSON object, e.g. '{"alpha": 0.6}'.

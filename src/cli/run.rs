@@ -72,7 +72,7 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     }
     Ok(Loaded {
         name,
-        problem: UavProblem::paper(Arc::new(scenario))?,
+        problem: UavProblem::new(Arc::new(scenario))?,
         budget,
     })
 }

@@ -3,12 +3,15 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::cmaes::{Cmaes, CmaesParams};
 use super::dbo::{Dbo, DboParams};
 use super::error::OptimError;
 use super::gwo::{Gwo, GwoParams};
+use super::lshade::{Lshade, LshadeParams};
 use super::mtbo::{MtboEngine, MtboParams};
 use super::nqsma::NqsmaParams;
 use super::solver::Solver;
+use super::spso::{Spso, SpsoParams};
 use super::woa::{Woa, WoaParams};
 
 /// Which algorithm to run, with its parameters.
@@ -28,6 +31,12 @@ pub enum AlgorithmSpec {
     Gwo(GwoParams),
     /// Whale Optimization Algorithm.
     Woa(WoaParams),
+    /// The SPSO benchmark's particle swarm.
+    Spso(SpsoParams),
+    /// Covariance matrix adaptation evolution strategy.
+    Cmaes(CmaesParams),
+    /// Success-history DE with linear population reduction.
+    Lshade(LshadeParams),
 }
 
 impl Default for AlgorithmSpec {
@@ -38,7 +47,12 @@ impl Default for AlgorithmSpec {
 
 impl AlgorithmSpec {
     /// Names accepted by [`AlgorithmSpec::from_name`] and in JSON.
-    pub const NAMES: &'static [&'static str] = &["nqsma", "mtbo", "dbo", "gwo", "woa"];
+    pub const NAMES: &'static [&'static str] = &[
+        "nqsma", "mtbo", "dbo", "gwo", "woa", "spso", "cmaes", "lshade",
+    ];
+
+    /// The seed paper's algorithm and its four baselines.
+    pub const PAPER_NAMES: &'static [&'static str] = &["nqsma", "mtbo", "dbo", "gwo", "woa"];
 
     /// The algorithm with default parameters, by (lower-case) name.
     pub fn from_name(name: &str) -> Option<AlgorithmSpec> {
@@ -48,6 +62,9 @@ impl AlgorithmSpec {
             "dbo" => Some(AlgorithmSpec::Dbo(DboParams::default())),
             "gwo" => Some(AlgorithmSpec::Gwo(GwoParams::default())),
             "woa" => Some(AlgorithmSpec::Woa(WoaParams::default())),
+            "spso" => Some(AlgorithmSpec::Spso(SpsoParams::default())),
+            "cmaes" => Some(AlgorithmSpec::Cmaes(CmaesParams::default())),
+            "lshade" => Some(AlgorithmSpec::Lshade(LshadeParams::default())),
             _ => None,
         }
     }
@@ -60,6 +77,9 @@ impl AlgorithmSpec {
             AlgorithmSpec::Dbo(_) => "dbo",
             AlgorithmSpec::Gwo(_) => "gwo",
             AlgorithmSpec::Woa(_) => "woa",
+            AlgorithmSpec::Spso(_) => "spso",
+            AlgorithmSpec::Cmaes(_) => "cmaes",
+            AlgorithmSpec::Lshade(_) => "lshade",
         }
     }
 
@@ -72,6 +92,9 @@ impl AlgorithmSpec {
             AlgorithmSpec::Dbo(p) => p.validate(),
             AlgorithmSpec::Gwo(p) => p.validate(),
             AlgorithmSpec::Woa(p) => p.validate(),
+            AlgorithmSpec::Spso(p) => p.validate(),
+            AlgorithmSpec::Cmaes(p) => p.validate(),
+            AlgorithmSpec::Lshade(p) => p.validate(),
         }
     }
 
@@ -84,7 +107,11 @@ impl AlgorithmSpec {
             AlgorithmSpec::Dbo(_) => 4,
             // Three distinct leaders.
             AlgorithmSpec::Gwo(_) => 3,
-            AlgorithmSpec::Woa(_) => 2,
+            AlgorithmSpec::Woa(_) | AlgorithmSpec::Spso(_) => 2,
+            // μ = λ/2 ≥ 2 parents.
+            AlgorithmSpec::Cmaes(_) => 4,
+            // Mutation needs four distinct members; never below min_population.
+            AlgorithmSpec::Lshade(p) => (p.min_population.round() as usize).max(4),
         }
     }
 
@@ -97,6 +124,9 @@ impl AlgorithmSpec {
             AlgorithmSpec::Dbo(p) => Box::new(Dbo::new(p.clone(), population)?),
             AlgorithmSpec::Gwo(_) => Box::new(Gwo::new(population)),
             AlgorithmSpec::Woa(p) => Box::new(Woa::new(p.clone(), population)),
+            AlgorithmSpec::Spso(p) => Box::new(Spso::new(p.clone(), population)),
+            AlgorithmSpec::Cmaes(p) => Box::new(Cmaes::new(p.clone(), population)),
+            AlgorithmSpec::Lshade(p) => Box::new(Lshade::new(p.clone(), population)),
         })
     }
 }
@@ -167,6 +197,24 @@ pub fn catalogue() -> Vec<AlgorithmInfo> {
             title: "Whale Optimization Algorithm (WOA)",
             reference: "Mirjalili & Lewis, Advances in Engineering Software 95:51-67, 2016",
             parameters: WoaParams::parameters(),
+        },
+        AlgorithmInfo {
+            name: "spso",
+            title: "Particle swarm of the SPSO UAV benchmark",
+            reference: "Phung & Ha, Applied Soft Computing 107:107376, 2021 (SPSO_MAIN.m)",
+            parameters: SpsoParams::parameters(),
+        },
+        AlgorithmInfo {
+            name: "cmaes",
+            title: "Covariance Matrix Adaptation Evolution Strategy (CMA-ES)",
+            reference: "Hansen, The CMA Evolution Strategy: A Tutorial, arXiv:1604.00772, 2016",
+            parameters: CmaesParams::parameters(),
+        },
+        AlgorithmInfo {
+            name: "lshade",
+            title: "L-SHADE (success-history DE with linear population size reduction)",
+            reference: "Tanabe & Fukunaga, IEEE CEC 2014, 1658-1665",
+            parameters: LshadeParams::parameters(),
         },
     ]
 }

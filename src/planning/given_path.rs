@@ -65,7 +65,7 @@ pub fn evaluate_given_path(
     errors.into_result(())?;
     Ok(evaluate_path(
         scenario,
-        &Objective::paper(scenario),
+        &Objective::for_scenario(scenario),
         &points,
     ))
 }

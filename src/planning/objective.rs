@@ -4,6 +4,7 @@
 
 use super::dynamics::{self, DynamicsViolations};
 use super::geometry::Point;
+use super::profile::{ObjectiveSpec, SpsoCostParams};
 use super::sampling::{sampled_violations, SampledViolations};
 use super::scenario::Scenario;
 use super::terms;
@@ -104,6 +105,48 @@ pub struct Objective {
 }
 
 impl Objective {
+    /// The profile the scenario asks for.
+    pub fn for_scenario(scenario: &Scenario) -> Objective {
+        match &scenario.spec().objective {
+            ObjectiveSpec::Paper => Self::paper(scenario),
+            ObjectiveSpec::Spso(p) => Self::spso(p),
+        }
+    }
+
+    /// The SPSO benchmark's profile: F = 5·J1 + J2 + 10·J3 + J4 (length,
+    /// threats, altitude, smoothness), +∞ on collision.
+    pub fn spso(p: &SpsoCostParams) -> Objective {
+        let terms: Vec<(Box<dyn CostTerm>, f64)> = vec![
+            (Box::new(terms::Length), p.length_weight),
+            (
+                Box::new(terms::SpsoThreats {
+                    drone_size: p.drone_size,
+                    danger_distance: p.danger_distance,
+                }),
+                p.threat_weight,
+            ),
+            (Box::new(terms::SpsoAltitude), p.altitude_weight),
+            (
+                Box::new(terms::SpsoSmoothness {
+                    max_turn_deg: p.max_turn_deg,
+                    max_climb_change_deg: p.max_climb_change_deg,
+                }),
+                p.smoothness_weight,
+            ),
+        ];
+        Self::from_terms("spso", terms)
+    }
+
+    fn from_terms(profile: &'static str, terms: Vec<(Box<dyn CostTerm>, f64)>) -> Objective {
+        Objective {
+            profile,
+            terms: terms
+                .into_iter()
+                .map(|(term, weight)| WeightedTerm { term, weight })
+                .collect(),
+        }
+    }
+
     /// The paper's profile: f = w1·L + w2·H + w3·S + penalties (terrain
     /// clearance, obstacles, altitude limits, turn speed, climb angle).
     pub fn paper(scenario: &Scenario) -> Objective {
@@ -119,13 +162,7 @@ impl Objective {
             (Box::new(terms::TURN_SPEED), lambda),
             (Box::new(terms::CLIMB_ANGLE), lambda),
         ];
-        Objective {
-            profile: "paper",
-            terms: terms
-                .into_iter()
-                .map(|(term, weight)| WeightedTerm { term, weight })
-                .collect(),
-        }
+        Self::from_terms("paper", terms)
     }
 
     pub fn profile(&self) -> &'static str {
@@ -134,6 +171,8 @@ impl Objective {
 
     fn contribution(kind: TermKind, weight: f64, value: f64) -> f64 {
         match kind {
+            // A zero weight switches a term off, even an infinite one (0·∞ is NaN).
+            _ if weight == 0.0 => 0.0,
             TermKind::Cost => weight * value,
             TermKind::Constraint if value > 0.0 => weight * (1.0 + value),
             TermKind::Constraint => 0.0,
@@ -183,14 +222,19 @@ impl Objective {
         }
     }
 
-    /// The constraint terms that are violated, with their measures.
+    /// The violated terms with their measures: constraints above 0, and
+    /// costs that are infinite (a profile's way of saying "collision").
     pub fn violated(&self, ctx: &EvalContext<'_>) -> Vec<(&'static str, f64, &'static str)> {
         self.terms
             .iter()
-            .filter(|t| t.term.kind() == TermKind::Constraint)
+            .filter(|t| t.weight != 0.0)
             .filter_map(|t| {
                 let v = t.term.value(ctx);
-                (v > 0.0).then(|| (t.term.name(), v, t.term.unit()))
+                let violated = match t.term.kind() {
+                    TermKind::Constraint => v > 0.0,
+                    TermKind::Cost => !v.is_finite(),
+                };
+                violated.then(|| (t.term.name(), v, t.term.unit()))
             })
             .collect()
     }

@@ -77,6 +77,8 @@ fn paper_scenario(obstacles: Vec<Obstacle>) -> ScenarioSpec {
         vehicle: VehicleLimits::paper(),
         weights: Weights::paper(),
         penalty_weight: 1000.0,
+        objective: Default::default(),
+        encoding: Default::default(),
     }
 }
 

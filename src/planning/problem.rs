@@ -1,6 +1,6 @@
 //! The UAV scenario as an optimizer's black-box problem.
 
-use super::encoding::{CartesianEncoding, Encoding};
+use super::encoding::{self, Encoding};
 use super::geometry::Point;
 use super::objective::{EvalContext, Objective};
 use super::path::PathBuf;
@@ -18,10 +18,10 @@ pub struct UavProblem {
 }
 
 impl UavProblem {
-    /// The paper's setting: Cartesian encoding, paper cost profile.
-    pub fn paper(scenario: Arc<Scenario>) -> Result<Self, OptimError> {
-        let encoding = Box::new(CartesianEncoding::new(&scenario)?);
-        let objective = Objective::paper(&scenario);
+    /// The encoding and cost profile the scenario asks for.
+    pub fn new(scenario: Arc<Scenario>) -> Result<Self, OptimError> {
+        let encoding = encoding::for_scenario(&scenario)?;
+        let objective = Objective::for_scenario(&scenario);
         Ok(Self {
             scenario,
             encoding,

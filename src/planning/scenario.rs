@@ -5,6 +5,7 @@ use super::geometry::Point;
 use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 use super::obstacle::Obstacle;
 use super::path::MAX_WAYPOINTS;
+use super::profile::{GroundModel, ObjectiveSpec};
 use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -41,6 +42,24 @@ pub struct ScenarioSpec {
     /// λ of the penalties: a violated constraint with measure v adds λ·(1 + v).
     #[serde(default = "default_penalty_weight")]
     pub penalty_weight: f64,
+    /// Cost profile: `{"profile": "paper"}` (default) or `{"profile": "spso"}`.
+    #[serde(default)]
+    pub objective: ObjectiveSpec,
+    /// Decision-vector encoding: `cartesian` (default, the paper's) or
+    /// `spherical` (SPSO's).
+    #[serde(default)]
+    pub encoding: EncodingKind,
+}
+
+/// How waypoints are encoded for the optimizers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EncodingKind {
+    /// Waypoint coordinates in the area × altitude box (the paper).
+    #[default]
+    Cartesian,
+    /// Each waypoint as (r, ψ, φ) from the previous one (SPSO).
+    Spherical,
 }
 
 fn default_waypoints() -> usize {
@@ -92,6 +111,7 @@ impl Scenario {
         spec.altitude.validate(&mut errors);
         spec.vehicle.validate(&mut errors);
         spec.weights.validate(&mut errors);
+        spec.objective.validate(&mut errors);
         if errors.check_finite("/min_clearance", spec.min_clearance) && spec.min_clearance < 0.0 {
             errors.push(
                 "/min_clearance",
@@ -188,6 +208,16 @@ impl Scenario {
     pub fn penalty_weight(&self) -> f64 {
         self.spec.penalty_weight
     }
+    /// How the scenario's profile reads the ground.
+    pub fn ground_model(&self) -> GroundModel {
+        self.spec.objective.ground_model()
+    }
+
+    /// The ground under (x, y) as the scenario's profile reads it.
+    pub fn ground(&self, x: f64, y: f64) -> f64 {
+        self.ground_model().height(&self.terrain, x, y)
+    }
+
     /// Spacing of the constraint samples along segments: at most one DEM
     /// cell, and at most half the smallest obstacle radius.
     pub fn sample_step(&self) -> f64 {

@@ -194,6 +194,14 @@ impl Terrain {
         })
     }
 
+    /// Height of the sample nearest to (x, y), rounding half away from zero
+    /// as MATLAB's `round` does (for the SPSO benchmark's `H(round(y),
+    /// round(x))`); clamped to the grid like [`Terrain::height_at`].
+    pub fn height_nearest(&self, x: f64, y: f64) -> f64 {
+        let (fx, fy) = self.frac(x, y);
+        f64::from(self.height(fx.round() as usize, fy.round() as usize))
+    }
+
     /// Side of a block of [`BLOCK_CELLS`] cells (m).
     pub fn block_size(&self) -> f64 {
         self.cell_size * BLOCK_CELLS as f64

@@ -4,6 +4,7 @@
 mod altitude_change;
 mod constraints;
 mod length;
+mod spso;
 mod turning;
 
 pub use altitude_change::{rms_altitude_change, AltitudeChange};
@@ -11,4 +12,5 @@ pub use constraints::{
     Constraint, ALTITUDE_LIMITS, CLIMB_ANGLE, OBSTACLES, TERRAIN_CLEARANCE, TURN_SPEED,
 };
 pub use length::{path_length, Length};
+pub use spso::{SpsoAltitude, SpsoSmoothness, SpsoThreats};
 pub use turning::{total_turning, Turning};

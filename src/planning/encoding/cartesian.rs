@@ -1,24 +1,13 @@
-//! How an optimizer's real vector becomes a path (pluggable; the paper's
-//! Cartesian encoding now, SPSO's spherical one later).
+//! The paper's encoding: waypoint coordinates in a box.
 
-use super::geometry::Point;
-use super::limits::AltitudeReference;
-use super::path::PathBuf;
-use super::scenario::Scenario;
+use super::Encoding;
 use crate::optim::{Bounds, OptimError};
+use crate::planning::geometry::Point;
+use crate::planning::limits::AltitudeReference;
+use crate::planning::path::PathBuf;
+use crate::planning::scenario::Scenario;
 use crate::terrain::Terrain;
 use std::sync::Arc;
-
-/// Maps decision vectors to polylines start → waypoints → goal.
-pub trait Encoding: Send + Sync {
-    fn dimension(&self) -> usize;
-    fn bounds(&self) -> &Bounds;
-    /// Writes the full path for `x` into `out` (no allocation).
-    fn decode(&self, x: &[f64], out: &mut PathBuf);
-    /// The decision vector of the free waypoints `waypoints` (the inverse of
-    /// `decode`, up to clipping to the box).
-    fn encode(&self, waypoints: &[Point]) -> Vec<f64>;
-}
 
 /// The paper's encoding: 3n numbers, the waypoints' (x, y, z) in turn, over
 /// the box terrain extent × the scenario's altitude range.
