@@ -56,6 +56,10 @@ pub struct ScenarioArgs {
     /// Stop a run once it has used this many objective evaluations.
     #[arg(long)]
     pub max_evaluations: Option<u64>,
+    /// Equal-evaluation budget: every algorithm runs until it has used this
+    /// many evaluations (iterations unbounded; schedules end with the budget).
+    #[arg(long, conflicts_with_all = ["iterations", "max_evaluations"])]
+    pub evaluations: Option<u64>,
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }

@@ -70,6 +70,12 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     if let Some(max) = args.max_evaluations {
         budget = budget.with_max_evaluations(max);
     }
+    if let Some(total) = args.evaluations {
+        // Every iteration uses at least one evaluation, so E iterations
+        // never bind before the evaluation cap does.
+        let iterations = usize::try_from(total).map_err(|_| "--evaluations is too large")?;
+        budget = Budget::new(budget.population, iterations.max(1)).with_max_evaluations(total);
+    }
     Ok(Loaded {
         name,
         problem: UavProblem::new(Arc::new(scenario))?,

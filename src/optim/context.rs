@@ -17,6 +17,7 @@ pub struct Context<'a> {
     rng: ChaCha8Rng,
     iteration: usize,
     max_iterations: usize,
+    max_evaluations: Option<u64>,
     evaluations: u64,
 }
 
@@ -38,8 +39,17 @@ impl<'a> Context<'a> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             iteration: 0,
             max_iterations,
+            max_evaluations: None,
             evaluations: 0,
         }
+    }
+
+    /// The same, for a run capped at `max_evaluations` evaluations: its
+    /// schedules then end with the evaluation budget (see
+    /// [`Context::progress_fraction`]).
+    pub fn with_max_evaluations(mut self, max_evaluations: Option<u64>) -> Context<'a> {
+        self.max_evaluations = max_evaluations;
+        self
     }
 
     /// Evaluates one point (counts one evaluation; `NaN` becomes `+inf`).
@@ -89,13 +99,22 @@ impl<'a> Context<'a> {
         self.evaluations
     }
 
-    /// `t / T` of the iteration being computed, in `[0, 1)`.
+    /// How far the run is, in `[0, 1)`: `t / T` of the iteration being
+    /// computed or, when the run has an evaluation cap E, `evaluations / E`
+    /// if that is further. Schedules (GWO's and WOA's a, NQSMA's sine-cosine
+    /// r1, DBO's R, L-SHADE's population size) follow it, so an
+    /// equal-evaluation study ends every algorithm's schedule together.
     pub fn progress_fraction(&self) -> f64 {
-        if self.max_iterations == 0 {
+        let by_iterations = if self.max_iterations == 0 {
             0.0
         } else {
             self.iteration as f64 / self.max_iterations as f64
-        }
+        };
+        let by_evaluations = match self.max_evaluations {
+            Some(e) if e > 0 => self.evaluations as f64 / e as f64,
+            _ => 0.0,
+        };
+        by_iterations.max(by_evaluations).min(1.0)
     }
 
     pub(crate) fn set_iteration(&mut self, iteration: usize) {

@@ -321,7 +321,8 @@ impl Solver for Dbo {
         let local_best = self.x[argmin(&self.fit)].clone();
 
         // R = 1 − t/T with DBO.m's 1-based t.
-        let r = 1.0 - (ctx.iteration() + 1) as f64 / ctx.max_iterations().max(1) as f64;
+        let by_iterations = (ctx.iteration() + 1) as f64 / ctx.max_iterations().max(1) as f64;
+        let r = 1.0 - by_iterations.max(ctx.progress_fraction()).min(1.0);
         let (lo_star, hi_star) = shrunk_region(&local_best, r, bounds);
         let (lo_b, hi_b) = shrunk_region(&self.best.position, r, bounds);
         let s = self.params.s;

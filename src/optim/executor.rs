@@ -67,7 +67,8 @@ pub fn run_solver(
     let start = Instant::now();
     validate(problem, budget)?;
     let max_iterations = budget.iterations;
-    let mut ctx = Context::new(problem, seed, max_iterations);
+    let mut ctx =
+        Context::new(problem, seed, max_iterations).with_max_evaluations(budget.max_evaluations);
     solver.init(&mut ctx)?;
 
     // Reserve modestly: `iterations` comes from user input.

@@ -2,10 +2,9 @@
 //! current-to-pbest/1 mutation, an external archive, success-history
 //! adaptation of F and CR, and linear population size reduction.
 //!
-//! The initial population is the budget's population N_init; after
-//! iteration t of T it shrinks linearly to `min_population` (the paper
-//! reduces by evaluations; with a fixed iteration count the two schedules
-//! meet at the same end point). Out-of-box mutants are repaired to the
+//! The initial population is the budget's population N_init; it shrinks
+//! linearly to `min_population` over the run's progress: the evaluations
+//! used of an evaluation cap, as in the paper, or else the iterations done. Out-of-box mutants are repaired to the
 //! midpoint between the parent and the violated bound, as in SHADE.
 //! Success weights use |Δf|; improvements from +∞ parents share the weight
 //! equally among themselves so that no weight becomes NaN.
@@ -228,7 +227,6 @@ impl Solver for Lshade {
         let order = order_by_cost(&self.costs);
         let pool = ((self.params.p_best * n as f64).round() as usize).clamp(2, n);
         let h = self.memory_f.len();
-        let progress_next = (ctx.iteration() + 1) as f64 / ctx.max_iterations().max(1) as f64;
         let rng = ctx.rng();
 
         let mut trials = Vec::with_capacity(n);
@@ -308,8 +306,10 @@ impl Solver for Lshade {
             self.memory_next = (self.memory_next + 1) % h;
         }
 
-        // Linear population size reduction: drop the worst.
-        let target = self.target_size(progress_next);
+        // Linear population size reduction: drop the worst. Progress now
+        // counts this iteration's evaluations (or the iteration itself).
+        let by_iterations = (ctx.iteration() + 1) as f64 / ctx.max_iterations().max(1) as f64;
+        let target = self.target_size(ctx.progress_fraction().max(by_iterations).min(1.0));
         if target < self.positions.len() {
             let keep = order_by_cost(&self.costs);
             let keep = &keep[..target];
