@@ -57,6 +57,30 @@ pub enum TerrainError {
     #[error("invalid grid: {0}")]
     InvalidGrid(String),
 
+    /// A binary DEM file (GeoTIFF, SRTM `.hgt`) is malformed, truncated or
+    /// inconsistent.
+    #[error("invalid {format} file: {message}")]
+    Format {
+        /// The file format ("GeoTIFF", "SRTM .hgt").
+        format: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// A well-formed DEM file uses a feature the readers do not support
+    /// (several bands, rotated grid, non-square pixels, ...).
+    #[error("unsupported {format} file: {message}")]
+    Unsupported {
+        /// The file format ("GeoTIFF", "SRTM .hgt").
+        format: &'static str,
+        /// What is not supported.
+        message: String,
+    },
+
+    /// A coordinate reference system description (WKT) cannot be parsed.
+    #[error("invalid coordinate reference system: {0}")]
+    Crs(String),
+
     /// A synthetic terrain specification is invalid or too expensive.
     #[error("invalid synthetic terrain spec: {0}")]
     InvalidSpec(String),

@@ -4,6 +4,10 @@
 //!   path of path evaluation), statistics, extent.
 //! - [`read_asc`] / [`parse_asc`] (`asc`): ESRI ASCII grids, with size limits
 //!   ([`ReadLimits`]) and NODATA filling ([`fill_nodata`]).
+//! - [`read_geotiff`] (`geotiff`): single-band GeoTIFF rasters, and
+//!   [`read_hgt`] (`hgt`): SRTM `.hgt` tiles (WGS 84 degrees), both also
+//!   returning the file's CRS as a [`GeoReference`] (`crs`, which also parses
+//!   `.prj` WKT: [`GeoReference::from_wkt`]).
 //! - `synthetic`: deterministic presets ([`paper`], [`builtin`]) and
 //!   generators ([`hills`], [`plane`], [`flat`]).
 //!
@@ -12,13 +16,19 @@
 
 pub mod asc;
 pub mod blocks;
+pub mod crs;
 pub mod error;
 pub mod fill;
+pub mod geotiff;
 pub mod grid;
+pub mod hgt;
 pub mod synthetic;
 
 pub use asc::{parse_asc, read_asc, ReadLimits};
+pub use crs::{CrsKind, Ellipsoid, GeoReference, LinearUnit};
 pub use error::TerrainError;
 pub use fill::fill_nodata;
+pub use geotiff::read_geotiff;
 pub use grid::{Extent, HeightStats, Terrain, TerrainInfo, MAX_CELLS_HARD};
+pub use hgt::read_hgt;
 pub use synthetic::{builtin, flat, hills, paper, plane, HillsSpec, BUILTIN_NAMES};
