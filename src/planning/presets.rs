@@ -15,8 +15,10 @@
 //! near the start at (160, 430, 120) and a capped tower near the goal at
 //! (460, 160) (top 340 m, so the goal at 300 m must be approached beside it).
 
-use super::limits::{AltitudeLimits, VehicleLimits, Weights};
+use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 use super::obstacle::Obstacle;
+use super::profile::{ObjectiveSpec, SpsoCostParams};
+use super::scenario::EncodingKind;
 use super::scenario::ScenarioSpec;
 use serde::Serialize;
 
@@ -30,7 +32,7 @@ pub struct ScenarioPreset {
     pub iterations: usize,
 }
 
-pub const PRESET_NAMES: &[&str] = &["paper-s1", "paper-s2"];
+pub const PRESET_NAMES: &[&str] = &["paper-s1", "paper-s2", "spso-christmas"];
 
 fn column(x: f64, y: f64, radius: f64) -> Obstacle {
     Obstacle::Cylinder {
@@ -109,8 +111,52 @@ pub fn preset(name: &str) -> Option<ScenarioPreset> {
                 iterations: 200,
             })
         }
+        "spso-christmas" => spso_christmas(),
         _ => None,
     }
+}
+
+/// The SPSO benchmark (`reference/SPSO.md`) on its own DEM and in its own
+/// frame (grid indices, y counted from the north edge): start (200, 100)
+/// and goal (800, 800) at 150 m above ground, a 100–200 m above-ground band,
+/// six threat columns, 10 waypoints, spherical encoding, the SPSO cost
+/// profile, population 500 × 200 iterations. Absent when
+/// `ChrismasTerrain.tif` is not in the data directory.
+fn spso_christmas() -> Option<ScenarioPreset> {
+    let terrain = crate::terrain::spso_christmas().ok()?;
+    let above = |x: f64, y: f64, h: f64| [x, y, h + terrain.height_nearest(x, y)];
+    let threats = [
+        (400.0, 500.0, 80.0),
+        (600.0, 200.0, 70.0),
+        (500.0, 350.0, 80.0),
+        (350.0, 200.0, 70.0),
+        (700.0, 550.0, 70.0),
+        (650.0, 750.0, 80.0),
+    ];
+    Some(ScenarioPreset {
+        name: "spso-christmas",
+        description: "The SPSO benchmark (Phung & Ha 2021) on the Christmas Island DEM",
+        scenario: ScenarioSpec {
+            terrain: "builtin:spso-christmas".into(),
+            start: above(200.0, 100.0, 150.0),
+            goal: above(800.0, 800.0, 150.0),
+            waypoints: 10,
+            obstacles: threats.iter().map(|&(x, y, r)| column(x, y, r)).collect(),
+            altitude: AltitudeLimits {
+                reference: AltitudeReference::AboveGround,
+                min: 100.0,
+                max: 200.0,
+            },
+            min_clearance: 0.0,
+            vehicle: VehicleLimits::paper(),
+            weights: Weights::paper(),
+            penalty_weight: 1000.0,
+            objective: ObjectiveSpec::Spso(SpsoCostParams::default()),
+            encoding: EncodingKind::Spherical,
+        },
+        population: 500,
+        iterations: 200,
+    })
 }
 
 /// Every preset, in [`PRESET_NAMES`] order.

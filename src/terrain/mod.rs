@@ -16,6 +16,7 @@
 
 pub mod asc;
 pub mod blocks;
+pub mod builtin;
 pub mod crs;
 pub mod error;
 pub mod fill;
@@ -25,10 +26,11 @@ pub mod hgt;
 pub mod synthetic;
 
 pub use asc::{parse_asc, read_asc, ReadLimits};
+pub use builtin::{builtin, data_dir, spso_christmas, BUILTIN_NAMES};
 pub use crs::{CrsKind, Ellipsoid, GeoReference, LinearUnit};
 pub use error::TerrainError;
 pub use fill::fill_nodata;
 pub use geotiff::read_geotiff;
 pub use grid::{Extent, HeightStats, Terrain, TerrainInfo, MAX_CELLS_HARD};
 pub use hgt::read_hgt;
-pub use synthetic::{builtin, flat, hills, paper, plane, HillsSpec, BUILTIN_NAMES};
+pub use synthetic::{flat, hills, paper, plane, HillsSpec};

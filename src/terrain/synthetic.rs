@@ -9,9 +9,6 @@ use serde::{Deserialize, Serialize};
 use super::error::TerrainError;
 use super::grid::Terrain;
 
-/// Names accepted by [`builtin`].
-pub const BUILTIN_NAMES: &[&str] = &["paper"];
-
 /// Most samples a synthetic terrain may have.
 pub const MAX_SYNTHETIC_CELLS: usize = 25_000_000;
 
@@ -95,14 +92,6 @@ pub fn paper() -> Terrain {
     }
     Terrain::new("paper", N, N, CELL, (0.0, 0.0), heights)
         .expect("the paper terrain is a valid 101 x 101 grid")
-}
-
-/// A built-in terrain by name (see [`BUILTIN_NAMES`]).
-pub fn builtin(name: &str) -> Option<Terrain> {
-    match name {
-        "paper" => Some(paper()),
-        _ => None,
-    }
 }
 
 /// Seeded random hills: see [`hills`].
@@ -349,11 +338,6 @@ mod tests {
         }
         // Deterministic.
         assert_eq!(paper().heights(), t.heights());
-        assert_eq!(builtin("paper").unwrap().heights(), t.heights());
-        assert!(builtin("nope").is_none());
-        for name in BUILTIN_NAMES {
-            assert_eq!(builtin(name).unwrap().name(), *name);
-        }
     }
 
     #[test]
