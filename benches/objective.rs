@@ -15,7 +15,12 @@ use std::sync::Arc;
 
 fn problem(name: &str) -> UavProblem {
     let p = preset(name).expect("preset");
-    let t = terrain::builtin("paper").expect("paper terrain");
+    let id = p
+        .scenario
+        .terrain
+        .trim_start_matches("builtin:")
+        .to_string();
+    let t = terrain::builtin(&id).expect("built-in terrain");
     UavProblem::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(t)).expect("scenario"),
     ))
@@ -72,6 +77,13 @@ fn evaluations(c: &mut Criterion) {
             });
         }
     }
+    // The SPSO benchmark's profile: no terrain sampling, 6 threats × 11 segments.
+    let p = problem("spso-christmas");
+    group.bench_with_input(
+        BenchmarkId::new("random_1000", "spso-christmas"),
+        &candidates(&p),
+        |b, xs| b.iter(|| xs.iter().map(|x| p.evaluate(black_box(x))).sum::<f64>()),
+    );
     group.finish();
 }
 

@@ -104,7 +104,11 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
     let mut costs: Vec<f64> = runs.iter().map(|r| r.report.breakdown.total).collect();
     costs.sort_by(f64::total_cmp);
     let mean = costs.iter().sum::<f64>() / n.max(1) as f64;
-    let std = if n > 1 {
+    // With a collision (+∞ cost, SPSO profile) the spread is infinite too,
+    // rather than the NaN that ∞ − ∞ would give.
+    let std = if !mean.is_finite() {
+        f64::INFINITY
+    } else if n > 1 {
         (costs.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
     } else {
         0.0
