@@ -91,6 +91,9 @@ pub struct StudyArgs {
     pub runs: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Test every algorithm against this one (rank-sum p-values); default: the first.
+    #[arg(long)]
+    pub reference: Option<String>,
     /// Leave wall times out of the output, so that two runs print identical bytes.
     #[arg(long)]
     pub no_timings: bool,

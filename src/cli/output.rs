@@ -82,16 +82,20 @@ pub fn study_text(r: &StudyReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| algorithm | best | mean | std | median | worst | feasible | evaluations | evals to 1 % | time (s) |"
+        "| algorithm | best | mean | std | median | worst | feasible | evaluations | evals to 1 % | p vs {} | time (s) |",
+        r.reference.as_deref().unwrap_or("–")
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for a in &r.algorithms {
+        let p = a
+            .rank_sum
+            .map_or("–".to_string(), |r| format!("{:.2e}", r.p_value));
         let time = a
             .mean_seconds
             .map_or("–".to_string(), |t| format!("{t:.3}"));
         let _ = writeln!(
             s,
-            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {:.0} | {:.0} | {time} |",
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {:.0} | {:.0} | {p} | {time} |",
             a.algorithm,
             a.best,
             a.mean,

@@ -178,6 +178,12 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
         summary.algorithm = label.trim().to_string();
     }
+    let reference = args
+        .reference
+        .clone()
+        .or_else(|| args.algorithms.first().map(|a| a.trim().to_string()))
+        .unwrap_or_default();
+    report.compare_with(&reference)?;
     if args.no_timings {
         for a in &mut report.algorithms {
             a.mean_seconds = None;

@@ -4,6 +4,7 @@
 
 use super::plan::{plan, PlanResult, PlanSettings};
 use super::problem::UavProblem;
+use super::statistics::{rank_sum_test, RankSum};
 use crate::optim::{AlgorithmSpec, Budget, NoObserver, OptimError};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -38,6 +39,12 @@ pub struct AlgorithmSummary {
     pub mean_seconds: Option<f64>,
     /// Mean over runs of the best cost after each iteration (index 0 = after initialisation).
     pub mean_convergence: Vec<f64>,
+    /// Each run's final cost, in run order (run r used seed `run_seed(seed, r)`).
+    pub final_costs: Vec<f64>,
+    /// Two-sided rank-sum test of these runs against the reference
+    /// algorithm's (absent for the reference itself, or without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rank_sum: Option<RankSum>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -48,6 +55,33 @@ pub struct StudyReport {
     pub population: usize,
     pub iterations: usize,
     pub algorithms: Vec<AlgorithmSummary>,
+    /// The algorithm the others were tested against (see `rank_sum`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<String>,
+}
+
+impl StudyReport {
+    /// Tests every algorithm's final costs against those of `reference`
+    /// (a name in the table) with the two-sided rank-sum test.
+    pub fn compare_with(&mut self, reference: &str) -> Result<(), String> {
+        let base = self
+            .algorithms
+            .iter()
+            .find(|a| a.algorithm == reference)
+            .map(|a| a.final_costs.clone())
+            .ok_or_else(|| {
+                format!("reference {reference:?} is not among the study's algorithms")
+            })?;
+        for a in &mut self.algorithms {
+            a.rank_sum = if a.algorithm == reference {
+                None
+            } else {
+                rank_sum_test(&a.final_costs, &base)
+            };
+        }
+        self.reference = Some(reference.to_string());
+        Ok(())
+    }
 }
 
 /// The seed of run `run` of a study seeded `seed` (SplitMix64), shared by
@@ -95,6 +129,7 @@ pub fn run_study(
         population: spec.budget.population,
         iterations: spec.budget.iterations,
         algorithms,
+        reference: None,
     })
 }
 
@@ -158,5 +193,7 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
         mean_evaluations_to_1pct: to_1pct,
         mean_seconds: Some(runs.iter().map(|r| r.elapsed_seconds).sum::<f64>() / n.max(1) as f64),
         mean_convergence,
+        final_costs: runs.iter().map(|r| r.report.breakdown.total).collect(),
+        rank_sum: None,
     }
 }
