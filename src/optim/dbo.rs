@@ -45,7 +45,7 @@ use super::spec::{NumberParam, ParameterInfo};
 /// The paper's Table 1 lists only "rolling ball ratio 0.5", which matches
 /// no constant of the official `DBO.m` (its roller share is 0.2) except the
 /// thief constant S = 0.5; the defaults here follow the official code.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct DboParams {
     /// Share of ball-rolling beetles (official: 6/30).

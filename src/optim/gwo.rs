@@ -19,7 +19,7 @@ use super::solver::Solver;
 use super::spec::ParameterInfo;
 
 /// GWO has no preset parameters (Table 1).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct GwoParams {}
 

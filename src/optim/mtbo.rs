@@ -42,7 +42,7 @@ use super::spec::ParameterInfo;
 
 /// MTBO has no tunable constants besides population and iterations; the
 /// empty struct keeps the request schema uniform (`{"name": "mtbo"}`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MtboParams {}
 

@@ -9,7 +9,7 @@ use super::mtbo::{DisasterPhase, Initialisation, ReplacementPhase, Strategies};
 use super::spec::{bool_info, NumberParam, ParameterInfo};
 
 /// NQSMA parameters (defaults: the paper's Table 1, all improvements on).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct NqsmaParams {
     /// SEL0 chaotic initialisation (else uniform).

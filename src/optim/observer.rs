@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 /// What the executor reports after every completed iteration.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, utoipa::ToSchema)]
 pub struct Progress {
     /// Number of iterations completed so far (1 after the first one).
     pub iteration: usize,

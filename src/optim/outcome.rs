@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Why a run ended.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     /// All T iterations ran.
@@ -17,7 +17,7 @@ pub enum StopReason {
 }
 
 /// One point of the convergence curve.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 pub struct ConvergencePoint {
     /// Completed iterations (0 = after initialisation).
     pub iteration: usize,

@@ -15,7 +15,7 @@ use super::woa::{Woa, WoaParams};
 ///
 /// JSON form: `{"name": "nqsma", "alpha": 0.6}`; omitted parameters take
 /// their defaults (the paper's Table 1), unknown parameters are rejected.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(tag = "name", rename_all = "lowercase")]
 pub enum AlgorithmSpec {
     /// The seed paper's improved MTBO.
@@ -102,7 +102,7 @@ impl AlgorithmSpec {
 }
 
 /// One entry of the algorithm catalogue.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct AlgorithmInfo {
     /// Name used in requests.
     pub name: &'static str,
@@ -115,7 +115,7 @@ pub struct AlgorithmInfo {
 }
 
 /// One tunable parameter.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
 pub struct ParameterInfo {
     /// Field name in the request.
     pub name: &'static str,

@@ -24,7 +24,7 @@ use super::solver::Solver;
 use super::spec::{NumberParam, ParameterInfo};
 
 /// WOA parameters.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct WoaParams {
     /// Logarithmic spiral shape constant b (Table 1: 1).

@@ -4,7 +4,7 @@ use serde::Serialize;
 use std::fmt;
 
 /// One invalid field: a JSON pointer into the request and what is wrong.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct FieldError {
     pub pointer: String,
     pub message: String,

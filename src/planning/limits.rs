@@ -4,7 +4,7 @@ use super::error::ValidationErrors;
 use serde::{Deserialize, Serialize};
 
 /// What the altitude limits are measured from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AltitudeReference {
     /// Altitude in the terrain's height reference (the paper's 50–450 m).
@@ -14,7 +14,7 @@ pub enum AltitudeReference {
 }
 
 /// z ∈ [min, max], measured as `reference` says.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AltitudeLimits {
     pub reference: AltitudeReference,
@@ -64,7 +64,7 @@ impl AltitudeLimits {
 /// Speed and acceleration limits of the vehicle (paper: v 5–30 m/s, a −5…5 m/s²).
 ///
 /// See [`super::dynamics`] for how they constrain a polyline.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleLimits {
     /// Slowest speed the vehicle may fly (m/s); > 0 for a fixed wing, small for a multirotor.
@@ -144,7 +144,7 @@ impl VehicleLimits {
 }
 
 /// Weights of the paper's objective f = w1·L + w2·H + w3·S (paper: 0.5, 0.3, 0.2).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Weights {
     /// w1, on the path length L (m).

@@ -11,7 +11,7 @@ use serde::Serialize;
 use std::cell::OnceCell;
 
 /// Whether a term is minimised (a cost) or must be zero (a constraint).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TermKind {
     Cost,
@@ -65,7 +65,7 @@ struct WeightedTerm {
 }
 
 /// One term's share of a cost.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TermValue {
     pub name: &'static str,
     pub kind: TermKind,
@@ -78,7 +78,7 @@ pub struct TermValue {
 }
 
 /// Every term of one evaluation, and their sums.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct CostBreakdown {
     pub profile: &'static str,
     pub terms: Vec<TermValue>,

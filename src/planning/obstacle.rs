@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 /// A cylinder stands on the ground (it extends downwards without limit) up to
 /// `top`, or without limit when `top` is absent: a tower, a building, or a
 /// no-fly column.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Obstacle {
     Cylinder {

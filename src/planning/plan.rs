@@ -17,7 +17,7 @@ pub struct PlanSettings {
 
 /// The outcome of a run: the path with its full report, and how the
 /// optimizer got there.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct PlanResult {
     pub algorithm: AlgorithmSpec,
     pub seed: u64,

@@ -21,7 +21,7 @@ use super::scenario::ScenarioSpec;
 use serde::Serialize;
 
 /// A named scenario with its default budget.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ScenarioPreset {
     pub name: &'static str,
     pub description: &'static str,

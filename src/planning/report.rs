@@ -9,7 +9,7 @@ use super::terms::{path_length, rms_altitude_change, total_turning};
 use serde::Serialize;
 
 /// Geometric and dynamic measurements of a path.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Metrics {
     /// 3-D length (m).
     pub length_m: f64,
@@ -37,7 +37,7 @@ pub struct Metrics {
 }
 
 /// A violated constraint, by how much, and where it binds.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Violation {
     pub constraint: &'static str,
     /// The constraint's violation measure (see its unit).
@@ -46,14 +46,14 @@ pub struct Violation {
     pub detail: String,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Feasibility {
     /// True when every constraint holds.
     pub feasible: bool,
     pub violations: Vec<Violation>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct PathReport {
     /// The value the optimizer minimised, term by term.
     pub breakdown: CostBreakdown,

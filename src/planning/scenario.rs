@@ -17,7 +17,7 @@ pub const MIN_SAMPLE_STEP: f64 = 0.25;
 
 /// A scenario as clients write it (JSON, the CLI's `--scenario-file`, and
 /// later the HTTP API). Turn it into a [`Scenario`] to use it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
     /// Terrain id, e.g. `builtin:paper`.

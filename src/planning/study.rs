@@ -18,7 +18,7 @@ pub struct StudySpec {
 }
 
 /// One algorithm's row of the table.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct AlgorithmSummary {
     pub algorithm: String,
     pub runs: usize,
@@ -40,7 +40,7 @@ pub struct AlgorithmSummary {
     pub mean_convergence: Vec<f64>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct StudyReport {
     pub scenario: String,
     pub runs: usize,
@@ -66,6 +66,17 @@ pub fn run_study(
     scenario_name: &str,
     spec: &StudySpec,
 ) -> Result<StudyReport, OptimError> {
+    run_study_with(problem, scenario_name, spec, &|_| {})
+}
+
+/// [`run_study`], calling `on_run` (from the pool's threads) as each run
+/// finishes, so a service can report progress.
+pub fn run_study_with(
+    problem: &UavProblem,
+    scenario_name: &str,
+    spec: &StudySpec,
+    on_run: &(dyn Fn(&PlanResult) + Sync),
+) -> Result<StudyReport, OptimError> {
     for a in &spec.algorithms {
         a.validate()?;
     }
@@ -80,7 +91,9 @@ pub fn run_study(
                 budget: spec.budget.clone(),
                 seed: run_seed(spec.seed, r),
             };
-            plan(problem, &settings, &mut NoObserver)
+            let result = plan(problem, &settings, &mut NoObserver)?;
+            on_run(&result);
+            Ok(result)
         })
         .collect::<Result<_, _>>()?;
     let algorithms = results

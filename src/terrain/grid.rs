@@ -10,7 +10,7 @@ use super::error::TerrainError;
 pub const MAX_CELLS_HARD: usize = 100_000_000;
 
 /// Rectangle spanned by the first and last sample coordinates of a grid.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Extent {
     /// x of column 0.
     pub x_min: f64,
@@ -40,7 +40,7 @@ impl Extent {
 }
 
 /// Height statistics over all samples, computed once at construction.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct HeightStats {
     /// Lowest sample.
     pub min: f64,
@@ -51,7 +51,7 @@ pub struct HeightStats {
 }
 
 /// Metadata of a terrain, without the heights (what an API lists).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TerrainInfo {
     /// Name of the terrain.
     pub name: String,

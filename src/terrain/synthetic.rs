@@ -106,7 +106,7 @@ pub fn builtin(name: &str) -> Option<Terrain> {
 }
 
 /// Seeded random hills: see [`hills`].
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HillsSpec {
     /// Extent along x (m); the grid has `floor(width / cell_size) + 1` columns.
