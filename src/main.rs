@@ -1,13 +1,64 @@
-use clap::Parser;
-use ridgeline::cli::{execute, Cli};
+use clap::{Parser, Subcommand};
+use ridgeline::api::{self, startup};
+use ridgeline::cli::{execute, Cli, Command};
+use ridgeline::config::Config;
+use ridgeline::jobs::{JobService, MemoryStore, SolverPool};
 use std::process::ExitCode;
+use std::sync::Arc;
+
+/// Ridgeline: safe, short, smooth 3-D UAV paths over real terrain.
+/// With no command, runs the HTTP service (`serve`).
+#[derive(Debug, Parser)]
+#[command(name = "ridgeline", version, about)]
+struct Args {
+    /// Threads of the CLI's rayon pool (`plan`, `study`).
+    #[arg(long, global = true, env = "RIDGELINE_THREADS")]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Option<Top>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Top {
+    /// Run the HTTP service (the default command).
+    Serve(Config),
+    /// Print the OpenAPI document (JSON).
+    Openapi,
+    #[command(flatten)]
+    Cli(Command),
+}
 
 fn main() -> ExitCode {
-    match execute(Cli::parse()) {
+    let args = Args::parse();
+    let result = match args.command {
+        None => serve(Config::from_env()),
+        Some(Top::Serve(config)) => serve(config),
+        Some(Top::Openapi) => {
+            use std::io::Write;
+            // Ignore a closed pipe (`ridgeline openapi | head`).
+            let _ = writeln!(std::io::stdout(), "{}", api::openapi_json());
+            Ok(())
+        }
+        Some(Top::Cli(command)) => execute(Cli {
+            threads: args.threads,
+            command,
+        }),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// config → store → pool → service → router → listen.
+fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
+    startup::init_tracing();
+    let store = Arc::new(MemoryStore::default());
+    let pool = SolverPool::new(config.solver_threads(), config.queue_length)?;
+    let service = JobService::new(store, pool, config.limits());
+    let app = startup::app(service, &config);
+    startup::run(&config, app)
 }

@@ -1,0 +1,156 @@
+//! Extractors whose rejections are problem details, never axum's text/plain.
+
+use super::error::{ApiError, ApiResult};
+use super::AppState;
+use crate::planning::ValidationErrors;
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, PathRejection, QueryRejection};
+use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::http::{header, HeaderMap};
+use serde::de::DeserializeOwned;
+
+/// `axum::extract::Query` with problem-details rejections.
+#[derive(Debug, FromRequestParts)]
+#[from_request(via(axum::extract::Query), rejection(ApiError))]
+pub struct ApiQuery<T>(pub T);
+
+/// `axum::extract::Path` with problem-details rejections.
+#[derive(Debug, FromRequestParts)]
+#[from_request(via(axum::extract::Path), rejection(ApiError))]
+pub struct ApiPath<T>(pub T);
+
+impl From<QueryRejection> for ApiError {
+    fn from(r: QueryRejection) -> Self {
+        ApiError::bad_request(format!("invalid query string: {}", r.body_text()))
+    }
+}
+
+impl From<PathRejection> for ApiError {
+    fn from(r: PathRejection) -> Self {
+        ApiError::bad_request(format!("invalid path: {}", r.body_text()))
+    }
+}
+
+/// The raw body, within the configured size limit (413 beyond it).
+pub struct ApiBytes(pub Bytes);
+
+impl FromRequest<AppState> for ApiBytes {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> ApiResult<Self> {
+        Bytes::from_request(req, state)
+            .await
+            .map(ApiBytes)
+            .map_err(|r| body_rejection(r, state))
+    }
+}
+
+fn body_rejection(r: BytesRejection, state: &AppState) -> ApiError {
+    let limit = state.service.limits().max_body_bytes;
+    if r.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
+        ApiError::payload_too_large(
+            "max_body_bytes",
+            limit as u64,
+            format!("the request body is larger than the limit max_body_bytes = {limit} bytes"),
+        )
+    } else {
+        ApiError::bad_request(format!(
+            "could not read the request body: {}",
+            r.body_text()
+        ))
+    }
+}
+
+/// A JSON body: `Content-Type: application/json` required (415 otherwise),
+/// malformed JSON is 400, a body of the wrong shape (unknown field, wrong
+/// type, missing field) is 422 with the field's JSON pointer.
+pub struct ApiJson<T>(pub T);
+
+impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> ApiResult<Self> {
+        require_json(req.headers())?;
+        let ApiBytes(bytes) = ApiBytes::from_request(req, state).await?;
+        parse_json(&bytes).map(ApiJson)
+    }
+}
+
+/// The media type of a request, lower case, without parameters.
+pub fn media_type(headers: &HeaderMap) -> Option<String> {
+    let value = headers.get(header::CONTENT_TYPE)?.to_str().ok()?;
+    let essence = value.split(';').next().unwrap_or("").trim();
+    Some(essence.to_ascii_lowercase())
+}
+
+/// True for `application/json` and `application/*+json`.
+pub fn is_json(media: &str) -> bool {
+    media == "application/json" || (media.starts_with("application/") && media.ends_with("+json"))
+}
+
+fn require_json(headers: &HeaderMap) -> ApiResult<()> {
+    match media_type(headers) {
+        Some(m) if is_json(&m) => Ok(()),
+        Some(m) => Err(ApiError::unsupported_media_type(format!(
+            "expected Content-Type application/json, got {m}"
+        ))),
+        None => Err(ApiError::unsupported_media_type(
+            "expected Content-Type application/json, got none",
+        )),
+    }
+}
+
+/// Parses a JSON body, naming the offending field on a shape error.
+pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> ApiResult<T> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let value = serde_path_to_error::deserialize::<_, T>(&mut de).map_err(|e| {
+        let pointer = pointer_of(e.path());
+        let inner = e.into_inner();
+        classify(inner, &pointer)
+    })?;
+    de.end()
+        .map_err(|e| ApiError::malformed_json(e.to_string()))?;
+    Ok(value)
+}
+
+/// Deserializes a part of a request already parsed as JSON; `prefix` is its
+/// pointer (e.g. `/scenario`).
+pub fn from_value<T: DeserializeOwned>(value: serde_json::Value, prefix: &str) -> ApiResult<T> {
+    serde_path_to_error::deserialize::<_, T>(value).map_err(|e| {
+        let pointer = format!("{prefix}{}", pointer_of(e.path()));
+        ApiError::validation(ValidationErrors::single(
+            pointer,
+            e.into_inner().to_string(),
+        ))
+    })
+}
+
+fn classify(e: serde_json::Error, pointer: &str) -> ApiError {
+    use serde_json::error::Category;
+    match e.classify() {
+        Category::Data => ApiError::validation(ValidationErrors::single(
+            if pointer.is_empty() { "" } else { pointer },
+            e.to_string(),
+        )),
+        Category::Syntax | Category::Eof | Category::Io => {
+            ApiError::malformed_json(format!("the body is not valid JSON: {e}"))
+        }
+    }
+}
+
+/// RFC 6901 pointer of a serde path (`""` for the root).
+fn pointer_of(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut pointer = String::new();
+    for segment in path.iter() {
+        let token = match segment {
+            Segment::Seq { index } => index.to_string(),
+            Segment::Map { key } => key.replace('~', "~0").replace('/', "~1"),
+            Segment::Enum { variant } => variant.replace('~', "~0").replace('/', "~1"),
+            Segment::Unknown => continue,
+        };
+        pointer.push('/');
+        pointer.push_str(&token);
+    }
+    pointer
+}

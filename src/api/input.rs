@@ -1,0 +1,140 @@
+//! Turning request bodies into domain objects, through the domain's own
+//! validation, with JSON pointers relative to the request root.
+
+use super::error::{ApiError, ApiResult};
+use super::extract::from_value;
+use super::AppState;
+use crate::optim::{AlgorithmSpec, OptimError};
+use crate::planning::presets::{preset, PRESET_NAMES};
+use crate::planning::{Scenario, ScenarioSpec, UavProblem};
+use serde_json::Value;
+use std::sync::Arc;
+
+/// Default population and iterations of an inline scenario (the paper's).
+pub const DEFAULT_POPULATION: usize = 50;
+pub const DEFAULT_ITERATIONS: usize = 200;
+/// Longest accepted label or terrain name.
+pub const MAX_LABEL_CHARS: usize = 200;
+/// Page size bounds.
+pub const DEFAULT_PAGE: usize = 20;
+pub const MAX_PAGE: usize = 100;
+
+/// A scenario ready to optimise, with its default budget.
+pub struct Resolved {
+    pub name: String,
+    pub problem: UavProblem,
+    pub population: usize,
+    pub iterations: usize,
+}
+
+/// `"paper-s1"` or a scenario object (pointer `/scenario`).
+pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
+    let (name, spec, population, iterations) = match value {
+        Value::String(name) => {
+            let p = preset(&name).ok_or_else(|| {
+                ApiError::invalid(
+                    "/scenario",
+                    format!(
+                        "unknown scenario preset {name:?}; presets are {}",
+                        PRESET_NAMES.join(", ")
+                    ),
+                )
+            })?;
+            (p.name.to_string(), p.scenario, p.population, p.iterations)
+        }
+        value @ Value::Object(_) => {
+            let spec: ScenarioSpec = from_value(value, "/scenario")?;
+            (
+                "custom".to_string(),
+                spec,
+                DEFAULT_POPULATION,
+                DEFAULT_ITERATIONS,
+            )
+        }
+        _ => {
+            return Err(ApiError::invalid(
+                "/scenario",
+                "must be a preset name or a scenario object",
+            ))
+        }
+    };
+    let terrain = state
+        .service
+        .terrain(&spec.terrain)
+        .map_err(|_| {
+            ApiError::invalid(
+                "/scenario/terrain",
+                format!(
+                    "no terrain with id {:?} (see GET /v1/terrains)",
+                    spec.terrain
+                ),
+            )
+        })?
+        .terrain;
+    let scenario = Scenario::new(spec, terrain)
+        .map_err(|errors| ApiError::validation(errors).under("/scenario"))?;
+    let problem = UavProblem::paper(Arc::new(scenario))
+        .map_err(|e| ApiError::invalid("/scenario", e.to_string()))?;
+    Ok(Resolved {
+        name,
+        problem,
+        population,
+        iterations,
+    })
+}
+
+/// An algorithm name or object at `pointer`, validated.
+pub fn algorithm(value: Option<Value>, pointer: &str) -> ApiResult<AlgorithmSpec> {
+    let spec = match value {
+        None | Some(Value::Null) => AlgorithmSpec::default(),
+        Some(Value::String(name)) => AlgorithmSpec::from_name(&name).ok_or_else(|| {
+            ApiError::invalid(
+                pointer,
+                format!(
+                    "unknown algorithm {name:?}; algorithms are {}",
+                    AlgorithmSpec::NAMES.join(", ")
+                ),
+            )
+        })?,
+        Some(value) => from_value(value, pointer)?,
+    };
+    spec.validate().map_err(|e| match e {
+        // `nqsma.alpha` → `/algorithm/alpha`
+        OptimError::InvalidParameter { field, message } => {
+            let param = field.rsplit('.').next().unwrap_or(&field);
+            ApiError::invalid(format!("{pointer}/{param}"), message)
+        }
+        other => ApiError::invalid(pointer, other.to_string()),
+    })?;
+    Ok(spec)
+}
+
+/// An optional label of at most [`MAX_LABEL_CHARS`].
+pub fn label(label: Option<String>, pointer: &str) -> ApiResult<Option<String>> {
+    match label {
+        Some(l) if l.chars().count() > MAX_LABEL_CHARS => Err(ApiError::invalid(
+            pointer,
+            format!("must be at most {MAX_LABEL_CHARS} characters"),
+        )),
+        other => Ok(other),
+    }
+}
+
+/// Page size and cursor from a query.
+pub fn page(limit: Option<usize>, cursor: Option<&str>) -> ApiResult<(usize, Option<u64>)> {
+    let limit = limit.unwrap_or(DEFAULT_PAGE);
+    if !(1..=MAX_PAGE).contains(&limit) {
+        return Err(ApiError::bad_request(format!(
+            "limit must be between 1 and {MAX_PAGE}, got {limit}"
+        )));
+    }
+    let cursor = match cursor {
+        None | Some("") => None,
+        Some(c) => Some(c.parse::<u64>().map_err(|_| {
+            ApiError::bad_request(format!(
+                "cursor {c:?} is not one this service gave out (use next_cursor)"
+            ))
+        })?),
+    };
+    Ok((limit, cursor))
+}

@@ -1,0 +1,267 @@
+//! `/v1/jobs`: submit, read, list, cancel, path, convergence, events.
+
+use super::error::{ApiError, ApiResult, Problem};
+use super::extract::{ApiJson, ApiPath, ApiQuery};
+use super::input;
+use super::types::{ConvergenceResponse, JobListQuery, JobRequest, PathResponse};
+use super::AppState;
+use crate::jobs::{Job, NewJob, Page};
+use axum::extract::State;
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use futures_util::Stream;
+use std::convert::Infallible;
+use tokio::sync::mpsc;
+
+/// `201`/`202` with `Location` and the body.
+pub fn created<T: serde::Serialize>(status: StatusCode, location: String, body: T) -> Response {
+    let mut response = (status, Json(body)).into_response();
+    if let Ok(value) = HeaderValue::from_str(&location) {
+        response.headers_mut().insert(header::LOCATION, value);
+    }
+    response
+}
+
+/// Submit a planning job.
+///
+/// The job is validated (scenario, algorithm, budget against the
+/// configured limits), queued and answered at once with 202; it runs on the
+/// solver pool. Poll `Location`, or follow `/v1/jobs/{id}/events`.
+#[utoipa::path(
+    post, path = "/v1/jobs", tag = "jobs",
+    request_body(content = JobRequest, content_type = "application/json"),
+    responses(
+        (status = 202, description = "Queued", body = Job,
+         headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over max_body_bytes", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field or budget over a limit", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full", body = Problem, content_type = "application/problem+json",
+         headers(("Retry-After" = u64, description = "Seconds to wait"))),
+    )
+)]
+pub async fn create_job(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<JobRequest>,
+) -> ApiResult<Response> {
+    let resolved = input::scenario(&state, req.scenario)?;
+    let algorithm = input::algorithm(req.algorithm, "/algorithm")?;
+    let new = NewJob {
+        label: input::label(req.label, "/label")?,
+        scenario_name: resolved.name,
+        population: req.population.unwrap_or(resolved.population),
+        iterations: req.iterations.unwrap_or(resolved.iterations),
+        problem: resolved.problem,
+        algorithm,
+        seed: req.seed.unwrap_or(1),
+    };
+    let job = state.service.submit_job(new)?;
+    tracing::info!(job = %job.id, algorithm = job.algorithm.name(), "job queued");
+    Ok(created(
+        StatusCode::ACCEPTED,
+        format!("/v1/jobs/{}", job.id),
+        job,
+    ))
+}
+
+/// List jobs, newest first.
+#[utoipa::path(
+    get, path = "/v1/jobs", tag = "jobs", params(JobListQuery),
+    responses(
+        (status = 200, description = "A page of jobs (without results)", body = Page<Job>),
+        (status = 400, description = "Bad query", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_jobs(
+    State(state): State<AppState>,
+    ApiQuery(q): ApiQuery<JobListQuery>,
+) -> ApiResult<Json<Page<Job>>> {
+    let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
+    let mut page = state.service.list_jobs(q.status, cursor, limit);
+    for job in &mut page.items {
+        job.result = None;
+    }
+    Ok(Json(page))
+}
+
+/// A job: status, timestamps, progress and, when done, the result.
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}", tag = "jobs",
+    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    responses(
+        (status = 200, description = "The job", body = Job),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_job(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> ApiResult<Json<Job>> {
+    Ok(Json(state.service.job(&id)?))
+}
+
+/// Cancel a job.
+///
+/// A queued job is cancelled at once; a running one stops within one
+/// iteration and keeps its best path so far (status `cancelled`, stop
+/// reason `cancelled`).
+#[utoipa::path(
+    delete, path = "/v1/jobs/{id}", tag = "jobs",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 202, description = "Cancellation requested (or done, for a queued job)", body = Job),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has already finished", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel_job(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> ApiResult<(StatusCode, Json<Job>)> {
+    let job = state.service.cancel_job(&id)?;
+    tracing::info!(job = %job.id, "job cancellation requested");
+    Ok((StatusCode::ACCEPTED, Json(job)))
+}
+
+fn finished_job(state: &AppState, id: &str) -> ApiResult<(Job, crate::planning::plan::PlanResult)> {
+    let mut job = state.service.job(id)?;
+    match job.result.take() {
+        Some(result) => Ok((job, result)),
+        None => Err(ApiError::conflict(format!(
+            "job {id} has no result (status {})",
+            job.status.as_str()
+        ))),
+    }
+}
+
+/// The planned path of a finished job.
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}/path", tag = "jobs",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "The best path", body = PathResponse),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "No result yet", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn job_path(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> ApiResult<Json<PathResponse>> {
+    let (job, result) = finished_job(&state, &id)?;
+    Ok(Json(PathResponse {
+        job: job.id,
+        status: job.status,
+        stop_reason: result.stop_reason,
+        cost: result.report.breakdown.total,
+        feasible: result.report.feasibility.feasible,
+        path: result.path,
+    }))
+}
+
+/// The convergence curve of a finished job.
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}/convergence", tag = "jobs",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "Best cost per iteration", body = ConvergenceResponse),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "No result yet", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn job_convergence(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> ApiResult<Json<ConvergenceResponse>> {
+    let (job, result) = finished_job(&state, &id)?;
+    Ok(Json(ConvergenceResponse {
+        job: job.id,
+        status: job.status,
+        convergence: result.convergence,
+    }))
+}
+
+fn status_event(job: &Job) -> Event {
+    let mut job = job.clone();
+    job.result = None;
+    Event::default()
+        .event("status")
+        .json_data(&job)
+        .unwrap_or_else(|_| Event::default().event("status"))
+}
+
+/// Server-sent events of a job.
+///
+/// `status` events (the job without its result) when the status changes,
+/// `progress` events (iteration, evaluations, best cost) as iterations
+/// complete (intermediate ones may be skipped under load); the stream
+/// ends after the `status` event of the final status.
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}/events", tag = "jobs",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = String),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn job_events(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
+    let job = state.service.job(&id)?;
+    let updates = state.service.subscribe(&id);
+    let (tx, rx) = mpsc::channel::<Event>(16);
+    tokio::spawn(async move {
+        if tx.send(status_event(&job)).await.is_err() || job.status.is_finished() {
+            return;
+        }
+        let mut last_status = job.status;
+        let mut last_progress = job.progress;
+        if let Some(mut updates) = updates {
+            loop {
+                let closed = updates.changed().await.is_err();
+                let live = *updates.borrow_and_update();
+                if closed || live.status.is_finished() {
+                    break;
+                }
+                if live.status != last_status {
+                    last_status = live.status;
+                    if let Ok(job) = state.service.job(&id) {
+                        if tx.send(status_event(&job)).await.is_err() {
+                            return;
+                        }
+                    }
+                }
+                if let Some(p) = live.progress.filter(|p| Some(*p) != last_progress) {
+                    last_progress = Some(p);
+                    let event = Event::default()
+                        .event("progress")
+                        .json_data(p)
+                        .unwrap_or_else(|_| Event::default().event("progress"));
+                    if tx.send(event).await.is_err() {
+                        return;
+                    }
+                }
+            }
+        }
+        // The final status, from the store (wait for the record if the
+        // channel closed a moment before the store was written).
+        for _ in 0..100 {
+            match state.service.job(&id) {
+                Ok(job) if job.status.is_finished() => {
+                    let _ = tx.send(status_event(&job)).await;
+                    return;
+                }
+                Ok(_) => tokio::time::sleep(std::time::Duration::from_millis(20)).await,
+                Err(_) => return,
+            }
+        }
+    });
+    let stream = futures_util::stream::unfold(rx, |mut rx| async move {
+        rx.recv().await.map(|event| (Ok(event), rx))
+    });
+    Ok(Sse::new(stream).keep_alive(KeepAlive::default()))
+}

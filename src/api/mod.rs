@@ -1,0 +1,88 @@
+//! The HTTP API: axum routes, request/response types, RFC 9457 errors and
+//! the OpenAPI document. Handlers validate and read; the [`JobService`]
+//! queues work on the solver pool.
+
+pub mod error;
+pub mod extract;
+pub mod input;
+pub mod jobs;
+pub mod ops;
+pub mod startup;
+pub mod studies;
+pub mod terrains;
+pub mod types;
+
+use crate::jobs::JobService;
+use axum::Router;
+use std::sync::Arc;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+/// What every handler sees.
+#[derive(Clone)]
+pub struct AppState {
+    pub service: Arc<JobService>,
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "Ridgeline",
+        description = "Plans safe, short, smooth 3-D UAV paths over real terrain \
+                       (NQSMA and baselines). Every error is RFC 9457 \
+                       `application/problem+json`.",
+        license(name = "MIT", identifier = "MIT"),
+    ),
+    components(schemas(error::Problem)),
+    tags(
+        (name = "jobs", description = "Planning jobs on the solver pool"),
+        (name = "terrains", description = "Digital elevation models"),
+        (name = "studies", description = "Algorithm comparisons"),
+        (name = "catalogue", description = "Algorithms and scenario presets"),
+        (name = "operations", description = "Health"),
+    )
+)]
+struct ApiDoc;
+
+/// The routes with their OpenAPI description.
+fn api_router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(jobs::create_job, jobs::list_jobs))
+        .routes(routes!(jobs::get_job, jobs::cancel_job))
+        .routes(routes!(jobs::job_path))
+        .routes(routes!(jobs::job_convergence))
+        .routes(routes!(jobs::job_events))
+        .routes(routes!(terrains::create_terrain, terrains::list_terrains))
+        .routes(routes!(terrains::get_terrain, terrains::delete_terrain))
+        .routes(routes!(terrains::elevation))
+        .routes(routes!(studies::create_study))
+        .routes(routes!(studies::get_study))
+        .routes(routes!(ops::algorithms))
+        .routes(routes!(ops::scenarios))
+        .routes(routes!(ops::livez))
+        .routes(routes!(ops::readyz))
+}
+
+/// The OpenAPI document (what `GET /openapi.json` serves).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    api_router().split_for_parts().1
+}
+
+/// `ridgeline openapi`: the document as pretty JSON.
+pub fn openapi_json() -> String {
+    openapi()
+        .to_pretty_json()
+        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// Every route, `/docs` and `/openapi.json`, without middleware (see
+/// [`startup::app`]).
+pub fn routes(service: Arc<JobService>) -> Router {
+    let (router, api) = api_router().split_for_parts();
+    router
+        .merge(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi.json", api))
+        .fallback(ops::not_found)
+        .method_not_allowed_fallback(ops::method_not_allowed)
+        .with_state(AppState { service })
+}

@@ -1,0 +1,97 @@
+//! `/v1/studies`: algorithms × seeded runs on one scenario.
+
+use super::error::{ApiError, ApiResult, Problem};
+use super::extract::{ApiJson, ApiPath};
+use super::input;
+use super::jobs::created;
+use super::types::StudyRequest;
+use super::AppState;
+use crate::jobs::{NewStudy, Study};
+use crate::optim::AlgorithmSpec;
+use axum::extract::State;
+use axum::http::StatusCode;
+use axum::response::Response;
+use axum::Json;
+
+/// Runs per algorithm when the request gives none.
+pub const DEFAULT_RUNS: usize = 10;
+
+/// Submit a study.
+///
+/// Every algorithm × run is a task on the solver pool; the finished study
+/// holds the same table as `ridgeline study --format json` (best, mean,
+/// std, median, worst, feasible runs, evaluations, time, mean convergence).
+#[utoipa::path(
+    post, path = "/v1/studies", tag = "studies",
+    request_body(content = StudyRequest, content_type = "application/json"),
+    responses(
+        (status = 202, description = "Queued", body = Study,
+         headers(("Location" = String, description = "/v1/studies/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over max_body_bytes", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field or budget over a limit", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full", body = Problem, content_type = "application/problem+json",
+         headers(("Retry-After" = u64, description = "Seconds to wait"))),
+    )
+)]
+pub async fn create_study(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<StudyRequest>,
+) -> ApiResult<Response> {
+    let resolved = input::scenario(&state, req.scenario)?;
+    let algorithms = match req.algorithms {
+        None => AlgorithmSpec::NAMES
+            .iter()
+            .filter_map(|n| AlgorithmSpec::from_name(n))
+            .collect(),
+        Some(list) if list.is_empty() => {
+            return Err(ApiError::invalid(
+                "/algorithms",
+                "must name at least one algorithm",
+            ))
+        }
+        Some(list) => list
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| input::algorithm(Some(v), &format!("/algorithms/{i}")))
+            .collect::<ApiResult<Vec<_>>>()?,
+    };
+    let runs = req.runs.unwrap_or(DEFAULT_RUNS);
+    if runs == 0 {
+        return Err(ApiError::invalid("/runs", "must be at least 1, got 0"));
+    }
+    let new = NewStudy {
+        label: input::label(req.label, "/label")?,
+        scenario_name: resolved.name,
+        population: req.population.unwrap_or(resolved.population),
+        iterations: req.iterations.unwrap_or(resolved.iterations),
+        problem: resolved.problem,
+        algorithms,
+        runs,
+        seed: req.seed.unwrap_or(1),
+    };
+    let study = state.service.submit_study(new)?;
+    tracing::info!(study = %study.id, runs = study.progress.total_runs, "study queued");
+    Ok(created(
+        StatusCode::ACCEPTED,
+        format!("/v1/studies/{}", study.id),
+        study,
+    ))
+}
+
+/// A study: status, progress (finished runs) and, when done, the table.
+#[utoipa::path(
+    get, path = "/v1/studies/{id}", tag = "studies",
+    params(("id" = String, Path, description = "Study id", example = "study-1")),
+    responses(
+        (status = 200, description = "The study", body = Study),
+        (status = 404, description = "No such study", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_study(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> ApiResult<Json<Study>> {
+    Ok(Json(state.service.study(&id)?))
+}

@@ -1,0 +1,213 @@
+//! Request and response bodies of the HTTP API.
+
+use crate::jobs::{JobStatus, PoolStats};
+use crate::optim::{AlgorithmSpec, ConvergencePoint, StopReason};
+use crate::planning::ScenarioSpec;
+use crate::terrain::HillsSpec;
+use serde::{Deserialize, Serialize};
+use utoipa::{IntoParams, ToSchema};
+
+/// `POST /v1/jobs`: what to plan and how.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "scenario": "paper-s1",
+    "algorithm": {"name": "nqsma"},
+    "population": 50,
+    "iterations": 200,
+    "seed": 1,
+    "label": "survey leg 3"
+}))]
+pub struct JobRequest {
+    /// A preset name (`GET /v1/scenarios`) or a full scenario whose
+    /// `terrain` is a terrain id (`builtin:paper` or one from `POST /v1/terrains`).
+    #[schema(value_type = ScenarioInput)]
+    pub scenario: serde_json::Value,
+    /// The optimizer and its parameters (default: NQSMA with the paper's
+    /// parameters); a bare name such as `"gwo"` also works.
+    #[serde(default)]
+    #[schema(value_type = Option<AlgorithmInput>)]
+    pub algorithm: Option<serde_json::Value>,
+    /// Population size (default: the preset's, or 50).
+    #[schema(minimum = 2, example = 50)]
+    pub population: Option<usize>,
+    /// Iterations (default: the preset's, or 200).
+    #[schema(minimum = 1, example = 200)]
+    pub iterations: Option<usize>,
+    /// RNG seed (default 1); the same request and seed give the same path.
+    pub seed: Option<u64>,
+    /// Free text to recognise the job by (at most 200 characters).
+    pub label: Option<String>,
+}
+
+/// A preset name or an inline scenario.
+#[allow(dead_code)]
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum ScenarioInput {
+    /// A preset, e.g. `paper-s1`.
+    Preset(String),
+    /// A full scenario definition.
+    Scenario(ScenarioSpec),
+}
+
+/// An algorithm name with default parameters, or an algorithm with parameters.
+#[allow(dead_code)]
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum AlgorithmInput {
+    /// `nqsma`, `mtbo`, `dbo`, `gwo` or `woa`.
+    Name(String),
+    Algorithm(AlgorithmSpec),
+}
+
+/// `POST /v1/studies`: algorithms × seeded runs on one scenario.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "scenario": "paper-s1",
+    "algorithms": ["nqsma", "gwo"],
+    "runs": 5,
+    "population": 30,
+    "iterations": 50,
+    "seed": 1
+}))]
+pub struct StudyRequest {
+    #[schema(value_type = ScenarioInput)]
+    pub scenario: serde_json::Value,
+    /// Algorithms to compare (default: all five with their defaults).
+    #[serde(default)]
+    #[schema(value_type = Option<Vec<AlgorithmInput>>)]
+    pub algorithms: Option<Vec<serde_json::Value>>,
+    /// Seeded runs per algorithm (default 10).
+    #[schema(minimum = 1, example = 10)]
+    pub runs: Option<usize>,
+    pub population: Option<usize>,
+    pub iterations: Option<usize>,
+    /// Study seed; run r of every algorithm uses the same derived seed (default 1).
+    pub seed: Option<u64>,
+    pub label: Option<String>,
+}
+
+/// `POST /v1/terrains` with a JSON body: exactly one of `synthetic` and `grid`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "name": "hills-7",
+    "synthetic": {"width": 1000, "height": 1000, "cell_size": 10, "peaks": 8, "max_height": 300, "seed": 7}
+}))]
+pub struct TerrainRequest {
+    /// Display name (default `synthetic` or `grid`).
+    pub name: Option<String>,
+    /// Seeded Gaussian hills.
+    pub synthetic: Option<HillsSpec>,
+    /// An inline grid.
+    pub grid: Option<GridInput>,
+}
+
+/// A regular grid of heights, row-major, row 0 the southernmost.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GridInput {
+    /// Samples per row (≥ 2).
+    pub cols: usize,
+    /// Rows (≥ 2).
+    pub rows: usize,
+    /// Spacing of samples (m).
+    pub cell_size: f64,
+    /// Coordinates [x, y] of sample (0, 0) (default [0, 0]).
+    #[serde(default)]
+    pub origin: [f64; 2],
+    /// `cols × rows` heights (m), row 0 first.
+    pub heights: Vec<f32>,
+}
+
+/// Query of `POST /v1/terrains` with a DEM file body.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct TerrainUploadQuery {
+    /// Display name of an uploaded DEM file (default `upload`).
+    pub name: Option<String>,
+}
+
+/// Cursor pagination.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct PageQuery {
+    /// Page size, 1–100 (default 20).
+    pub limit: Option<usize>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// Job listing filters and pagination.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct JobListQuery {
+    /// Only jobs with this status.
+    pub status: Option<JobStatus>,
+    /// Page size, 1–100 (default 20).
+    pub limit: Option<usize>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// Where to sample heights: `points` or `line` (+ `samples`).
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct ElevationQuery {
+    /// `x,y;x,y;…` in the terrain's coordinates.
+    #[param(example = "100,500;250,250")]
+    pub points: Option<String>,
+    /// `x0,y0,x1,y1`: a straight line sampled evenly, ends included.
+    #[param(example = "0,0,1000,1000")]
+    pub line: Option<String>,
+    /// Samples along `line` (2 or more; default 100).
+    pub samples: Option<usize>,
+}
+
+/// One sampled height.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ElevationSample {
+    pub x: f64,
+    pub y: f64,
+    /// Bilinearly interpolated ground height (m).
+    pub z: f64,
+}
+
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ElevationResponse {
+    pub terrain: String,
+    pub samples: Vec<ElevationSample>,
+}
+
+/// `GET /v1/jobs/{id}/path`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct PathResponse {
+    pub job: String,
+    pub status: JobStatus,
+    pub stop_reason: StopReason,
+    /// Start, waypoints and goal as [x, y, z] (m, z absolute).
+    pub path: Vec<[f64; 3]>,
+    /// Total cost of the path.
+    pub cost: f64,
+    pub feasible: bool,
+}
+
+/// `GET /v1/jobs/{id}/convergence`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ConvergenceResponse {
+    pub job: String,
+    pub status: JobStatus,
+    /// Best cost after initialisation (iteration 0) and after every iteration.
+    pub convergence: Vec<ConvergencePoint>,
+}
+
+/// `GET /livez`, `GET /readyz`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Health {
+    /// `ok`, or `unavailable` for a failed readiness check.
+    pub status: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pool: Option<PoolStats>,
+}

@@ -1,0 +1,121 @@
+//! Service settings: every one is a `serve` flag with a `RIDGELINE_*`
+//! environment variable and a safe default.
+
+use clap::Args;
+use std::net::SocketAddr;
+use std::time::Duration;
+
+/// Default listen address: loopback only, so a bare `cargo run` exposes nothing.
+pub const DEFAULT_BIND: &str = "127.0.0.1:8080";
+/// Jobs (or studies) waiting for a solver thread before submissions get 503.
+pub const DEFAULT_QUEUE_LENGTH: usize = 64;
+/// Largest request body (16 MiB: a 2-million-cell ESRI ASCII grid).
+pub const DEFAULT_MAX_BODY_BYTES: usize = 16 * 1024 * 1024;
+/// Largest uploaded or generated terrain (4 million samples = 16 MB of f32).
+pub const DEFAULT_MAX_DEM_CELLS: usize = 4_000_000;
+/// Most objective evaluations one job (or one study run) may use,
+/// counted as population × (iterations + 1).
+pub const DEFAULT_MAX_EVALUATIONS: u64 = 2_000_000;
+/// Wall-clock limit of one job once it runs (s).
+pub const DEFAULT_JOB_DEADLINE_SECONDS: u64 = 300;
+/// Finished jobs kept before the oldest are forgotten.
+pub const DEFAULT_RETAINED_JOBS: usize = 1000;
+/// Most algorithm × run tasks one study may have.
+pub const DEFAULT_MAX_STUDY_RUNS: usize = 200;
+/// Most elevation samples one request may ask for.
+pub const DEFAULT_MAX_ELEVATION_SAMPLES: usize = 10_000;
+
+/// `ridgeline serve` settings.
+#[derive(Clone, Debug, Args)]
+pub struct Config {
+    /// Address to listen on.
+    #[arg(long, env = "RIDGELINE_BIND", default_value = DEFAULT_BIND)]
+    pub bind: SocketAddr,
+    /// Solver threads (the dedicated rayon pool); default: one per core.
+    #[arg(long, env = "RIDGELINE_SOLVER_THREADS")]
+    pub solver_threads: Option<usize>,
+    /// Jobs and studies that may wait for a solver thread; more get 503.
+    #[arg(long, env = "RIDGELINE_QUEUE_LENGTH", default_value_t = DEFAULT_QUEUE_LENGTH)]
+    pub queue_length: usize,
+    /// Largest accepted request body in bytes; larger ones get 413.
+    #[arg(long, env = "RIDGELINE_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
+    pub max_body_bytes: usize,
+    /// Largest terrain (cols × rows) accepted or generated.
+    #[arg(long, env = "RIDGELINE_MAX_DEM_CELLS", default_value_t = DEFAULT_MAX_DEM_CELLS)]
+    pub max_dem_cells: usize,
+    /// Evaluation budget of one job or study run: population × (iterations + 1).
+    #[arg(long, env = "RIDGELINE_MAX_EVALUATIONS", default_value_t = DEFAULT_MAX_EVALUATIONS)]
+    pub max_evaluations: u64,
+    /// A running job stops with its best path after this many seconds.
+    #[arg(long, env = "RIDGELINE_JOB_DEADLINE_SECONDS", default_value_t = DEFAULT_JOB_DEADLINE_SECONDS)]
+    pub job_deadline_seconds: u64,
+    /// Finished jobs and studies kept in the store (oldest forgotten first).
+    #[arg(long, env = "RIDGELINE_RETAINED_JOBS", default_value_t = DEFAULT_RETAINED_JOBS)]
+    pub retained_jobs: usize,
+    /// Most algorithm × run tasks in one study.
+    #[arg(long, env = "RIDGELINE_MAX_STUDY_RUNS", default_value_t = DEFAULT_MAX_STUDY_RUNS)]
+    pub max_study_runs: usize,
+    /// Most samples one elevation request may ask for.
+    #[arg(long, env = "RIDGELINE_MAX_ELEVATION_SAMPLES", default_value_t = DEFAULT_MAX_ELEVATION_SAMPLES)]
+    pub max_elevation_samples: usize,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            solver_threads: None,
+            queue_length: DEFAULT_QUEUE_LENGTH,
+            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            max_dem_cells: DEFAULT_MAX_DEM_CELLS,
+            max_evaluations: DEFAULT_MAX_EVALUATIONS,
+            job_deadline_seconds: DEFAULT_JOB_DEADLINE_SECONDS,
+            retained_jobs: DEFAULT_RETAINED_JOBS,
+            max_study_runs: DEFAULT_MAX_STUDY_RUNS,
+            max_elevation_samples: DEFAULT_MAX_ELEVATION_SAMPLES,
+        }
+    }
+}
+
+/// Parses just the settings (flags absent), so environment variables apply
+/// when `serve` is the implicit default command.
+#[derive(clap::Parser)]
+struct EnvOnly {
+    #[command(flatten)]
+    config: Config,
+}
+
+impl Config {
+    /// The settings from `RIDGELINE_*` variables and defaults.
+    pub fn from_env() -> Config {
+        use clap::Parser;
+        match EnvOnly::try_parse_from(["ridgeline"]) {
+            Ok(parsed) => parsed.config,
+            Err(e) => e.exit(),
+        }
+    }
+
+    /// Solver threads to start: the setting, or one per core.
+    pub fn solver_threads(&self) -> usize {
+        self.solver_threads
+            .filter(|&n| n > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    }
+
+    pub fn job_deadline(&self) -> Duration {
+        Duration::from_secs(self.job_deadline_seconds)
+    }
+
+    /// The limits the job service enforces.
+    pub fn limits(&self) -> crate::jobs::Limits {
+        crate::jobs::Limits {
+            max_evaluations: self.max_evaluations,
+            max_dem_cells: self.max_dem_cells,
+            max_body_bytes: self.max_body_bytes,
+            job_deadline: self.job_deadline(),
+            retained_jobs: self.retained_jobs,
+            max_study_runs: self.max_study_runs,
+            max_elevation_samples: self.max_elevation_samples,
+        }
+    }
+}

@@ -1,0 +1,17 @@
+//! Jobs: the job model and lifecycle, the store, the solver pool.
+//!
+//! Dependencies: `jobs → planning → {terrain, optim}`; nothing here knows
+//! about HTTP.
+
+pub mod model;
+pub mod pool;
+pub mod service;
+pub mod store;
+pub mod time;
+
+pub use model::{
+    Job, JobProgress, JobStatus, Page, Study, StudyProgress, TerrainRecord, TerrainView, Timestamps,
+};
+pub use pool::{PoolStats, QueueFull, SolverPool};
+pub use service::{JobService, Limits, LiveState, NewJob, NewStudy, ServiceError, ServiceResult};
+pub use store::{parse_id, DeleteError, MemoryStore, Store};

@@ -1,0 +1,171 @@
+//! What the service keeps about jobs, studies and terrains.
+
+use crate::optim::{AlgorithmSpec, StopReason};
+use crate::planning::plan::PlanResult;
+use crate::planning::study::StudyReport;
+use crate::terrain::{Terrain, TerrainInfo};
+use serde::Serialize;
+use std::sync::Arc;
+use utoipa::ToSchema;
+
+/// Where a job or study is in its life: `queued → running → succeeded |
+/// failed | cancelled`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatus {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+impl JobStatus {
+    /// True once the job can no longer change.
+    pub fn is_finished(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled
+        )
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Succeeded => "succeeded",
+            JobStatus::Failed => "failed",
+            JobStatus::Cancelled => "cancelled",
+        }
+    }
+}
+
+/// Progress of a running job, updated after every iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, ToSchema)]
+pub struct JobProgress {
+    /// Iterations completed so far.
+    pub iteration: usize,
+    /// Iterations the job asked for.
+    pub max_iterations: usize,
+    /// Objective evaluations used so far.
+    pub evaluations: u64,
+    /// Best cost found so far (`null` while nothing finite was found).
+    pub best_cost: f64,
+}
+
+/// Creation, start and end times (RFC 3339, UTC).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, ToSchema)]
+pub struct Timestamps {
+    pub created_at: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub started_at: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub finished_at: Option<String>,
+}
+
+/// A planning job as the API shows it.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct Job {
+    /// `job-N`.
+    pub id: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    pub status: JobStatus,
+    /// Preset name, or `custom` for an inline scenario.
+    pub scenario: String,
+    /// Terrain id the scenario flies over.
+    pub terrain: String,
+    pub algorithm: AlgorithmSpec,
+    pub population: usize,
+    pub iterations: usize,
+    pub seed: u64,
+    #[serde(flatten)]
+    pub timestamps: Timestamps,
+    /// Present once the job has run an iteration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progress: Option<JobProgress>,
+    /// True once a cancellation was asked for (DELETE).
+    pub cancel_requested: bool,
+    /// Why the optimizer stopped (finished jobs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<StopReason>,
+    /// What went wrong (failed jobs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// The best path with its report (succeeded, and cancelled after a first iteration).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub result: Option<PlanResult>,
+}
+
+/// Progress of a study: finished runs out of all algorithm × run tasks.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, ToSchema)]
+pub struct StudyProgress {
+    pub completed_runs: usize,
+    pub total_runs: usize,
+}
+
+/// A study (algorithms × seeded runs on one scenario) as the API shows it.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct Study {
+    /// `study-N`.
+    pub id: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    pub status: JobStatus,
+    pub scenario: String,
+    pub terrain: String,
+    /// Algorithm names, in table order.
+    pub algorithms: Vec<String>,
+    pub runs: usize,
+    pub population: usize,
+    pub iterations: usize,
+    pub seed: u64,
+    #[serde(flatten)]
+    pub timestamps: Timestamps,
+    pub progress: StudyProgress,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// The comparison table, the same as `ridgeline study --format json`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub result: Option<StudyReport>,
+}
+
+/// A registered terrain: its grid and when it came.
+#[derive(Clone, Debug)]
+pub struct TerrainRecord {
+    pub id: String,
+    pub builtin: bool,
+    pub created_at: String,
+    pub terrain: Arc<Terrain>,
+}
+
+/// Terrain metadata as the API shows it.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct TerrainView {
+    /// `terrain-N`, or `builtin:NAME` for the read-only built-ins.
+    pub id: String,
+    pub builtin: bool,
+    pub created_at: String,
+    #[serde(flatten)]
+    pub info: TerrainInfo,
+}
+
+impl TerrainRecord {
+    pub fn view(&self) -> TerrainView {
+        TerrainView {
+            id: self.id.clone(),
+            builtin: self.builtin,
+            created_at: self.created_at.clone(),
+            info: self.terrain.info(),
+        }
+    }
+}
+
+/// One page of a listing, newest first.
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct Page<T> {
+    pub items: Vec<T>,
+    /// Pass as `cursor` to get the next page; absent on the last page.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub next_cursor: Option<String>,
+}

@@ -1,0 +1,276 @@
+//! Where jobs, studies and terrains live. [`Store`] is the seam for a
+//! persistent store (SQLite, PostgreSQL); [`MemoryStore`] keeps everything
+//! in process.
+
+use super::model::{Job, JobStatus, Page, Study, TerrainRecord};
+use std::collections::BTreeMap;
+use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+
+/// Ids are `PREFIX-N` with N increasing; cursors are the N of the last item
+/// of a page (listings are newest first).
+pub const JOB_PREFIX: &str = "job-";
+pub const STUDY_PREFIX: &str = "study-";
+pub const TERRAIN_PREFIX: &str = "terrain-";
+
+/// The sequence number of `id` if it has the form `PREFIX-N`.
+pub fn parse_id(prefix: &str, id: &str) -> Option<u64> {
+    id.strip_prefix(prefix)?.parse().ok()
+}
+
+/// Storage of everything the service knows. Every method is short and
+/// never blocks on computation, so HTTP reads stay fast while the pool works.
+pub trait Store: Send + Sync {
+    /// Stores a new job built from its id, and returns it.
+    fn insert_job(&self, build: &mut dyn FnMut(String) -> Job) -> Job;
+    fn job(&self, id: &str) -> Option<Job>;
+    /// Forgets a job (one the queue refused).
+    fn remove_job(&self, id: &str);
+    /// Applies `change` to a job and returns the result.
+    fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> Option<Job>;
+    /// Jobs newest first, optionally with one status, after `cursor`.
+    fn list_jobs(&self, status: Option<JobStatus>, cursor: Option<u64>, limit: usize) -> Page<Job>;
+
+    fn insert_study(&self, build: &mut dyn FnMut(String) -> Study) -> Study;
+    fn study(&self, id: &str) -> Option<Study>;
+    fn remove_study(&self, id: &str);
+    fn update_study(&self, id: &str, change: &mut dyn FnMut(&mut Study)) -> Option<Study>;
+
+    /// Stores a terrain under a new `terrain-N` id, or under its own id for built-ins.
+    fn insert_terrain(&self, build: &mut dyn FnMut(String) -> TerrainRecord) -> TerrainRecord;
+    fn terrain(&self, id: &str) -> Option<TerrainRecord>;
+    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> Page<TerrainRecord>;
+    /// Removes a terrain unless a queued or running job or study uses it.
+    fn delete_terrain(&self, id: &str) -> Result<(), DeleteError>;
+
+    /// Forgets the oldest finished jobs and studies beyond `keep` of each.
+    fn prune_finished(&self, keep: usize);
+    /// Whether the store answers (readiness).
+    fn is_ready(&self) -> bool;
+}
+
+/// Why a terrain could not be deleted.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DeleteError {
+    NotFound,
+    Builtin,
+    /// A queued or running job or study flies over it.
+    InUse(String),
+}
+
+/// Items with increasing sequence numbers.
+#[derive(Debug)]
+struct Collection<T> {
+    next: u64,
+    items: BTreeMap<u64, T>,
+}
+
+impl<T: Clone> Collection<T> {
+    fn new() -> Self {
+        Collection {
+            next: 1,
+            items: BTreeMap::new(),
+        }
+    }
+
+    fn insert(&mut self, build: impl FnOnce(u64) -> T) -> T {
+        let seq = self.next;
+        self.next += 1;
+        let item = build(seq);
+        self.items.insert(seq, item.clone());
+        item
+    }
+
+    fn page(&self, keep: impl Fn(&T) -> bool, cursor: Option<u64>, limit: usize) -> Page<T> {
+        let upper = cursor.unwrap_or(u64::MAX);
+        let mut iter = self
+            .items
+            .range(..upper)
+            .rev()
+            .filter(|(_, item)| keep(item));
+        let page: Vec<(u64, T)> = iter
+            .by_ref()
+            .take(limit)
+            .map(|(seq, item)| (*seq, item.clone()))
+            .collect();
+        let more = iter.next().is_some();
+        Page {
+            next_cursor: if more {
+                page.last().map(|(seq, _)| seq.to_string())
+            } else {
+                None
+            },
+            items: page.into_iter().map(|(_, item)| item).collect(),
+        }
+    }
+
+    /// Removes the oldest items matching `finished` beyond `keep` of them.
+    fn prune(&mut self, finished: impl Fn(&T) -> bool, keep: usize) {
+        let done: Vec<u64> = self
+            .items
+            .iter()
+            .filter(|(_, item)| finished(item))
+            .map(|(seq, _)| *seq)
+            .collect();
+        for seq in done.iter().take(done.len().saturating_sub(keep)) {
+            self.items.remove(seq);
+        }
+    }
+}
+
+#[derive(Debug)]
+struct Inner {
+    jobs: Collection<Job>,
+    studies: Collection<Study>,
+    terrains: Collection<TerrainRecord>,
+}
+
+/// Everything in process memory behind one lock; lost on restart.
+#[derive(Debug)]
+pub struct MemoryStore {
+    inner: RwLock<Inner>,
+}
+
+impl Default for MemoryStore {
+    fn default() -> Self {
+        MemoryStore {
+            inner: RwLock::new(Inner {
+                jobs: Collection::new(),
+                studies: Collection::new(),
+                terrains: Collection::new(),
+            }),
+        }
+    }
+}
+
+impl MemoryStore {
+    // A panic while holding the lock leaves plain data behind, still usable.
+    fn read(&self) -> RwLockReadGuard<'_, Inner> {
+        self.inner.read().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn write(&self) -> RwLockWriteGuard<'_, Inner> {
+        self.inner.write().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn terrain_seq(inner: &Inner, id: &str) -> Option<u64> {
+        match parse_id(TERRAIN_PREFIX, id) {
+            Some(seq) => inner.terrains.items.contains_key(&seq).then_some(seq),
+            None => inner
+                .terrains
+                .items
+                .iter()
+                .find(|(_, t)| t.id == id)
+                .map(|(seq, _)| *seq),
+        }
+    }
+}
+
+impl Store for MemoryStore {
+    fn insert_job(&self, build: &mut dyn FnMut(String) -> Job) -> Job {
+        self.write()
+            .jobs
+            .insert(|seq| build(format!("{JOB_PREFIX}{seq}")))
+    }
+
+    fn job(&self, id: &str) -> Option<Job> {
+        let seq = parse_id(JOB_PREFIX, id)?;
+        self.read().jobs.items.get(&seq).cloned()
+    }
+
+    fn remove_job(&self, id: &str) {
+        if let Some(seq) = parse_id(JOB_PREFIX, id) {
+            self.write().jobs.items.remove(&seq);
+        }
+    }
+
+    fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> Option<Job> {
+        let seq = parse_id(JOB_PREFIX, id)?;
+        let mut inner = self.write();
+        let job = inner.jobs.items.get_mut(&seq)?;
+        change(job);
+        Some(job.clone())
+    }
+
+    fn list_jobs(&self, status: Option<JobStatus>, cursor: Option<u64>, limit: usize) -> Page<Job> {
+        self.read()
+            .jobs
+            .page(|j| status.is_none_or(|s| j.status == s), cursor, limit)
+    }
+
+    fn insert_study(&self, build: &mut dyn FnMut(String) -> Study) -> Study {
+        self.write()
+            .studies
+            .insert(|seq| build(format!("{STUDY_PREFIX}{seq}")))
+    }
+
+    fn study(&self, id: &str) -> Option<Study> {
+        let seq = parse_id(STUDY_PREFIX, id)?;
+        self.read().studies.items.get(&seq).cloned()
+    }
+
+    fn remove_study(&self, id: &str) {
+        if let Some(seq) = parse_id(STUDY_PREFIX, id) {
+            self.write().studies.items.remove(&seq);
+        }
+    }
+
+    fn update_study(&self, id: &str, change: &mut dyn FnMut(&mut Study)) -> Option<Study> {
+        let seq = parse_id(STUDY_PREFIX, id)?;
+        let mut inner = self.write();
+        let study = inner.studies.items.get_mut(&seq)?;
+        change(study);
+        Some(study.clone())
+    }
+
+    fn insert_terrain(&self, build: &mut dyn FnMut(String) -> TerrainRecord) -> TerrainRecord {
+        self.write()
+            .terrains
+            .insert(|seq| build(format!("{TERRAIN_PREFIX}{seq}")))
+    }
+
+    fn terrain(&self, id: &str) -> Option<TerrainRecord> {
+        let inner = self.read();
+        let seq = Self::terrain_seq(&inner, id)?;
+        inner.terrains.items.get(&seq).cloned()
+    }
+
+    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> Page<TerrainRecord> {
+        self.read().terrains.page(|_| true, cursor, limit)
+    }
+
+    fn delete_terrain(&self, id: &str) -> Result<(), DeleteError> {
+        let mut inner = self.write();
+        let seq = Self::terrain_seq(&inner, id).ok_or(DeleteError::NotFound)?;
+        if inner.terrains.items.get(&seq).is_some_and(|t| t.builtin) {
+            return Err(DeleteError::Builtin);
+        }
+        let job_user = inner
+            .jobs
+            .items
+            .values()
+            .find(|j| j.terrain == id && !j.status.is_finished())
+            .map(|j| j.id.clone());
+        let study_user = inner
+            .studies
+            .items
+            .values()
+            .find(|s| s.terrain == id && !s.status.is_finished())
+            .map(|s| s.id.clone());
+        if let Some(user) = job_user.or(study_user) {
+            return Err(DeleteError::InUse(user));
+        }
+        inner.terrains.items.remove(&seq);
+        Ok(())
+    }
+
+    fn prune_finished(&self, keep: usize) {
+        let mut inner = self.write();
+        inner.jobs.prune(|j| j.status.is_finished(), keep);
+        inner.studies.prune(|s| s.status.is_finished(), keep);
+    }
+
+    fn is_ready(&self) -> bool {
+        let _inner = self.read();
+        true
+    }
+}

@@ -1,0 +1,755 @@
+//! The HTTP API over a real socket: each test starts the service on
+//! 127.0.0.1:0 with its own store and solver pool, and talks to it with reqwest.
+
+use reqwest::{Client, Response, StatusCode};
+use ridgeline::api::startup;
+use ridgeline::config::Config;
+use ridgeline::jobs::{JobService, MemoryStore, SolverPool};
+use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver};
+use ridgeline::planning::plan::{plan, PlanSettings};
+use ridgeline::planning::presets::preset;
+use ridgeline::planning::{Scenario, UavProblem};
+use serde_json::{json, Value};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+struct Server {
+    base: String,
+    client: Client,
+    _stop: tokio::sync::oneshot::Sender<()>,
+}
+
+async fn start(config: Config) -> Server {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("addr");
+    let pool = SolverPool::new(config.solver_threads(), config.queue_length).expect("pool");
+    let service = JobService::new(Arc::new(MemoryStore::default()), pool, config.limits());
+    let app = startup::app(service, &config);
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    tokio::spawn(startup::serve(listener, app, async {
+        let _ = stopped.await;
+    }));
+    Server {
+        base: format!("http://{addr}"),
+        client: Client::new(),
+        _stop: stop,
+    }
+}
+
+fn small_config() -> Config {
+    Config {
+        solver_threads: Some(2),
+        ..Config::default()
+    }
+}
+
+impl Server {
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    async fn get(&self, path: &str) -> Response {
+        self.client.get(self.url(path)).send().await.expect("GET")
+    }
+
+    async fn get_json(&self, path: &str) -> Value {
+        let r = self.get(path).await;
+        assert_eq!(r.status(), StatusCode::OK, "GET {path}");
+        r.json().await.expect("json")
+    }
+
+    async fn post_json(&self, path: &str, body: &Value) -> Response {
+        self.client
+            .post(self.url(path))
+            .json(body)
+            .send()
+            .await
+            .expect("POST")
+    }
+
+    async fn delete(&self, path: &str) -> Response {
+        self.client
+            .delete(self.url(path))
+            .send()
+            .await
+            .expect("DELETE")
+    }
+
+    /// Submits a job, expecting 202 + Location, and returns it.
+    async fn submit(&self, body: &Value) -> Value {
+        let r = self.post_json("/v1/jobs", body).await;
+        assert_eq!(r.status(), StatusCode::ACCEPTED, "{body}");
+        let location = header(&r, "location");
+        let job: Value = r.json().await.expect("job");
+        assert_eq!(
+            location,
+            format!("/v1/jobs/{}", job["id"].as_str().expect("id"))
+        );
+        job
+    }
+
+    /// Polls a job until `done(status)`, for at most `secs` seconds.
+    async fn wait_for(&self, id: &str, secs: u64, done: impl Fn(&str) -> bool) -> Value {
+        let until = Instant::now() + Duration::from_secs(secs);
+        loop {
+            let job = self.get_json(&format!("/v1/jobs/{id}")).await;
+            if done(job["status"].as_str().unwrap_or("")) {
+                return job;
+            }
+            assert!(Instant::now() < until, "job {id} still {}", job["status"]);
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    async fn wait_finished(&self, id: &str) -> Value {
+        self.wait_for(id, 120, |s| {
+            matches!(s, "succeeded" | "failed" | "cancelled")
+        })
+        .await
+    }
+}
+
+fn header(r: &Response, name: &str) -> String {
+    r.headers()
+        .get(name)
+        .unwrap_or_else(|| panic!("no {name} header"))
+        .to_str()
+        .expect("ascii")
+        .to_string()
+}
+
+/// Asserts an RFC 9457 problem with `status` and returns its body.
+async fn problem(r: Response, status: StatusCode) -> Value {
+    assert_eq!(r.status(), status);
+    assert_eq!(header(&r, "content-type"), "application/problem+json");
+    assert!(!header(&r, "x-request-id").is_empty());
+    let body: Value = r.json().await.expect("problem body");
+    assert_eq!(body["status"], status.as_u16());
+    for field in ["type", "title", "detail"] {
+        assert!(body[field].is_string(), "{field} missing: {body}");
+    }
+    body
+}
+
+fn pointers(problem: &Value) -> Vec<String> {
+    problem["errors"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| e["pointer"].as_str().unwrap_or("").to_string())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn paper_s1() -> UavProblem {
+    let p = preset("paper-s1").expect("preset");
+    let t = ridgeline::terrain::builtin("paper").expect("terrain");
+    UavProblem::paper(Arc::new(
+        Scenario::new(p.scenario, Arc::new(t)).expect("scenario"),
+    ))
+    .expect("problem")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn job_round_trip_matches_the_library() {
+    let s = start(small_config()).await;
+    let request = json!({"scenario": "paper-s1", "population": 20, "iterations": 20, "seed": 7, "label": "t1"});
+    let job = s.submit(&request).await;
+    assert_eq!(job["status"], "queued");
+    assert_eq!(job["algorithm"]["name"], "nqsma");
+    let id = job["id"].as_str().expect("id").to_string();
+    let done = s.wait_finished(&id).await;
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["stop_reason"], "iterations_completed");
+    assert!(done["started_at"].is_string() && done["finished_at"].is_string());
+    assert_eq!(done["progress"]["iteration"], 20);
+
+    let path = s.get_json(&format!("/v1/jobs/{id}/path")).await;
+    let convergence = s.get_json(&format!("/v1/jobs/{id}/convergence")).await;
+    assert_eq!(
+        convergence["convergence"].as_array().map(Vec::len),
+        Some(21)
+    );
+
+    // Same request and seed through the library: the identical path.
+    let settings = PlanSettings {
+        algorithm: AlgorithmSpec::default(),
+        budget: Budget::new(20, 20),
+        seed: 7,
+    };
+    let expected = plan(&paper_s1(), &settings, &mut NoObserver).expect("plan");
+    let got: Vec<[f64; 3]> = serde_json::from_value(path["path"].clone()).expect("path");
+    assert_eq!(got, expected.path);
+    assert_eq!(path["cost"].as_f64(), Some(expected.report.breakdown.total));
+
+    // Listing with a status filter and pagination.
+    let second = s.submit(&request).await;
+    s.wait_finished(second["id"].as_str().expect("id")).await;
+    let page = s.get_json("/v1/jobs?status=succeeded&limit=1").await;
+    assert_eq!(page["items"].as_array().map(Vec::len), Some(1));
+    assert_eq!(page["items"][0]["id"], second["id"]);
+    let cursor = page["next_cursor"].as_str().expect("cursor");
+    let next = s
+        .get_json(&format!(
+            "/v1/jobs?status=succeeded&limit=1&cursor={cursor}"
+        ))
+        .await;
+    assert_eq!(next["items"][0]["id"], job["id"]);
+    assert!(next.get("next_cursor").is_none());
+    let queued = s.get_json("/v1/jobs?status=queued").await;
+    assert_eq!(queued["items"].as_array().map(Vec::len), Some(0));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn uploaded_terrain_then_a_job_with_every_algorithm() {
+    let s = start(small_config()).await;
+    let asc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/hugo_site.asc"),
+    )
+    .expect("hugo_site.asc");
+    let r = s
+        .client
+        .post(s.url("/v1/terrains?name=hugo"))
+        .header("content-type", "text/plain")
+        .body(asc)
+        .send()
+        .await
+        .expect("upload");
+    assert_eq!(r.status(), StatusCode::CREATED);
+    let location = header(&r, "location");
+    let terrain: Value = r.json().await.expect("terrain");
+    let tid = terrain["id"].as_str().expect("id").to_string();
+    assert_eq!(location, format!("/v1/terrains/{tid}"));
+    assert_eq!(
+        (terrain["cols"].as_u64(), terrain["rows"].as_u64()),
+        (Some(76), Some(55))
+    );
+    assert_eq!(terrain["name"], "hugo");
+    assert!(terrain["filled_cells"].as_u64().unwrap_or(0) > 0);
+    let again = s.get_json(&location).await;
+    assert_eq!(again["id"], terrain["id"]);
+
+    let elevation = s
+        .get_json(&format!(
+            "/v1/terrains/{tid}/elevation?points=100,100;400,300"
+        ))
+        .await;
+    let z = elevation["samples"][0]["z"].as_f64().expect("z");
+    assert!((1600.0..1750.0).contains(&z), "{z}");
+    let line = s
+        .get_json(&format!(
+            "/v1/terrains/{tid}/elevation?line=10,10,740,530&samples=5"
+        ))
+        .await;
+    assert_eq!(line["samples"].as_array().map(Vec::len), Some(5));
+    let outside = s
+        .get(&format!("/v1/terrains/{tid}/elevation?points=5000,5000"))
+        .await;
+    problem(outside, StatusCode::UNPROCESSABLE_ENTITY).await;
+
+    let scenario = json!({
+        "terrain": tid,
+        "start": [60.0, 60.0, 1760.0],
+        "goal": [690.0, 480.0, 1780.0],
+        "waypoints": 4,
+        "altitude": {"reference": "absolute", "min": 1650.0, "max": 1900.0},
+        "obstacles": [{"type": "sphere", "center": [375.0, 270.0, 1760.0], "radius": 40.0}]
+    });
+    let mut ids = Vec::new();
+    for name in AlgorithmSpec::NAMES {
+        let job = s
+            .submit(&json!({"scenario": scenario, "algorithm": {"name": name}, "population": 12, "iterations": 10}))
+            .await;
+        assert_eq!(job["scenario"], "custom");
+        ids.push(job["id"].as_str().expect("id").to_string());
+    }
+    for id in &ids {
+        let job = s.wait_finished(id).await;
+        assert_eq!(job["status"], "succeeded", "{job}");
+        let path = s.get_json(&format!("/v1/jobs/{id}/path")).await;
+        assert_eq!(path["path"].as_array().map(Vec::len), Some(6));
+    }
+
+    problem(
+        s.delete("/v1/terrains/builtin:paper").await,
+        StatusCode::CONFLICT,
+    )
+    .await;
+    assert_eq!(s.delete(&location).await.status(), StatusCode::NO_CONTENT);
+    problem(s.get(&location).await, StatusCode::NOT_FOUND).await;
+    let gone = s
+        .post_json("/v1/jobs", &json!({"scenario": scenario}))
+        .await;
+    let body = problem(gone, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/scenario/terrain"]);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn json_terrains_and_paginated_listing() {
+    let s = start(small_config()).await;
+    let r = s
+        .post_json(
+            "/v1/terrains",
+            &json!({"name": "hills", "synthetic": {"width": 500, "height": 400, "cell_size": 10, "peaks": 3, "max_height": 120, "seed": 3}}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    let hills: Value = r.json().await.expect("json");
+    assert_eq!(
+        (hills["cols"].as_u64(), hills["rows"].as_u64()),
+        (Some(51), Some(41))
+    );
+    let r = s
+        .post_json(
+            "/v1/terrains",
+            &json!({"grid": {"cols": 2, "rows": 2, "cell_size": 5, "origin": [10, 20], "heights": [1, 2, 3, 4]}}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    let grid: Value = r.json().await.expect("json");
+    assert_eq!(grid["stats"]["max"], 4.0);
+    let e = s
+        .get_json(&format!(
+            "/v1/terrains/{}/elevation?points=12.5,22.5",
+            grid["id"].as_str().expect("id")
+        ))
+        .await;
+    assert_eq!(e["samples"][0]["z"], 2.5);
+
+    let page = s.get_json("/v1/terrains?limit=2").await;
+    assert_eq!(page["items"][0]["id"], grid["id"]);
+    assert_eq!(page["items"][1]["id"], hills["id"]);
+    let cursor = page["next_cursor"].as_str().expect("cursor");
+    let rest = s
+        .get_json(&format!("/v1/terrains?limit=2&cursor={cursor}"))
+        .await;
+    assert_eq!(rest["items"][0]["id"], "builtin:paper");
+    assert_eq!(rest["items"][0]["builtin"], true);
+
+    let bad = s
+        .post_json(
+            "/v1/terrains",
+            &json!({"grid": {"cols": 2, "rows": 2, "cell_size": 5, "heights": [1, 2, 3]}}),
+        )
+        .await;
+    problem(bad, StatusCode::UNPROCESSABLE_ENTITY).await;
+    let both = s.post_json("/v1/terrains", &json!({"name": "x"})).await;
+    problem(both, StatusCode::UNPROCESSABLE_ENTITY).await;
+    let huge = s
+        .post_json("/v1/terrains", &json!({"synthetic": {"width": 100000, "height": 100000, "cell_size": 1, "peaks": 1, "max_height": 1, "seed": 0}}))
+        .await;
+    let body = problem(huge, StatusCode::PAYLOAD_TOO_LARGE).await;
+    assert_eq!(body["limit"], "max_dem_cells");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancelling_a_long_job_keeps_its_best_path() {
+    let s = start(Config {
+        solver_threads: Some(1),
+        max_evaluations: u64::MAX / 4,
+        ..Config::default()
+    })
+    .await;
+    let job = s
+        .submit(&json!({"scenario": "paper-s1", "population": 30, "iterations": 10_000_000}))
+        .await;
+    let id = job["id"].as_str().expect("id").to_string();
+    let running = s.wait_for(&id, 60, |st| st == "running").await;
+    assert_eq!(running["status"], "running");
+    // Wait for a few iterations, then cancel.
+    let until = Instant::now() + Duration::from_secs(30);
+    while s.get_json(&format!("/v1/jobs/{id}")).await["progress"]["iteration"]
+        .as_u64()
+        .unwrap_or(0)
+        < 3
+    {
+        assert!(Instant::now() < until);
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let r = s.delete(&format!("/v1/jobs/{id}")).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let asked: Value = r.json().await.expect("json");
+    assert_eq!(asked["cancel_requested"], true);
+    let done = s.wait_for(&id, 10, |st| st == "cancelled").await;
+    assert_eq!(done["stop_reason"], "cancelled");
+    let iterations = done["result"]["iterations"].as_u64().expect("iterations");
+    assert!((3..10_000_000).contains(&iterations), "{iterations}");
+    let path = s.get_json(&format!("/v1/jobs/{id}/path")).await;
+    assert_eq!(path["path"].as_array().map(Vec::len), Some(12));
+    assert_eq!(path["stop_reason"], "cancelled");
+    problem(
+        s.delete(&format!("/v1/jobs/{id}")).await,
+        StatusCode::CONFLICT,
+    )
+    .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn full_queue_is_503_and_reads_answer_while_the_pool_is_saturated() {
+    const QUEUE: usize = 199;
+    let s = start(Config {
+        solver_threads: Some(1),
+        queue_length: QUEUE,
+        max_evaluations: u64::MAX / 4,
+        ..Config::default()
+    })
+    .await;
+    let long = s
+        .submit(&json!({"scenario": "paper-s1", "population": 30, "iterations": 10_000_000}))
+        .await;
+    let long_id = long["id"].as_str().expect("id").to_string();
+    s.wait_for(&long_id, 60, |st| st == "running").await;
+    // 1 running + 199 queued = 200 jobs in flight.
+    let mut queued = Vec::new();
+    for i in 0..QUEUE {
+        let job = s
+            .submit(&json!({"scenario": "paper-s2", "population": 10, "iterations": 5, "seed": i}))
+            .await;
+        assert_eq!(job["status"], "queued");
+        queued.push(job["id"].as_str().expect("id").to_string());
+    }
+    let full = s
+        .post_json("/v1/jobs", &json!({"scenario": "paper-s1"}))
+        .await;
+    let retry = header(&full, "retry-after");
+    assert!(retry.parse::<u64>().expect("seconds") > 0);
+    let body = problem(full, StatusCode::SERVICE_UNAVAILABLE).await;
+    assert_eq!(body["limit"], "queue_length");
+    assert_eq!(body["limit_value"], QUEUE);
+
+    // Status reads keep answering, and answer the same, while the pool works.
+    let started = Instant::now();
+    for i in 0..100 {
+        let id = &queued[i % queued.len()];
+        let a = s.get_json(&format!("/v1/jobs/{id}")).await;
+        let b = s.get_json(&format!("/v1/jobs/{id}")).await;
+        assert_eq!(a, b);
+        assert_eq!(a["status"], "queued");
+    }
+    let list = s.get_json("/v1/jobs?status=queued&limit=100").await;
+    assert_eq!(list["items"].as_array().map(Vec::len), Some(100));
+    let ready = s.get_json("/readyz").await;
+    assert_eq!(ready["pool"]["running"], 1);
+    assert_eq!(ready["pool"]["queued"], QUEUE);
+    assert!(
+        started.elapsed() < Duration::from_secs(10),
+        "{:?}",
+        started.elapsed()
+    );
+
+    // Cancelling queued jobs is immediate and frees the queue.
+    for id in &queued {
+        let r = s.delete(&format!("/v1/jobs/{id}")).await;
+        assert_eq!(r.status(), StatusCode::ACCEPTED);
+        let job: Value = r.json().await.expect("json");
+        assert_eq!(job["status"], "cancelled");
+        assert!(job.get("result").is_none());
+    }
+    assert_eq!(
+        s.delete(&format!("/v1/jobs/{long_id}")).await.status(),
+        StatusCode::ACCEPTED
+    );
+    s.wait_for(&long_id, 30, |st| st == "cancelled").await;
+    let until = Instant::now() + Duration::from_secs(30);
+    while s.get_json("/readyz").await["pool"]["queued"] != 0 {
+        assert!(Instant::now() < until, "queue did not drain");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    s.submit(&json!({"scenario": "paper-s1", "population": 10, "iterations": 2}))
+        .await;
+}
+
+/// `(event, data)` pairs of a server-sent event stream.
+fn parse_sse(text: &str) -> Vec<(String, Value)> {
+    text.split("\n\n")
+        .filter_map(|block| {
+            let mut event = None;
+            let mut data = String::new();
+            for line in block.lines() {
+                if let Some(e) = line.strip_prefix("event:") {
+                    event = Some(e.trim().to_string());
+                } else if let Some(d) = line.strip_prefix("data:") {
+                    data.push_str(d.trim_start());
+                }
+            }
+            Some((event?, serde_json::from_str(&data).ok()?))
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn event_stream_reports_progress_and_ends_with_the_final_status() {
+    let s = start(small_config()).await;
+    let job = s
+        .submit(&json!({"scenario": "paper-s1", "population": 30, "iterations": 400}))
+        .await;
+    let id = job["id"].as_str().expect("id");
+    let r = s.get(&format!("/v1/jobs/{id}/events")).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert!(header(&r, "content-type").starts_with("text/event-stream"));
+    let text = tokio::time::timeout(Duration::from_secs(120), r.text())
+        .await
+        .expect("stream ended")
+        .expect("body");
+    let events = parse_sse(&text);
+    assert!(events.len() >= 3, "{text}");
+    assert_eq!(events[0].0, "status");
+    let (last_kind, last) = events.last().expect("events");
+    assert_eq!(last_kind, "status");
+    assert_eq!(last["status"], "succeeded");
+    assert_eq!(last["stop_reason"], "iterations_completed");
+    let iterations: Vec<u64> = events
+        .iter()
+        .filter(|(k, _)| k == "progress")
+        .map(|(_, d)| d["iteration"].as_u64().expect("iteration"))
+        .collect();
+    assert!(!iterations.is_empty(), "{text}");
+    assert!(iterations.windows(2).all(|w| w[0] < w[1]), "{iterations:?}");
+    assert!(*iterations.last().expect("some") <= 400);
+    // A finished job's stream is its final status alone.
+    let again = s
+        .get(&format!("/v1/jobs/{id}/events"))
+        .await
+        .text()
+        .await
+        .expect("body");
+    let events = parse_sse(&again);
+    assert_eq!(events.len(), 1);
+    assert_eq!(events[0].1["status"], "succeeded");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_bad_input_is_a_problem() {
+    let s = start(Config {
+        max_body_bytes: 4096,
+        ..small_config()
+    })
+    .await;
+    let post_raw = |body: &'static str, content_type: &'static str| {
+        s.client
+            .post(s.url("/v1/jobs"))
+            .header("content-type", content_type)
+            .body(body)
+            .send()
+    };
+    let malformed = post_raw("{\"scenario\": ", "application/json")
+        .await
+        .expect("send");
+    problem(malformed, StatusCode::BAD_REQUEST).await;
+    let wrong_type = post_raw("{\"scenario\": \"paper-s1\"}", "text/plain")
+        .await
+        .expect("send");
+    problem(wrong_type, StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
+    let no_type = s
+        .client
+        .post(s.url("/v1/jobs"))
+        .body("{}")
+        .send()
+        .await
+        .expect("send");
+    problem(no_type, StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
+
+    let unknown = s
+        .post_json(
+            "/v1/jobs",
+            &json!({"scenario": "paper-s1", "colour": "red"}),
+        )
+        .await;
+    let body = problem(unknown, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/colour"], "{body}");
+    let inner = s
+        .post_json(
+            "/v1/jobs",
+            &json!({"scenario": {"terrain": "builtin:paper", "start": [100, 500, 100], "goal": [500, 100, 300],
+                                 "altitude": {"reference": "absolute", "min": 50, "max": 450, "extra": 1}}}),
+        )
+        .await;
+    let body = problem(inner, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/scenario/altitude/extra"], "{body}");
+    let invalid = s
+        .post_json(
+            "/v1/jobs",
+            &json!({"scenario": {"terrain": "builtin:paper", "start": [100, 500, 100], "goal": [500, 100, 300],
+                                 "waypoints": 0, "altitude": {"reference": "absolute", "min": 50, "max": 450}}}),
+        )
+        .await;
+    let body = problem(invalid, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/scenario/waypoints"], "{body}");
+    let param = s
+        .post_json(
+            "/v1/jobs",
+            &json!({"scenario": "paper-s1", "algorithm": {"name": "nqsma", "alpha": 7}}),
+        )
+        .await;
+    let body = problem(param, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/algorithm/alpha"], "{body}");
+    let preset = s
+        .post_json("/v1/jobs", &json!({"scenario": "paper-s9"}))
+        .await;
+    let body = problem(preset, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/scenario"]);
+    let too_small = s
+        .post_json(
+            "/v1/jobs",
+            &json!({"scenario": "paper-s1", "algorithm": "dbo", "population": 3}),
+        )
+        .await;
+    let body = problem(too_small, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["/population"]);
+
+    let over = s
+        .post_json(
+            "/v1/jobs",
+            &json!({"scenario": "paper-s1", "population": 1000, "iterations": 5000}),
+        )
+        .await;
+    let body = problem(over, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(body["limit"], "max_evaluations");
+    assert_eq!(body["limit_value"], 2_000_000);
+    assert!(
+        body["detail"].as_str().unwrap_or("").contains("2000000"),
+        "{body}"
+    );
+
+    let big = "x".repeat(10_000);
+    let large = s
+        .post_json("/v1/jobs", &json!({"scenario": "paper-s1", "label": big}))
+        .await;
+    let body = problem(large, StatusCode::PAYLOAD_TOO_LARGE).await;
+    assert_eq!(body["limit"], "max_body_bytes");
+
+    problem(s.get("/v1/jobs/job-999").await, StatusCode::NOT_FOUND).await;
+    problem(s.get("/v1/jobs/nonsense").await, StatusCode::NOT_FOUND).await;
+    problem(s.get("/v1/studies/study-5").await, StatusCode::NOT_FOUND).await;
+    problem(s.get("/v1/terrains/terrain-5").await, StatusCode::NOT_FOUND).await;
+    problem(s.get("/v1/nowhere").await, StatusCode::NOT_FOUND).await;
+    problem(
+        s.delete("/v1/algorithms").await,
+        StatusCode::METHOD_NOT_ALLOWED,
+    )
+    .await;
+    problem(s.get("/v1/jobs?limit=0").await, StatusCode::BAD_REQUEST).await;
+    problem(
+        s.get("/v1/jobs?status=bogus").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    problem(s.get("/v1/jobs?cursor=abc").await, StatusCode::BAD_REQUEST).await;
+    problem(
+        s.get("/v1/terrains/builtin:paper/elevation?line=0,0,1,1&samples=1000000")
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    // A job with no result yet has no path.
+    let job = s
+        .submit(&json!({"scenario": "paper-s1", "population": 10, "iterations": 2}))
+        .await;
+    let id = job["id"].as_str().expect("id");
+    s.wait_finished(id).await;
+    assert_eq!(
+        s.get(&format!("/v1/jobs/{id}/path")).await.status(),
+        StatusCode::OK
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn study_reports_the_cli_table() {
+    let s = start(small_config()).await;
+    let r = s
+        .post_json(
+            "/v1/studies",
+            &json!({"scenario": "paper-s1", "algorithms": ["nqsma", {"name": "gwo"}], "runs": 3, "population": 10, "iterations": 8, "seed": 4}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = header(&r, "location");
+    let study: Value = r.json().await.expect("json");
+    assert_eq!(study["progress"]["total_runs"], 6);
+    let until = Instant::now() + Duration::from_secs(60);
+    let done = loop {
+        let st = s.get_json(&location).await;
+        if st["status"] == "succeeded" {
+            break st;
+        }
+        assert!(Instant::now() < until && st["status"] != "failed", "{st}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert_eq!(done["progress"]["completed_runs"], 6);
+    let spec = ridgeline::planning::study::StudySpec {
+        algorithms: vec![
+            AlgorithmSpec::default(),
+            AlgorithmSpec::from_name("gwo").expect("gwo"),
+        ],
+        runs: 3,
+        seed: 4,
+        budget: Budget::new(10, 8),
+    };
+    let expected =
+        ridgeline::planning::study::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
+    let rows = done["result"]["algorithms"].as_array().expect("rows");
+    assert_eq!(rows.len(), 2);
+    for (row, want) in rows.iter().zip(&expected.algorithms) {
+        assert_eq!(row["algorithm"], want.algorithm);
+        assert_eq!(row["best"].as_f64(), Some(want.best));
+        assert_eq!(row["mean"].as_f64(), Some(want.mean));
+        assert_eq!(row["feasible_runs"], want.feasible_runs);
+    }
+    let over = s
+        .post_json(
+            "/v1/studies",
+            &json!({"scenario": "paper-s1", "runs": 1000}),
+        )
+        .await;
+    let body = problem(over, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(body["limit"], "max_study_runs");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn catalogue_operations_and_docs() {
+    let s = start(small_config()).await;
+    let algorithms = s.get_json("/v1/algorithms").await;
+    assert_eq!(
+        algorithms.as_array().map(Vec::len),
+        Some(AlgorithmSpec::NAMES.len())
+    );
+    let scenarios = s.get_json("/v1/scenarios").await;
+    assert_eq!(scenarios[0]["name"], "paper-s1");
+    assert_eq!(scenarios[0]["scenario"]["terrain"], "builtin:paper");
+    assert_eq!(s.get_json("/livez").await["status"], "ok");
+    assert_eq!(s.get_json("/readyz").await["status"], "ok");
+    let doc = s.get_json("/openapi.json").await;
+    assert!(doc["paths"]["/v1/jobs"]["post"].is_object());
+    let docs = s.get("/docs/").await;
+    assert_eq!(docs.status(), StatusCode::OK);
+    assert!(docs.text().await.expect("html").contains("swagger"));
+    // A request id is made up when absent and echoed when given.
+    let r = s
+        .client
+        .get(s.url("/livez"))
+        .header("x-request-id", "abc-123")
+        .send()
+        .await
+        .expect("get");
+    assert_eq!(header(&r, "x-request-id"), "abc-123");
+}
+
+#[test]
+fn committed_openapi_document_is_current() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("openapi/openapi.json");
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    let generated = ridgeline::api::openapi_json();
+    assert!(
+        committed.trim_end() == generated.trim_end(),
+        "openapi/openapi.json is stale: run `cargo run -- openapi > openapi/openapi.json`"
+    );
+    let doc: Value = serde_json::from_str(&generated).expect("json");
+    assert!(
+        doc["openapi"].as_str().unwrap_or("").starts_with("3.1"),
+        "{}",
+        doc["openapi"]
+    );
+}
