@@ -753,3 +753,59 @@ fn committed_openapi_document_is_current() {
         doc["openapi"]
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_past_its_deadline_stops_with_its_best_path() {
+    let s = start(Config {
+        solver_threads: Some(1),
+        max_evaluations: u64::MAX / 4,
+        job_deadline_seconds: 1,
+        ..Config::default()
+    })
+    .await;
+    let job = s
+        .submit(&json!({"scenario": "paper-s1", "population": 30, "iterations": 10_000_000}))
+        .await;
+    let done = s.wait_finished(job["id"].as_str().expect("id")).await;
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["stop_reason"], "deadline");
+    assert_eq!(done["result"]["path"].as_array().map(Vec::len), Some(12));
+}
+
+/// `ridgeline` with no command serves HTTP and stops cleanly on SIGTERM.
+#[test]
+fn the_binary_serves_by_default_and_stops_on_sigterm() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
+        .env("RIDGELINE_BIND", "127.0.0.1:0")
+        .env("RIDGELINE_SOLVER_THREADS", "1")
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn ridgeline");
+    let stderr = child.stderr.take().expect("stderr");
+    let mut lines = BufReader::new(stderr).lines();
+    let address = loop {
+        let line = lines.next().expect("a log line").expect("utf-8");
+        if let Some(rest) = line.split("address=").nth(1) {
+            break rest.split_whitespace().next().expect("address").to_string();
+        }
+    };
+    let runtime = tokio::runtime::Runtime::new().expect("runtime");
+    let status = runtime.block_on(async {
+        let r = reqwest::get(format!("http://{address}/livez"))
+            .await
+            .expect("GET");
+        r.status()
+    });
+    assert_eq!(status, StatusCode::OK);
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let exit = child.wait().expect("wait");
+    assert!(exit.success(), "{exit:?}");
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    assert!(rest.iter().any(|l| l.contains("shutting down")), "{rest:?}");
+}

@@ -228,3 +228,59 @@ impl From<TerrainError> for ApiError {
         }
     }
 }
+
+/// The problems `POST /v1/jobs` and `POST /v1/studies` answer with (for
+/// the OpenAPI document).
+#[allow(dead_code)]
+#[derive(utoipa::IntoResponses)]
+pub enum SubmitProblems {
+    #[response(
+        status = 400,
+        description = "Malformed JSON",
+        content_type = "application/problem+json"
+    )]
+    Malformed(Problem),
+    #[response(
+        status = 413,
+        description = "Body over max_body_bytes",
+        content_type = "application/problem+json"
+    )]
+    TooLarge(Problem),
+    #[response(
+        status = 415,
+        description = "Not application/json",
+        content_type = "application/problem+json"
+    )]
+    MediaType(Problem),
+    #[response(
+        status = 422,
+        description = "Invalid field, or a budget over a configured limit (named in `limit`)",
+        content_type = "application/problem+json"
+    )]
+    Invalid(Problem),
+    #[response(
+        status = 503,
+        description = "The queue is full",
+        content_type = "application/problem+json",
+        headers(("Retry-After" = u64, description = "Seconds to wait before retrying"))
+    )]
+    QueueFull(Problem),
+}
+
+/// The problems of reading a job's result (for the OpenAPI document).
+#[allow(dead_code)]
+#[derive(utoipa::IntoResponses)]
+pub enum ResultProblems {
+    #[response(
+        status = 404,
+        description = "No such job",
+        content_type = "application/problem+json"
+    )]
+    NotFound(Problem),
+    #[response(
+        status = 409,
+        description = "The job has no result (yet)",
+        content_type = "application/problem+json"
+    )]
+    NoResult(Problem),
+}

@@ -4,6 +4,7 @@
 use super::error::{ApiError, ApiResult};
 use super::extract::from_value;
 use super::AppState;
+use crate::jobs::NewRun;
 use crate::optim::{AlgorithmSpec, OptimError};
 use crate::planning::presets::{preset, PRESET_NAMES};
 use crate::planning::{Scenario, ScenarioSpec, UavProblem};
@@ -80,6 +81,25 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
         problem,
         population,
         iterations,
+    })
+}
+
+/// The common part of a submission: the scenario with the request's
+/// budget (preset defaults where absent), seed (default 1) and label.
+pub fn new_run(
+    resolved: Resolved,
+    population: Option<usize>,
+    iterations: Option<usize>,
+    seed: Option<u64>,
+    label: Option<String>,
+) -> ApiResult<NewRun> {
+    Ok(NewRun {
+        label: self::label(label, "/label")?,
+        scenario_name: resolved.name,
+        population: population.unwrap_or(resolved.population),
+        iterations: iterations.unwrap_or(resolved.iterations),
+        problem: resolved.problem,
+        seed: seed.unwrap_or(1),
     })
 }
 

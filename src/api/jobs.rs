@@ -1,6 +1,6 @@
 //! `/v1/jobs`: submit, read, list, cancel, path, convergence, events.
 
-use super::error::{ApiError, ApiResult, Problem};
+use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems};
 use super::extract::{ApiJson, ApiPath, ApiQuery};
 use super::input;
 use super::types::{ConvergenceResponse, JobListQuery, JobRequest, PathResponse};
@@ -35,12 +35,7 @@ pub fn created<T: serde::Serialize>(status: StatusCode, location: String, body: 
     responses(
         (status = 202, description = "Queued", body = Job,
          headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over max_body_bytes", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field or budget over a limit", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full", body = Problem, content_type = "application/problem+json",
-         headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        SubmitProblems,
     )
 )]
 pub async fn create_job(
@@ -50,19 +45,20 @@ pub async fn create_job(
     let resolved = input::scenario(&state, req.scenario)?;
     let algorithm = input::algorithm(req.algorithm, "/algorithm")?;
     let new = NewJob {
-        label: input::label(req.label, "/label")?,
-        scenario_name: resolved.name,
-        population: req.population.unwrap_or(resolved.population),
-        iterations: req.iterations.unwrap_or(resolved.iterations),
-        problem: resolved.problem,
+        run: input::new_run(
+            resolved,
+            req.population,
+            req.iterations,
+            req.seed,
+            req.label,
+        )?,
         algorithm,
-        seed: req.seed.unwrap_or(1),
     };
     let job = state.service.submit_job(new)?;
-    tracing::info!(job = %job.id, algorithm = job.algorithm.name(), "job queued");
+    tracing::info!(job = %job.run.id, algorithm = job.algorithm.name(), "job queued");
     Ok(created(
         StatusCode::ACCEPTED,
-        format!("/v1/jobs/{}", job.id),
+        format!("/v1/jobs/{}", job.run.id),
         job,
     ))
 }
@@ -122,7 +118,7 @@ pub async fn cancel_job(
     ApiPath(id): ApiPath<String>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
     let job = state.service.cancel_job(&id)?;
-    tracing::info!(job = %job.id, "job cancellation requested");
+    tracing::info!(job = %job.run.id, "job cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(job)))
 }
 
@@ -132,7 +128,7 @@ fn finished_job(state: &AppState, id: &str) -> ApiResult<(Job, crate::planning::
         Some(result) => Ok((job, result)),
         None => Err(ApiError::conflict(format!(
             "job {id} has no result (status {})",
-            job.status.as_str()
+            job.run.status.as_str()
         ))),
     }
 }
@@ -143,8 +139,7 @@ fn finished_job(state: &AppState, id: &str) -> ApiResult<(Job, crate::planning::
     params(("id" = String, Path, description = "Job id")),
     responses(
         (status = 200, description = "The best path", body = PathResponse),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
-        (status = 409, description = "No result yet", body = Problem, content_type = "application/problem+json"),
+        ResultProblems,
     )
 )]
 pub async fn job_path(
@@ -153,8 +148,8 @@ pub async fn job_path(
 ) -> ApiResult<Json<PathResponse>> {
     let (job, result) = finished_job(&state, &id)?;
     Ok(Json(PathResponse {
-        job: job.id,
-        status: job.status,
+        job: job.run.id,
+        status: job.run.status,
         stop_reason: result.stop_reason,
         cost: result.report.breakdown.total,
         feasible: result.report.feasibility.feasible,
@@ -168,8 +163,7 @@ pub async fn job_path(
     params(("id" = String, Path, description = "Job id")),
     responses(
         (status = 200, description = "Best cost per iteration", body = ConvergenceResponse),
-        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
-        (status = 409, description = "No result yet", body = Problem, content_type = "application/problem+json"),
+        ResultProblems,
     )
 )]
 pub async fn job_convergence(
@@ -178,8 +172,8 @@ pub async fn job_convergence(
 ) -> ApiResult<Json<ConvergenceResponse>> {
     let (job, result) = finished_job(&state, &id)?;
     Ok(Json(ConvergenceResponse {
-        job: job.id,
-        status: job.status,
+        job: job.run.id,
+        status: job.run.status,
         convergence: result.convergence,
     }))
 }
@@ -215,10 +209,10 @@ pub async fn job_events(
     let updates = state.service.subscribe(&id);
     let (tx, rx) = mpsc::channel::<Event>(16);
     tokio::spawn(async move {
-        if tx.send(status_event(&job)).await.is_err() || job.status.is_finished() {
+        if tx.send(status_event(&job)).await.is_err() || job.run.status.is_finished() {
             return;
         }
-        let mut last_status = job.status;
+        let mut last_status = job.run.status;
         let mut last_progress = job.progress;
         if let Some(mut updates) = updates {
             loop {
@@ -251,7 +245,7 @@ pub async fn job_events(
         // channel closed a moment before the store was written).
         for _ in 0..100 {
             match state.service.job(&id) {
-                Ok(job) if job.status.is_finished() => {
+                Ok(job) if job.run.status.is_finished() => {
                     let _ = tx.send(status_event(&job)).await;
                     return;
                 }

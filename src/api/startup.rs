@@ -54,6 +54,7 @@ fn panic_response(_: Box<dyn Any + Send + 'static>) -> Response {
 
 /// Logs to stderr; `RIDGELINE_LOG` filters (e.g. `debug`, `ridgeline=debug,tower_http=info`).
 pub fn init_tracing() {
+    use std::io::IsTerminal;
     use tracing_subscriber::filter::Targets;
     use tracing_subscriber::prelude::*;
     let filter = std::env::var("RIDGELINE_LOG")
@@ -61,7 +62,11 @@ pub fn init_tracing() {
         .and_then(|s| s.parse::<Targets>().ok())
         .unwrap_or_else(|| Targets::new().with_default(Level::INFO));
     let _ = tracing_subscriber::registry()
-        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_ansi(std::io::stderr().is_terminal()),
+        )
         .with(filter)
         .try_init();
 }

@@ -1,6 +1,6 @@
 //! `/v1/studies`: algorithms × seeded runs on one scenario.
 
-use super::error::{ApiError, ApiResult, Problem};
+use super::error::{ApiError, ApiResult, Problem, SubmitProblems};
 use super::extract::{ApiJson, ApiPath};
 use super::input;
 use super::jobs::created;
@@ -27,12 +27,7 @@ pub const DEFAULT_RUNS: usize = 10;
     responses(
         (status = 202, description = "Queued", body = Study,
          headers(("Location" = String, description = "/v1/studies/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over max_body_bytes", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field or budget over a limit", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full", body = Problem, content_type = "application/problem+json",
-         headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        SubmitProblems,
     )
 )]
 pub async fn create_study(
@@ -62,20 +57,21 @@ pub async fn create_study(
         return Err(ApiError::invalid("/runs", "must be at least 1, got 0"));
     }
     let new = NewStudy {
-        label: input::label(req.label, "/label")?,
-        scenario_name: resolved.name,
-        population: req.population.unwrap_or(resolved.population),
-        iterations: req.iterations.unwrap_or(resolved.iterations),
-        problem: resolved.problem,
+        run: input::new_run(
+            resolved,
+            req.population,
+            req.iterations,
+            req.seed,
+            req.label,
+        )?,
         algorithms,
         runs,
-        seed: req.seed.unwrap_or(1),
     };
     let study = state.service.submit_study(new)?;
-    tracing::info!(study = %study.id, runs = study.progress.total_runs, "study queued");
+    tracing::info!(study = %study.run.id, runs = study.progress.total_runs, "study queued");
     Ok(created(
         StatusCode::ACCEPTED,
-        format!("/v1/studies/{}", study.id),
+        format!("/v1/studies/{}", study.run.id),
         study,
     ))
 }

@@ -10,8 +10,11 @@ pub mod store;
 pub mod time;
 
 pub use model::{
-    Job, JobProgress, JobStatus, Page, Study, StudyProgress, TerrainRecord, TerrainView, Timestamps,
+    Job, JobProgress, JobStatus, Page, RunInfo, Study, StudyProgress, TerrainRecord, TerrainView,
+    Timestamps,
 };
 pub use pool::{PoolStats, QueueFull, SolverPool};
-pub use service::{JobService, Limits, LiveState, NewJob, NewStudy, ServiceError, ServiceResult};
+pub use service::{
+    JobService, Limits, LiveState, NewJob, NewRun, NewStudy, ServiceError, ServiceResult,
+};
 pub use store::{parse_id, DeleteError, MemoryStore, Store};

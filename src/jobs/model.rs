@@ -1,5 +1,6 @@
 //! What the service keeps about jobs, studies and terrains.
 
+use super::time::now_rfc3339;
 use crate::optim::{AlgorithmSpec, StopReason};
 use crate::planning::plan::PlanResult;
 use crate::planning::study::StudyReport;
@@ -63,10 +64,10 @@ pub struct Timestamps {
     pub finished_at: Option<String>,
 }
 
-/// A planning job as the API shows it.
+/// What jobs and studies share: identity, status, scenario, budget, times.
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
-pub struct Job {
-    /// `job-N`.
+pub struct RunInfo {
+    /// `job-N` or `study-N`.
     pub id: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
@@ -75,12 +76,55 @@ pub struct Job {
     pub scenario: String,
     /// Terrain id the scenario flies over.
     pub terrain: String,
-    pub algorithm: AlgorithmSpec,
     pub population: usize,
     pub iterations: usize,
     pub seed: u64,
     #[serde(flatten)]
     pub timestamps: Timestamps,
+}
+
+impl RunInfo {
+    /// A run just queued, created now.
+    pub fn queued(id: String, label: Option<String>, scenario: String, terrain: String) -> Self {
+        RunInfo {
+            id,
+            label,
+            status: JobStatus::Queued,
+            scenario,
+            terrain,
+            population: 0,
+            iterations: 0,
+            seed: 0,
+            timestamps: Timestamps {
+                created_at: now_rfc3339(),
+                ..Timestamps::default()
+            },
+        }
+    }
+
+    /// Queued → running, stamped; false (unchanged) unless it was queued.
+    pub fn start(&mut self) -> bool {
+        let queued = self.status == JobStatus::Queued;
+        if queued {
+            self.status = JobStatus::Running;
+            self.timestamps.started_at = Some(now_rfc3339());
+        }
+        queued
+    }
+
+    /// Sets the final status, stamped.
+    pub fn finish(&mut self, status: JobStatus) {
+        self.status = status;
+        self.timestamps.finished_at = Some(now_rfc3339());
+    }
+}
+
+/// A planning job as the API shows it.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct Job {
+    #[serde(flatten)]
+    pub run: RunInfo,
+    pub algorithm: AlgorithmSpec,
     /// Present once the job has run an iteration.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub progress: Option<JobProgress>,
@@ -107,21 +151,12 @@ pub struct StudyProgress {
 /// A study (algorithms × seeded runs on one scenario) as the API shows it.
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
 pub struct Study {
-    /// `study-N`.
-    pub id: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub label: Option<String>,
-    pub status: JobStatus,
-    pub scenario: String,
-    pub terrain: String,
+    #[serde(flatten)]
+    pub run: RunInfo,
     /// Algorithm names, in table order.
     pub algorithms: Vec<String>,
+    /// Seeded runs per algorithm.
     pub runs: usize,
-    pub population: usize,
-    pub iterations: usize,
-    pub seed: u64,
-    #[serde(flatten)]
-    pub timestamps: Timestamps,
     pub progress: StudyProgress,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,

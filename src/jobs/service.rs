@@ -3,7 +3,7 @@
 //! progress back to the HTTP side over watch channels.
 
 use super::model::{
-    Job, JobProgress, JobStatus, Page, Study, StudyProgress, TerrainRecord, TerrainView, Timestamps,
+    Job, JobProgress, JobStatus, Page, RunInfo, Study, StudyProgress, TerrainRecord, TerrainView,
 };
 use super::pool::{PoolStats, QueueFull, SolverPool};
 use super::store::{DeleteError, Store};
@@ -71,28 +71,46 @@ struct LiveJob {
     updates: watch::Sender<LiveState>,
 }
 
-/// A validated job, ready to queue.
-pub struct NewJob {
+/// What every submission has: a validated scenario and its budget.
+pub struct NewRun {
     pub label: Option<String>,
     /// Preset name or `custom`.
     pub scenario_name: String,
     pub problem: UavProblem,
-    pub algorithm: AlgorithmSpec,
     pub population: usize,
     pub iterations: usize,
     pub seed: u64,
 }
 
+impl NewRun {
+    /// Its record, queued now under `id`.
+    fn queued(&self, id: String) -> RunInfo {
+        RunInfo {
+            population: self.population,
+            iterations: self.iterations,
+            seed: self.seed,
+            ..RunInfo::queued(
+                id,
+                self.label.clone(),
+                self.scenario_name.clone(),
+                self.problem.scenario().spec().terrain.clone(),
+            )
+        }
+    }
+}
+
+/// A validated job, ready to queue.
+pub struct NewJob {
+    pub run: NewRun,
+    pub algorithm: AlgorithmSpec,
+}
+
 /// A validated study, ready to queue.
 pub struct NewStudy {
-    pub label: Option<String>,
-    pub scenario_name: String,
-    pub problem: UavProblem,
+    pub run: NewRun,
     pub algorithms: Vec<AlgorithmSpec>,
+    /// Seeded runs per algorithm.
     pub runs: usize,
-    pub population: usize,
-    pub iterations: usize,
-    pub seed: u64,
 }
 
 pub struct JobService {
@@ -197,22 +215,10 @@ impl JobService {
 
     /// Queues a job; 503-style [`ServiceError::QueueFull`] when the queue is full.
     pub fn submit_job(self: &Arc<Self>, new: NewJob) -> ServiceResult<Job> {
-        self.check_budget(&new.algorithm, new.population, new.iterations)?;
-        let terrain_id = new.problem.scenario().spec().terrain.clone();
+        self.check_budget(&new.algorithm, new.run.population, new.run.iterations)?;
         let job = self.store.insert_job(&mut |id| Job {
-            id,
-            label: new.label.clone(),
-            status: JobStatus::Queued,
-            scenario: new.scenario_name.clone(),
-            terrain: terrain_id.clone(),
+            run: new.run.queued(id),
             algorithm: new.algorithm.clone(),
-            population: new.population,
-            iterations: new.iterations,
-            seed: new.seed,
-            timestamps: Timestamps {
-                created_at: now_rfc3339(),
-                ..Timestamps::default()
-            },
             progress: None,
             cancel_requested: false,
             stop_reason: None,
@@ -227,21 +233,22 @@ impl JobService {
             cancel: AtomicBool::new(false),
             updates,
         });
-        self.live_map().insert(job.id.clone(), Arc::clone(&live));
+        self.live_map()
+            .insert(job.run.id.clone(), Arc::clone(&live));
         let service = Arc::clone(self);
-        let id = job.id.clone();
+        let id = job.run.id.clone();
         let settings = PlanSettings {
             algorithm: new.algorithm,
-            budget: Budget::new(new.population, new.iterations),
-            seed: new.seed,
+            budget: Budget::new(new.run.population, new.run.iterations),
+            seed: new.run.seed,
         };
-        let problem = new.problem;
+        let problem = new.run.problem;
         let submitted = self.pool.submit(move || {
             service.run_job(&id, &live, &problem, settings);
         });
         if let Err(full) = submitted {
-            self.live_map().remove(&job.id);
-            self.store.remove_job(&job.id);
+            self.live_map().remove(&job.run.id);
+            self.store.remove_job(&job.run.id);
             return Err(ServiceError::QueueFull(full));
         }
         Ok(job)
@@ -255,13 +262,7 @@ impl JobService {
     fn run_job(&self, id: &str, live: &LiveJob, problem: &UavProblem, mut settings: PlanSettings) {
         // Queued → running under the store's lock, unless a DELETE got there first.
         let mut start = false;
-        self.store.update_job(id, &mut |j| {
-            start = j.status == JobStatus::Queued;
-            if start {
-                j.status = JobStatus::Running;
-                j.timestamps.started_at = Some(now_rfc3339());
-            }
-        });
+        self.store.update_job(id, &mut |j| start = j.run.start());
         if !start {
             self.live_map().remove(id);
             return;
@@ -316,14 +317,13 @@ impl JobService {
         let mut result = result;
         let mut error = error;
         self.store.update_job(id, &mut |j| {
-            j.status = status;
-            j.timestamps.finished_at = Some(now_rfc3339());
+            j.run.finish(status);
             if let Some(r) = result.take() {
                 j.stop_reason = Some(r.stop_reason);
                 if let Some(last) = r.convergence.last() {
                     j.progress = Some(JobProgress {
                         iteration: last.iteration,
-                        max_iterations: j.iterations,
+                        max_iterations: j.run.iterations,
                         evaluations: last.evaluations,
                         best_cost: last.best_cost,
                     });
@@ -354,10 +354,10 @@ impl JobService {
     /// stops after its current iteration and keeps its best path.
     pub fn cancel_job(&self, id: &str) -> ServiceResult<Job> {
         let job = self.job(id)?;
-        if job.status.is_finished() {
+        if job.run.status.is_finished() {
             return Err(ServiceError::Conflict(format!(
                 "job {id} has already finished ({})",
-                job.status.as_str()
+                job.run.status.as_str()
             )));
         }
         let live = self.live_map().get(id).cloned();
@@ -370,13 +370,12 @@ impl JobService {
             .store
             .update_job(id, &mut |j| {
                 j.cancel_requested = true;
-                if j.status == JobStatus::Queued {
-                    j.status = JobStatus::Cancelled;
-                    j.timestamps.finished_at = Some(now_rfc3339());
+                if j.run.status == JobStatus::Queued {
+                    j.run.finish(JobStatus::Cancelled);
                 }
             })
             .ok_or_else(|| not_found("job", id))?;
-        if let (Some(live), JobStatus::Cancelled) = (&live, job.status) {
+        if let (Some(live), JobStatus::Cancelled) = (&live, job.run.status) {
             live.updates
                 .send_modify(|s| s.status = JobStatus::Cancelled);
         }
@@ -392,7 +391,7 @@ impl JobService {
 
     pub fn submit_study(self: &Arc<Self>, new: NewStudy) -> ServiceResult<Study> {
         for a in &new.algorithms {
-            self.check_budget(a, new.population, new.iterations)?;
+            self.check_budget(a, new.run.population, new.run.iterations)?;
         }
         let total = new.algorithms.len() * new.runs;
         if total > self.limits.max_study_runs {
@@ -410,26 +409,14 @@ impl JobService {
                 ),
             });
         }
-        let terrain_id = new.problem.scenario().spec().terrain.clone();
         let study = self.store.insert_study(&mut |id| Study {
-            id,
-            label: new.label.clone(),
-            status: JobStatus::Queued,
-            scenario: new.scenario_name.clone(),
-            terrain: terrain_id.clone(),
+            run: new.run.queued(id),
             algorithms: new
                 .algorithms
                 .iter()
                 .map(|a| a.name().to_string())
                 .collect(),
             runs: new.runs,
-            population: new.population,
-            iterations: new.iterations,
-            seed: new.seed,
-            timestamps: Timestamps {
-                created_at: now_rfc3339(),
-                ..Timestamps::default()
-            },
             progress: StudyProgress {
                 completed_runs: 0,
                 total_runs: total,
@@ -438,19 +425,19 @@ impl JobService {
             result: None,
         });
         let service = Arc::clone(self);
-        let id = study.id.clone();
-        let problem = new.problem;
+        let id = study.run.id.clone();
+        let problem = new.run.problem;
         let spec = StudySpec {
             algorithms: new.algorithms,
             runs: new.runs,
-            seed: new.seed,
-            budget: Budget::new(new.population, new.iterations),
+            seed: new.run.seed,
+            budget: Budget::new(new.run.population, new.run.iterations),
         };
-        let name = new.scenario_name;
+        let name = new.run.scenario_name;
         self.pool
             .submit(move || service.run_study(&id, &problem, &name, spec))
             .map_err(|full| {
-                self.store.remove_study(&study.id);
+                self.store.remove_study(&study.run.id);
                 ServiceError::QueueFull(full)
             })?;
         Ok(study)
@@ -459,8 +446,7 @@ impl JobService {
     /// Runs on a solver thread; the runs spread over the pool.
     fn run_study(&self, id: &str, problem: &UavProblem, name: &str, mut spec: StudySpec) {
         self.store.update_study(id, &mut |s| {
-            s.status = JobStatus::Running;
-            s.timestamps.started_at = Some(now_rfc3339());
+            s.run.start();
         });
         spec.budget = self.run_budget(spec.budget.population, spec.budget.iterations);
         let done = AtomicUsize::new(0);
@@ -482,8 +468,7 @@ impl JobService {
             ),
         };
         self.store.update_study(id, &mut |s| {
-            s.status = status;
-            s.timestamps.finished_at = Some(now_rfc3339());
+            s.run.finish(status);
             s.result = report.take();
             s.error = error.take();
         });

@@ -80,6 +80,22 @@ impl<T: Clone> Collection<T> {
         item
     }
 
+    fn get(&self, prefix: &str, id: &str) -> Option<T> {
+        self.items.get(&parse_id(prefix, id)?).cloned()
+    }
+
+    fn update(&mut self, prefix: &str, id: &str, change: &mut dyn FnMut(&mut T)) -> Option<T> {
+        let item = self.items.get_mut(&parse_id(prefix, id)?)?;
+        change(item);
+        Some(item.clone())
+    }
+
+    fn remove(&mut self, prefix: &str, id: &str) {
+        if let Some(seq) = parse_id(prefix, id) {
+            self.items.remove(&seq);
+        }
+    }
+
     fn page(&self, keep: impl Fn(&T) -> bool, cursor: Option<u64>, limit: usize) -> Page<T> {
         let upper = cursor.unwrap_or(u64::MAX);
         let mut iter = self
@@ -173,28 +189,21 @@ impl Store for MemoryStore {
     }
 
     fn job(&self, id: &str) -> Option<Job> {
-        let seq = parse_id(JOB_PREFIX, id)?;
-        self.read().jobs.items.get(&seq).cloned()
+        self.read().jobs.get(JOB_PREFIX, id)
     }
 
     fn remove_job(&self, id: &str) {
-        if let Some(seq) = parse_id(JOB_PREFIX, id) {
-            self.write().jobs.items.remove(&seq);
-        }
+        self.write().jobs.remove(JOB_PREFIX, id);
     }
 
     fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> Option<Job> {
-        let seq = parse_id(JOB_PREFIX, id)?;
-        let mut inner = self.write();
-        let job = inner.jobs.items.get_mut(&seq)?;
-        change(job);
-        Some(job.clone())
+        self.write().jobs.update(JOB_PREFIX, id, change)
     }
 
     fn list_jobs(&self, status: Option<JobStatus>, cursor: Option<u64>, limit: usize) -> Page<Job> {
         self.read()
             .jobs
-            .page(|j| status.is_none_or(|s| j.status == s), cursor, limit)
+            .page(|j| status.is_none_or(|s| j.run.status == s), cursor, limit)
     }
 
     fn insert_study(&self, build: &mut dyn FnMut(String) -> Study) -> Study {
@@ -204,22 +213,15 @@ impl Store for MemoryStore {
     }
 
     fn study(&self, id: &str) -> Option<Study> {
-        let seq = parse_id(STUDY_PREFIX, id)?;
-        self.read().studies.items.get(&seq).cloned()
+        self.read().studies.get(STUDY_PREFIX, id)
     }
 
     fn remove_study(&self, id: &str) {
-        if let Some(seq) = parse_id(STUDY_PREFIX, id) {
-            self.write().studies.items.remove(&seq);
-        }
+        self.write().studies.remove(STUDY_PREFIX, id);
     }
 
     fn update_study(&self, id: &str, change: &mut dyn FnMut(&mut Study)) -> Option<Study> {
-        let seq = parse_id(STUDY_PREFIX, id)?;
-        let mut inner = self.write();
-        let study = inner.studies.items.get_mut(&seq)?;
-        change(study);
-        Some(study.clone())
+        self.write().studies.update(STUDY_PREFIX, id, change)
     }
 
     fn insert_terrain(&self, build: &mut dyn FnMut(String) -> TerrainRecord) -> TerrainRecord {
@@ -248,14 +250,14 @@ impl Store for MemoryStore {
             .jobs
             .items
             .values()
-            .find(|j| j.terrain == id && !j.status.is_finished())
-            .map(|j| j.id.clone());
+            .find(|j| j.run.terrain == id && !j.run.status.is_finished())
+            .map(|j| j.run.id.clone());
         let study_user = inner
             .studies
             .items
             .values()
-            .find(|s| s.terrain == id && !s.status.is_finished())
-            .map(|s| s.id.clone());
+            .find(|s| s.run.terrain == id && !s.run.status.is_finished())
+            .map(|s| s.run.id.clone());
         if let Some(user) = job_user.or(study_user) {
             return Err(DeleteError::InUse(user));
         }
@@ -265,8 +267,8 @@ impl Store for MemoryStore {
 
     fn prune_finished(&self, keep: usize) {
         let mut inner = self.write();
-        inner.jobs.prune(|j| j.status.is_finished(), keep);
-        inner.studies.prune(|s| s.status.is_finished(), keep);
+        inner.jobs.prune(|j| j.run.status.is_finished(), keep);
+        inner.studies.prune(|s| s.run.status.is_finished(), keep);
     }
 
     fn is_ready(&self) -> bool {
