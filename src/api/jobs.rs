@@ -76,11 +76,7 @@ pub async fn list_jobs(
     ApiQuery(q): ApiQuery<JobListQuery>,
 ) -> ApiResult<Json<Page<Job>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
-    let mut page = state.service.list_jobs(q.status, cursor, limit);
-    for job in &mut page.items {
-        job.result = None;
-    }
-    Ok(Json(page))
+    Ok(Json(state.service.list_jobs(q.status, cursor, limit)))
 }
 
 /// A job: status, timestamps, progress and, when done, the result.
@@ -179,11 +175,9 @@ pub async fn job_convergence(
 }
 
 fn status_event(job: &Job) -> Event {
-    let mut job = job.clone();
-    job.result = None;
     Event::default()
         .event("status")
-        .json_data(&job)
+        .json_data(job.summary())
         .unwrap_or_else(|_| Event::default().event("status"))
 }
 

@@ -141,6 +141,22 @@ pub struct Job {
     pub result: Option<PlanResult>,
 }
 
+impl Job {
+    /// The job without its result (listings, event streams), cloned
+    /// without copying the result.
+    pub fn summary(&self) -> Job {
+        Job {
+            run: self.run.clone(),
+            algorithm: self.algorithm.clone(),
+            progress: self.progress,
+            cancel_requested: self.cancel_requested,
+            stop_reason: self.stop_reason,
+            error: self.error.clone(),
+            result: None,
+        }
+    }
+}
+
 /// Progress of a study: finished runs out of all algorithm × run tasks.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, ToSchema)]
 pub struct StudyProgress {

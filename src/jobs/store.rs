@@ -27,7 +27,7 @@ pub trait Store: Send + Sync {
     fn remove_job(&self, id: &str);
     /// Applies `change` to a job and returns the result.
     fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> Option<Job>;
-    /// Jobs newest first, optionally with one status, after `cursor`.
+    /// Jobs newest first (without results), optionally with one status, after `cursor`.
     fn list_jobs(&self, status: Option<JobStatus>, cursor: Option<u64>, limit: usize) -> Page<Job>;
 
     fn insert_study(&self, build: &mut dyn FnMut(String) -> Study) -> Study;
@@ -96,7 +96,15 @@ impl<T: Clone> Collection<T> {
         }
     }
 
-    fn page(&self, keep: impl Fn(&T) -> bool, cursor: Option<u64>, limit: usize) -> Page<T> {
+    /// Up to `limit` items older than `cursor` that `keep` accepts, newest
+    /// first, each as `show` makes it.
+    fn page(
+        &self,
+        keep: impl Fn(&T) -> bool,
+        show: impl Fn(&T) -> T,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> Page<T> {
         let upper = cursor.unwrap_or(u64::MAX);
         let mut iter = self
             .items
@@ -106,7 +114,7 @@ impl<T: Clone> Collection<T> {
         let page: Vec<(u64, T)> = iter
             .by_ref()
             .take(limit)
-            .map(|(seq, item)| (*seq, item.clone()))
+            .map(|(seq, item)| (*seq, show(item)))
             .collect();
         let more = iter.next().is_some();
         Page {
@@ -201,9 +209,12 @@ impl Store for MemoryStore {
     }
 
     fn list_jobs(&self, status: Option<JobStatus>, cursor: Option<u64>, limit: usize) -> Page<Job> {
-        self.read()
-            .jobs
-            .page(|j| status.is_none_or(|s| j.run.status == s), cursor, limit)
+        self.read().jobs.page(
+            |j| status.is_none_or(|s| j.run.status == s),
+            Job::summary,
+            cursor,
+            limit,
+        )
     }
 
     fn insert_study(&self, build: &mut dyn FnMut(String) -> Study) -> Study {
@@ -237,7 +248,9 @@ impl Store for MemoryStore {
     }
 
     fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> Page<TerrainRecord> {
-        self.read().terrains.page(|_| true, cursor, limit)
+        self.read()
+            .terrains
+            .page(|_| true, TerrainRecord::clone, cursor, limit)
     }
 
     fn delete_terrain(&self, id: &str) -> Result<(), DeleteError> {
@@ -274,5 +287,101 @@ impl Store for MemoryStore {
     fn is_ready(&self) -> bool {
         let _inner = self.read();
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::jobs::model::RunInfo;
+    use crate::optim::AlgorithmSpec;
+    use std::sync::Arc;
+
+    fn job(id: String, status: JobStatus) -> Job {
+        Job {
+            run: RunInfo {
+                status,
+                ..RunInfo::queued(id, None, "paper-s1".into(), "terrain-1".into())
+            },
+            algorithm: AlgorithmSpec::default(),
+            progress: None,
+            cancel_requested: false,
+            stop_reason: None,
+            error: None,
+            result: None,
+        }
+    }
+
+    fn ids(page: &Page<Job>) -> Vec<&str> {
+        page.items.iter().map(|j| j.run.id.as_str()).collect()
+    }
+
+    #[test]
+    fn pages_newest_first_with_a_cursor_and_a_filter() {
+        let store = MemoryStore::default();
+        for i in 0..5 {
+            let status = if i % 2 == 0 {
+                JobStatus::Succeeded
+            } else {
+                JobStatus::Queued
+            };
+            store.insert_job(&mut |id| job(id, status));
+        }
+        let first = store.list_jobs(None, None, 2);
+        assert_eq!(ids(&first), ["job-5", "job-4"]);
+        let cursor = first.next_cursor.as_deref().and_then(|c| c.parse().ok());
+        let second = store.list_jobs(None, cursor, 2);
+        assert_eq!(ids(&second), ["job-3", "job-2"]);
+        let cursor = second.next_cursor.as_deref().and_then(|c| c.parse().ok());
+        let last = store.list_jobs(None, cursor, 2);
+        assert_eq!(ids(&last), ["job-1"]);
+        assert!(last.next_cursor.is_none());
+        let done = store.list_jobs(Some(JobStatus::Succeeded), None, 10);
+        assert_eq!(ids(&done), ["job-5", "job-3", "job-1"]);
+        assert!(store.job("job-9").is_none() && store.job("jobs-1").is_none());
+    }
+
+    #[test]
+    fn prunes_only_the_oldest_finished_jobs() {
+        let store = MemoryStore::default();
+        for status in [
+            JobStatus::Succeeded,
+            JobStatus::Running,
+            JobStatus::Failed,
+            JobStatus::Cancelled,
+        ] {
+            store.insert_job(&mut |id| job(id, status));
+        }
+        store.prune_finished(1);
+        assert_eq!(ids(&store.list_jobs(None, None, 10)), ["job-4", "job-2"]);
+    }
+
+    #[test]
+    fn terrains_in_use_or_built_in_stay() {
+        let store = MemoryStore::default();
+        let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
+        let record = |id: String, builtin: bool| TerrainRecord {
+            id,
+            builtin,
+            created_at: String::new(),
+            terrain: Arc::clone(&grid),
+        };
+        store.insert_terrain(&mut |id| record(id, false));
+        store.insert_terrain(&mut |_| record("builtin:flat".into(), true));
+        store.insert_job(&mut |id| job(id, JobStatus::Running));
+        assert_eq!(
+            store.delete_terrain("builtin:flat"),
+            Err(DeleteError::Builtin)
+        );
+        assert_eq!(
+            store.delete_terrain("terrain-1"),
+            Err(DeleteError::InUse("job-1".into()))
+        );
+        store.update_job("job-1", &mut |j| j.run.finish(JobStatus::Succeeded));
+        assert_eq!(store.delete_terrain("terrain-1"), Ok(()));
+        assert_eq!(
+            store.delete_terrain("terrain-1"),
+            Err(DeleteError::NotFound)
+        );
     }
 }
