@@ -17,6 +17,9 @@ use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetReques
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
+/// How long shutdown waits for open connections (e.g. event streams).
+pub const SHUTDOWN_GRACE: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// The routes behind the middleware: request ids (set when absent, echoed
 /// on every response, recorded in the request's tracing span), tracing,
 /// a last-resort panic catcher answering a 500 problem, and the body limit.
@@ -124,7 +127,24 @@ pub fn run(config: &Config, app: Router) -> Result<(), Box<dyn std::error::Error
             queue_length = config.queue_length,
             "ridgeline listening"
         );
-        serve(listener, app, shutdown_signal()).await?;
+        // Graceful shutdown waits for open connections, and an event
+        // stream stays open as long as its job runs: give them a grace
+        // period, then stop anyway.
+        let (signalled, on_signal) = tokio::sync::oneshot::channel::<()>();
+        let server = serve(listener, app, async move {
+            shutdown_signal().await;
+            let _ = signalled.send(());
+        });
+        tokio::select! {
+            served = server => served?,
+            _ = async {
+                if on_signal.await.is_ok() {
+                    tokio::time::sleep(SHUTDOWN_GRACE).await;
+                } else {
+                    std::future::pending::<()>().await;
+                }
+            } => tracing::warn!("grace period over: closing the remaining connections"),
+        }
         Ok(())
     })
 }

@@ -135,6 +135,7 @@ pub struct TerrainUploadQuery {
 #[into_params(parameter_in = Query)]
 pub struct PageQuery {
     /// Page size, 1–100 (default 20).
+    #[param(minimum = 1, maximum = 100)]
     pub limit: Option<usize>,
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,
@@ -147,6 +148,7 @@ pub struct JobListQuery {
     /// Only jobs with this status.
     pub status: Option<JobStatus>,
     /// Page size, 1–100 (default 20).
+    #[param(minimum = 1, maximum = 100)]
     pub limit: Option<usize>,
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,
@@ -162,7 +164,8 @@ pub struct ElevationQuery {
     /// `x0,y0,x1,y1`: a straight line sampled evenly, ends included.
     #[param(example = "0,0,1000,1000")]
     pub line: Option<String>,
-    /// Samples along `line` (2 or more; default 100).
+    /// Samples along `line` (2 up to max_elevation_samples; default 100).
+    #[param(minimum = 2)]
     pub samples: Option<usize>,
 }
 
