@@ -11,7 +11,8 @@ use std::sync::Arc;
 #[derive(Debug, Parser)]
 #[command(name = "ridgeline", version, about)]
 struct Args {
-    /// Threads of the CLI's rayon pool (`plan`, `study`).
+    /// Threads of the rayon pool for `plan` and `study`, and of the solver
+    /// pool for `serve` unless `--solver-threads` is given.
     #[arg(long, global = true, env = "RIDGELINE_THREADS")]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -30,9 +31,15 @@ enum Top {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    // `--threads` / RIDGELINE_THREADS also sizes the solver pool unless
+    // `--solver-threads` / RIDGELINE_SOLVER_THREADS says otherwise.
+    let with_threads = |mut config: Config| {
+        config.solver_threads = config.solver_threads.or(args.threads);
+        config
+    };
     let result = match args.command {
-        None => serve(Config::from_env()),
-        Some(Top::Serve(config)) => serve(config),
+        None => serve(with_threads(Config::from_env())),
+        Some(Top::Serve(config)) => serve(with_threads(config)),
         Some(Top::Openapi) => {
             use std::io::Write;
             // Ignore a closed pipe (`ridgeline openapi | head`).
