@@ -809,3 +809,36 @@ fn the_binary_serves_by_default_and_stops_on_sigterm() {
     let rest: Vec<String> = lines.map_while(Result::ok).collect();
     assert!(rest.iter().any(|l| l.contains("shutting down")), "{rest:?}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn event_stream_of_a_cancelled_job_ends_with_cancelled() {
+    let s = start(Config {
+        solver_threads: Some(1),
+        max_evaluations: u64::MAX / 4,
+        ..Config::default()
+    })
+    .await;
+    let job = s
+        .submit(&json!({"scenario": "paper-s1", "population": 30, "iterations": 10_000_000}))
+        .await;
+    let id = job["id"].as_str().expect("id").to_string();
+    s.wait_for(&id, 60, |st| st == "running").await;
+    let stream = s.get(&format!("/v1/jobs/{id}/events")).await;
+    let cancel_url = s.url(&format!("/v1/jobs/{id}"));
+    let client = s.client.clone();
+    tokio::spawn(async move {
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        client.delete(cancel_url).send().await.expect("DELETE");
+    });
+    let text = tokio::time::timeout(Duration::from_secs(60), stream.text())
+        .await
+        .expect("stream ended")
+        .expect("body");
+    let events = parse_sse(&text);
+    assert_eq!(events[0].1["status"], "running");
+    assert!(events.iter().any(|(k, _)| k == "progress"), "{text}");
+    let (kind, last) = events.last().expect("events");
+    assert_eq!(kind, "status");
+    assert_eq!(last["status"], "cancelled");
+    assert_eq!(last["stop_reason"], "cancelled");
+}
