@@ -842,3 +842,37 @@ async fn event_stream_of_a_cancelled_job_ends_with_cancelled() {
     assert_eq!(last["status"], "cancelled");
     assert_eq!(last["stop_reason"], "cancelled");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_repeated_idempotency_key_returns_the_same_job() {
+    let s = start(small_config()).await;
+    let body = json!({"scenario": "paper-s1", "population": 10, "iterations": 3});
+    let post = |body: Value, key: &'static str| {
+        s.client
+            .post(s.url("/v1/jobs"))
+            .header("idempotency-key", key)
+            .json(&body)
+            .send()
+    };
+    let first = post(body.clone(), "fleet-42").await.expect("POST");
+    assert_eq!(first.status(), StatusCode::ACCEPTED);
+    let first: Value = first.json().await.expect("job");
+    let again = post(body.clone(), "fleet-42").await.expect("POST");
+    assert_eq!(again.status(), StatusCode::ACCEPTED);
+    assert_eq!(
+        header(&again, "location"),
+        format!("/v1/jobs/{}", first["id"].as_str().expect("id"))
+    );
+    let again: Value = again.json().await.expect("job");
+    assert_eq!(again["id"], first["id"]);
+    let other = post(json!({"scenario": "paper-s2"}), "fleet-42")
+        .await
+        .expect("POST");
+    let problem_body = problem(other, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&problem_body), ["Idempotency-Key"]);
+    let fresh = post(body, "fleet-43").await.expect("POST");
+    let fresh: Value = fresh.json().await.expect("job");
+    assert_ne!(fresh["id"], first["id"]);
+    let all = s.get_json("/v1/jobs").await;
+    assert_eq!(all["items"].as_array().map(Vec::len), Some(2));
+}

@@ -70,9 +70,51 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> ApiResult<Self> {
+        let body = KeyedJson::<T>::from_request(req, state).await?;
+        Ok(ApiJson(body.value))
+    }
+}
+
+/// [`ApiJson`] plus the request's `Idempotency-Key` (1–255 visible ASCII
+/// characters) with a fingerprint of the body, to tell a retry from a
+/// different request under the same key.
+pub struct KeyedJson<T> {
+    pub value: T,
+    /// The key and the body's fingerprint, when the header is present.
+    pub key: Option<(String, u64)>,
+}
+
+/// Header naming a submission, so a retried POST does not queue it twice.
+pub const IDEMPOTENCY_KEY: &str = "idempotency-key";
+
+impl<T: DeserializeOwned> FromRequest<AppState> for KeyedJson<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> ApiResult<Self> {
         require_json(req.headers())?;
+        let key = match req.headers().get(IDEMPOTENCY_KEY) {
+            None => None,
+            Some(v) => {
+                let key = v
+                    .to_str()
+                    .ok()
+                    .filter(|k| (1..=255).contains(&k.len()))
+                    .ok_or_else(|| {
+                        ApiError::bad_request(
+                            "Idempotency-Key must be 1-255 visible ASCII characters",
+                        )
+                    })?;
+                Some(key.to_string())
+            }
+        };
         let ApiBytes(bytes) = ApiBytes::from_request(req, state).await?;
-        parse_json(&bytes).map(ApiJson)
+        let value = parse_json(&bytes)?;
+        let key = key.map(|k| {
+            let mut hasher = std::hash::DefaultHasher::new();
+            std::hash::Hash::hash(&bytes[..], &mut hasher);
+            (k, std::hash::Hasher::finish(&hasher))
+        });
+        Ok(KeyedJson { value, key })
     }
 }
 

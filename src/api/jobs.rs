@@ -1,7 +1,7 @@
 //! `/v1/jobs`: submit, read, list, cancel, path, convergence, events.
 
 use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems};
-use super::extract::{ApiJson, ApiPath, ApiQuery};
+use super::extract::{ApiPath, ApiQuery, KeyedJson};
 use super::input;
 use super::types::{ConvergenceResponse, JobListQuery, JobRequest, PathResponse};
 use super::AppState;
@@ -32,16 +32,20 @@ pub fn created<T: serde::Serialize>(status: StatusCode, location: String, body: 
 #[utoipa::path(
     post, path = "/v1/jobs", tag = "jobs",
     request_body(content = JobRequest, content_type = "application/json"),
+    params(("Idempotency-Key" = Option<String>, Header,
+            description = "Names the submission: repeating the same request with the same \
+                           key returns the job it made instead of queueing another")),
     responses(
-        (status = 202, description = "Queued", body = Job,
+        (status = 202, description = "Queued (or, for a repeated Idempotency-Key, the job it made)", body = Job,
          headers(("Location" = String, description = "/v1/jobs/{id}"))),
         SubmitProblems,
     )
 )]
 pub async fn create_job(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<JobRequest>,
+    body: KeyedJson<JobRequest>,
 ) -> ApiResult<Response> {
+    let req = body.value;
     let resolved = input::scenario(&state, req.scenario)?;
     let algorithm = input::algorithm(req.algorithm, "/algorithm")?;
     let new = NewJob {
@@ -54,8 +58,13 @@ pub async fn create_job(
         )?,
         algorithm,
     };
-    let job = state.service.submit_job(new)?;
-    tracing::info!(job = %job.run.id, algorithm = job.algorithm.name(), "job queued");
+    let key = body.key.as_ref().map(|(k, f)| (k.as_str(), *f));
+    let (job, replayed) = state.service.submit_job_once(key, new)?;
+    if replayed {
+        tracing::info!(job = %job.run.id, "job submission replayed (Idempotency-Key)");
+    } else {
+        tracing::info!(job = %job.run.id, algorithm = job.algorithm.name(), "job queued");
+    }
     Ok(created(
         StatusCode::ACCEPTED,
         format!("/v1/jobs/{}", job.run.id),

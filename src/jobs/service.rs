@@ -118,6 +118,8 @@ pub struct JobService {
     pool: SolverPool,
     limits: Limits,
     live: Mutex<HashMap<String, Arc<LiveJob>>>,
+    /// Serialises submissions that carry an idempotency key.
+    keyed_submissions: Mutex<()>,
 }
 
 impl JobService {
@@ -143,6 +145,7 @@ impl JobService {
             pool,
             limits,
             live: Mutex::new(HashMap::new()),
+            keyed_submissions: Mutex::new(()),
         })
     }
 
@@ -212,6 +215,38 @@ impl JobService {
     }
 
     // ---- jobs -----------------------------------------------------------
+
+    /// [`JobService::submit_job`] once per idempotency key: a repeat of the
+    /// same request (same `fingerprint`) gets the job the first one made
+    /// (`true` = replayed), a different request under the key is refused.
+    pub fn submit_job_once(
+        self: &Arc<Self>,
+        key: Option<(&str, u64)>,
+        new: NewJob,
+    ) -> ServiceResult<(Job, bool)> {
+        let Some((key, fingerprint)) = key else {
+            return self.submit_job(new).map(|job| (job, false));
+        };
+        let _serial = self
+            .keyed_submissions
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        if let Some((used, id)) = self.store.idempotency_key(key) {
+            if let Some(job) = self.store.job(&id) {
+                if used != fingerprint {
+                    return Err(ServiceError::Invalid(ValidationErrors::single(
+                        "Idempotency-Key",
+                        format!("{key:?} was used for a different request (job {id})"),
+                    )));
+                }
+                return Ok((job, true));
+            }
+        }
+        let job = self.submit_job(new)?;
+        self.store
+            .set_idempotency_key(key, fingerprint, &job.run.id);
+        Ok((job, false))
+    }
 
     /// Queues a job; 503-style [`ServiceError::QueueFull`] when the queue is full.
     pub fn submit_job(self: &Arc<Self>, new: NewJob) -> ServiceResult<Job> {

@@ -3,7 +3,7 @@
 //! in process.
 
 use super::model::{Job, JobStatus, Page, Study, TerrainRecord};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 
 /// Ids are `PREFIX-N` with N increasing; cursors are the N of the last item
@@ -42,7 +42,12 @@ pub trait Store: Send + Sync {
     /// Removes a terrain unless a queued or running job or study uses it.
     fn delete_terrain(&self, id: &str) -> Result<(), DeleteError>;
 
-    /// Forgets the oldest finished jobs and studies beyond `keep` of each.
+    /// The request fingerprint and job id an `Idempotency-Key` was used for.
+    fn idempotency_key(&self, key: &str) -> Option<(u64, String)>;
+    fn set_idempotency_key(&self, key: &str, fingerprint: u64, job_id: &str);
+
+    /// Forgets the oldest finished jobs and studies beyond `keep` of each
+    /// (and the idempotency keys of forgotten jobs).
     fn prune_finished(&self, keep: usize);
     /// Whether the store answers (readiness).
     fn is_ready(&self) -> bool;
@@ -146,6 +151,8 @@ struct Inner {
     jobs: Collection<Job>,
     studies: Collection<Study>,
     terrains: Collection<TerrainRecord>,
+    /// Idempotency-Key → (request fingerprint, job id).
+    keys: HashMap<String, (u64, String)>,
 }
 
 /// Everything in process memory behind one lock; lost on restart.
@@ -161,6 +168,7 @@ impl Default for MemoryStore {
                 jobs: Collection::new(),
                 studies: Collection::new(),
                 terrains: Collection::new(),
+                keys: HashMap::new(),
             }),
         }
     }
@@ -282,6 +290,18 @@ impl Store for MemoryStore {
         let mut inner = self.write();
         inner.jobs.prune(|j| j.run.status.is_finished(), keep);
         inner.studies.prune(|s| s.run.status.is_finished(), keep);
+        let Inner { jobs, keys, .. } = &mut *inner;
+        keys.retain(|_, (_, id)| jobs.get(JOB_PREFIX, id).is_some());
+    }
+
+    fn idempotency_key(&self, key: &str) -> Option<(u64, String)> {
+        self.read().keys.get(key).cloned()
+    }
+
+    fn set_idempotency_key(&self, key: &str, fingerprint: u64, job_id: &str) {
+        self.write()
+            .keys
+            .insert(key.to_string(), (fingerprint, job_id.to_string()));
     }
 
     fn is_ready(&self) -> bool {
@@ -352,8 +372,12 @@ mod tests {
         ] {
             store.insert_job(&mut |id| job(id, status));
         }
+        store.set_idempotency_key("a", 1, "job-1");
+        store.set_idempotency_key("b", 2, "job-4");
         store.prune_finished(1);
         assert_eq!(ids(&store.list_jobs(None, None, 10)), ["job-4", "job-2"]);
+        assert_eq!(store.idempotency_key("a"), None);
+        assert_eq!(store.idempotency_key("b"), Some((2, "job-4".into())));
     }
 
     #[test]
