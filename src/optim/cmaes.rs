@@ -21,7 +21,7 @@ use super::solver::Solver;
 use super::spec::{NumberParam, ParameterInfo};
 
 /// CMA-ES parameters.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CmaesParams {
     /// Initial step size σ₀ as a fraction of the widest box side.

@@ -22,7 +22,7 @@ use super::solver::Solver;
 use super::spec::{NumberParam, ParameterInfo};
 
 /// L-SHADE parameters (defaults from the paper).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct LshadeParams {
     /// Share of the population that forms the p-best pool (0.11).

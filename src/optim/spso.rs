@@ -21,7 +21,7 @@ use super::solver::Solver;
 use super::spec::{NumberParam, ParameterInfo};
 
 /// Swarm parameters (defaults: the benchmark's `SPSO_MAIN.m`).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SpsoParams {
     /// Initial inertia weight w (1).

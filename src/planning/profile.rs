@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// The cost profile: `{"profile": "paper"}` (default) or
 /// `{"profile": "spso", ...}` (the SPSO benchmark, `reference/SPSO.md`).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(tag = "profile", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ObjectiveSpec {
     /// f = w1·L + w2·H + w3·S + penalties (the seed paper).
@@ -17,7 +17,7 @@ pub enum ObjectiveSpec {
 }
 
 /// The SPSO benchmark's constants (`MyCost.m`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SpsoCostParams {
     /// b1, on the path length J1 (5).

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 /// Result of a two-sided Wilcoxon rank-sum (Mann–Whitney U) test.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct RankSum {
     /// Rank sum of the first sample.
     pub rank_sum: f64,
