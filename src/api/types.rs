@@ -48,7 +48,7 @@ pub enum ScenarioInput {
     /// A preset, e.g. `paper-s1`.
     Preset(String),
     /// A full scenario definition.
-    Scenario(ScenarioSpec),
+    Scenario(Box<ScenarioSpec>),
 }
 
 /// An algorithm name with default parameters, or an algorithm with parameters.
@@ -56,7 +56,7 @@ pub enum ScenarioInput {
 #[derive(Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum AlgorithmInput {
-    /// `nqsma`, `mtbo`, `dbo`, `gwo` or `woa`.
+    /// `nqsma`, `mtbo`, `dbo`, `gwo`, `woa`, `spso`, `cmaes` or `lshade`.
     Name(String),
     Algorithm(AlgorithmSpec),
 }
