@@ -881,3 +881,89 @@ async fn a_repeated_idempotency_key_returns_the_same_job() {
     let all = s.get_json("/v1/jobs").await;
     assert_eq!(all["items"].as_array().map(Vec::len), Some(2));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn evaluations_score_given_paths_and_name_bad_points() {
+    let s = start(small_config()).await;
+    // The straight line through paper-s1 hits the hill and the columns.
+    let r = s
+        .post_json(
+            "/v1/evaluations",
+            &json!({"scenario": "paper-s1", "path": [[100, 500, 100], [500, 100, 300]]}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let v: Value = r.json().await.expect("json");
+    assert_eq!(v["feasibility"]["feasible"], false);
+    let violated: Vec<_> = v["feasibility"]["violations"]
+        .as_array()
+        .expect("violations")
+        .iter()
+        .map(|x| x["constraint"].as_str().expect("name").to_string())
+        .collect();
+    assert_eq!(violated, ["terrain_clearance", "obstacles"]);
+    // Same numbers as the library.
+    let p = paper_s1();
+    let lib = ridgeline::planning::given_path::evaluate_given_path(
+        p.scenario(),
+        &[[100.0, 500.0, 100.0], [500.0, 100.0, 300.0]],
+    )
+    .expect("valid");
+    assert_eq!(v["breakdown"]["total"].as_f64(), Some(lib.breakdown.total));
+
+    let r = s
+        .post_json(
+            "/v1/evaluations",
+            &json!({"scenario": "paper-s1", "path": [[100, 500, 100], [5000, 100, 300], [500, 100, 300]]}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(header(&r, "content-type"), "application/problem+json");
+    let problem: Value = r.json().await.expect("json");
+    assert_eq!(problem["errors"][0]["pointer"], "/path/1");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn equal_evaluation_studies_report_rank_sums_against_the_reference() {
+    let s = start(small_config()).await;
+    let r = s
+        .post_json(
+            "/v1/studies",
+            &json!({"scenario": "paper-s1", "algorithms": ["nqsma", "lshade"], "runs": 4,
+                    "population": 10, "evaluations": 300, "reference": "lshade", "seed": 2}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = header(&r, "location");
+    let until = Instant::now() + Duration::from_secs(60);
+    let done = loop {
+        let st = s.get_json(&location).await;
+        if st["status"] == "succeeded" {
+            break st;
+        }
+        assert!(Instant::now() < until, "study did not finish: {st}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let result = &done["result"];
+    assert_eq!(result["max_evaluations"], 300);
+    assert_eq!(result["reference"], "lshade");
+    let rows = result["algorithms"].as_array().expect("rows");
+    for row in rows {
+        // Every run stops at the first iteration that reaches 300 evaluations.
+        let e = row["mean_evaluations"].as_f64().expect("evaluations");
+        assert!((300.0..310.0).contains(&e), "{row}");
+        assert_eq!(row["final_costs"].as_array().expect("costs").len(), 4);
+    }
+    assert!(rows[0]["rank_sum"]["p_value"].is_number());
+    assert!(rows[1].get("rank_sum").is_none());
+
+    let bad = s
+        .post_json(
+            "/v1/studies",
+            &json!({"scenario": "paper-s1", "algorithms": ["nqsma"], "reference": "woa"}),
+        )
+        .await;
+    assert_eq!(bad.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let problem: Value = bad.json().await.expect("json");
+    assert_eq!(problem["errors"][0]["pointer"], "/reference");
+}

@@ -3,6 +3,7 @@
 //! queues work on the solver pool.
 
 pub mod error;
+pub mod evaluations;
 pub mod extract;
 pub mod input;
 pub mod jobs;
@@ -39,6 +40,7 @@ pub struct AppState {
         (name = "jobs", description = "Planning jobs on the solver pool"),
         (name = "terrains", description = "Digital elevation models"),
         (name = "studies", description = "Algorithm comparisons"),
+        (name = "evaluations", description = "Scoring given paths"),
         (name = "catalogue", description = "Algorithms and scenario presets"),
         (name = "operations", description = "Health"),
     )
@@ -58,6 +60,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(terrains::elevation))
         .routes(routes!(studies::create_study))
         .routes(routes!(studies::get_study))
+        .routes(routes!(evaluations::evaluate))
         .routes(routes!(ops::algorithms))
         .routes(routes!(ops::scenarios))
         .routes(routes!(ops::livez))

@@ -36,7 +36,7 @@ pub async fn create_study(
 ) -> ApiResult<Response> {
     let resolved = input::scenario(&state, req.scenario)?;
     let algorithms = match req.algorithms {
-        None => AlgorithmSpec::NAMES
+        None => AlgorithmSpec::PAPER_NAMES
             .iter()
             .filter_map(|n| AlgorithmSpec::from_name(n))
             .collect(),
@@ -66,6 +66,8 @@ pub async fn create_study(
         )?,
         algorithms,
         runs,
+        evaluations: req.evaluations,
+        reference: req.reference,
     };
     let study = state.service.submit_study(new)?;
     tracing::info!(study = %study.run.id, runs = study.progress.total_runs, "study queued");

@@ -75,7 +75,7 @@ pub enum AlgorithmInput {
 pub struct StudyRequest {
     #[schema(value_type = ScenarioInput)]
     pub scenario: serde_json::Value,
-    /// Algorithms to compare (default: all five with their defaults).
+    /// Algorithms to compare (default: the paper's five with their defaults).
     #[serde(default)]
     #[schema(value_type = Option<Vec<AlgorithmInput>>)]
     pub algorithms: Option<Vec<serde_json::Value>>,
@@ -87,6 +87,12 @@ pub struct StudyRequest {
     /// Study seed; run r of every algorithm uses the same derived seed (default 1).
     pub seed: Option<u64>,
     pub label: Option<String>,
+    /// Equal-evaluation budget: every algorithm runs to this many
+    /// evaluations and its schedules end there (`iterations` is then ignored).
+    pub evaluations: Option<u64>,
+    /// Algorithm the others are tested against with the rank-sum test
+    /// (default: the first).
+    pub reference: Option<String>,
 }
 
 /// `POST /v1/terrains` with a JSON body: exactly one of `synthetic` and `grid`.

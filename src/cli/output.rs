@@ -77,8 +77,15 @@ pub fn study_text(r: &StudyReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{}: {} runs per algorithm, seed {}, population {}, {} iterations\n",
-        r.scenario, r.runs, r.seed, r.population, r.iterations
+        "{}: {} runs per algorithm, seed {}, population {}, {}\n",
+        r.scenario,
+        r.runs,
+        r.seed,
+        r.population,
+        match r.max_evaluations {
+            Some(e) => format!("{e} evaluations each"),
+            None => format!("{} iterations", r.iterations),
+        }
     );
     let _ = writeln!(
         s,

@@ -111,6 +111,11 @@ pub struct NewStudy {
     pub algorithms: Vec<AlgorithmSpec>,
     /// Seeded runs per algorithm.
     pub runs: usize,
+    /// Equal-evaluation budget: every run goes to this many evaluations
+    /// (iterations then only bound it from above).
+    pub evaluations: Option<u64>,
+    /// The algorithm the others are rank-sum tested against (default: the first).
+    pub reference: Option<String>,
 }
 
 pub struct JobService {
@@ -426,10 +431,48 @@ impl JobService {
 
     // ---- studies --------------------------------------------------------
 
-    pub fn submit_study(self: &Arc<Self>, new: NewStudy) -> ServiceResult<Study> {
-        for a in &new.algorithms {
-            self.check_budget(a, new.run.population, new.run.iterations)?;
+    pub fn submit_study(self: &Arc<Self>, mut new: NewStudy) -> ServiceResult<Study> {
+        if let Some(e) = new.evaluations {
+            let limit = self.limits.max_evaluations;
+            if e == 0 || e > limit {
+                return Err(ServiceError::Limit {
+                    limit: "max_evaluations",
+                    value: limit,
+                    errors: ValidationErrors::single(
+                        "/evaluations",
+                        format!(
+                            "must be between 1 and the limit max_evaluations = {limit}, got {e}"
+                        ),
+                    ),
+                });
+            }
+            // Every iteration spends at least one evaluation.
+            new.run.iterations = usize::try_from(e).unwrap_or(usize::MAX);
         }
+        let budget_iterations = match new.evaluations {
+            // Checked as the iterations the evaluations would buy.
+            Some(e) => (e / new.run.population.max(1) as u64)
+                .saturating_sub(1)
+                .max(1) as usize,
+            None => new.run.iterations,
+        };
+        for a in &new.algorithms {
+            self.check_budget(a, new.run.population, budget_iterations)?;
+        }
+        let reference = match new.reference.take() {
+            Some(r) if new.algorithms.iter().any(|a| a.name() == r) => r,
+            Some(r) => {
+                return Err(ServiceError::Invalid(ValidationErrors::single(
+                    "/reference",
+                    format!("{r:?} is not among the study's algorithms"),
+                )))
+            }
+            None => new
+                .algorithms
+                .first()
+                .map(|a| a.name().to_string())
+                .unwrap_or_default(),
+        };
         let total = new.algorithms.len() * new.runs;
         if total > self.limits.max_study_runs {
             return Err(ServiceError::Limit {
@@ -464,15 +507,19 @@ impl JobService {
         let service = Arc::clone(self);
         let id = study.run.id.clone();
         let problem = new.run.problem;
+        let mut budget = Budget::new(new.run.population, new.run.iterations);
+        if let Some(e) = new.evaluations {
+            budget = budget.with_max_evaluations(e);
+        }
         let spec = StudySpec {
             algorithms: new.algorithms,
             runs: new.runs,
             seed: new.run.seed,
-            budget: Budget::new(new.run.population, new.run.iterations),
+            budget,
         };
         let name = new.run.scenario_name;
         self.pool
-            .submit(move || service.run_study(&id, &problem, &name, spec))
+            .submit(move || service.run_study(&id, &problem, &name, spec, &reference))
             .map_err(|full| {
                 self.store.remove_study(&study.run.id);
                 ServiceError::QueueFull(full)
@@ -481,11 +528,20 @@ impl JobService {
     }
 
     /// Runs on a solver thread; the runs spread over the pool.
-    fn run_study(&self, id: &str, problem: &UavProblem, name: &str, mut spec: StudySpec) {
+    fn run_study(
+        &self,
+        id: &str,
+        problem: &UavProblem,
+        name: &str,
+        mut spec: StudySpec,
+        reference: &str,
+    ) {
         self.store.update_study(id, &mut |s| {
             s.run.start();
         });
+        let cap = spec.budget.max_evaluations;
         spec.budget = self.run_budget(spec.budget.population, spec.budget.iterations);
+        spec.budget.max_evaluations = cap;
         let done = AtomicUsize::new(0);
         let on_run = |_: &PlanResult| {
             let completed = done.fetch_add(1, Ordering::AcqRel) + 1;
@@ -496,7 +552,11 @@ impl JobService {
             run_study_with(problem, name, &spec, &on_run)
         }));
         let (status, mut report, mut error) = match outcome {
-            Ok(Ok(report)) => (JobStatus::Succeeded, Some(report), None),
+            Ok(Ok(mut report)) => {
+                // The reference was checked at submission; names match the table's rows.
+                let _ = report.compare_with(reference);
+                (JobStatus::Succeeded, Some(report), None)
+            }
             Ok(Err(e)) => (JobStatus::Failed, None, Some(e.to_string())),
             Err(_) => (
                 JobStatus::Failed,

@@ -55,6 +55,9 @@ pub struct StudyReport {
     pub population: usize,
     pub iterations: usize,
     pub algorithms: Vec<AlgorithmSummary>,
+    /// The equal-evaluation budget every run went to, if the study had one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_evaluations: Option<u64>,
     /// The algorithm the others were tested against (see `rank_sum`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference: Option<String>,
@@ -142,6 +145,7 @@ pub fn run_study_with(
         population: spec.budget.population,
         iterations: spec.budget.iterations,
         algorithms,
+        max_evaluations: spec.budget.max_evaluations,
         reference: None,
     })
 }

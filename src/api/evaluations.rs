@@ -1,0 +1,51 @@
+//! `POST /v1/evaluations`: score a given path without optimizing.
+
+use super::error::{ApiError, ApiResult, SubmitProblems};
+use super::extract::ApiJson;
+use super::input;
+use super::types::ScenarioInput;
+use super::AppState;
+use crate::planning::given_path::evaluate_given_path;
+use crate::planning::PathReport;
+use axum::extract::State;
+use axum::Json;
+use serde::Deserialize;
+use utoipa::ToSchema;
+
+/// A scenario (preset name or definition, any profile) and a path in its
+/// coordinates.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "scenario": "paper-s1",
+    "path": [[100, 500, 100], [300, 520, 220], [500, 100, 300]]
+}))]
+pub struct EvaluationRequest {
+    #[schema(value_type = ScenarioInput)]
+    pub scenario: serde_json::Value,
+    /// Start, waypoints and goal as [x, y, z]; the ends must be the
+    /// scenario's start and goal, the waypoint count is free (0–64).
+    pub path: Vec<[f64; 3]>,
+}
+
+/// Score a path: cost breakdown, metrics, feasibility and violated constraints.
+///
+/// For checking a hand-drawn or previously flown route against a scenario;
+/// nothing is queued, the answer comes at once.
+#[utoipa::path(
+    post, path = "/v1/evaluations", tag = "evaluations",
+    request_body(content = EvaluationRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The path's report", body = PathReport),
+        SubmitProblems,
+    )
+)]
+pub async fn evaluate(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<EvaluationRequest>,
+) -> ApiResult<Json<PathReport>> {
+    let resolved = input::scenario(&state, req.scenario)?;
+    let report = evaluate_given_path(resolved.problem.scenario(), &req.path)
+        .map_err(ApiError::validation)?;
+    Ok(Json(report))
+}
