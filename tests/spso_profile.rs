@@ -163,3 +163,38 @@ fn spherical_decoding_clamps_to_the_map_and_band() {
         assert!((100.0 - 1e-9..=200.0 + 1e-9).contains(&h), "{h}");
     }
 }
+
+/// The benchmark study in CI size: every algorithm on the real scenario,
+/// 2 runs at a reduced budget, finite costs in the benchmark's range and a
+/// rank-sum row against SPSO.
+#[test]
+fn spso_christmas_study_in_ci_size() {
+    use ridgeline::optim::{AlgorithmSpec, Budget};
+    use ridgeline::planning::study::{run_study, StudySpec};
+    let problem = UavProblem::new(Arc::new(christmas())).expect("problem");
+    let spec = StudySpec {
+        algorithms: AlgorithmSpec::NAMES
+            .iter()
+            .map(|n| AlgorithmSpec::from_name(n).expect("known"))
+            .collect(),
+        runs: 2,
+        seed: 1,
+        budget: Budget::new(60, 40),
+    };
+    let mut report = run_study(&problem, "spso-christmas", &spec).expect("study");
+    report.compare_with("spso").expect("reference");
+    assert_eq!(report.algorithms.len(), 8);
+    for a in &report.algorithms {
+        // No path can cost less than ≈ 4,610 (5 × the horizontal distance).
+        assert!(a.best > 4_600.0, "{}: {}", a.algorithm, a.best);
+        assert!(a.mean.is_finite() || a.feasible_runs < 2, "{}", a.algorithm);
+        assert_eq!(a.rank_sum.is_none(), a.algorithm == "spso");
+    }
+    // The reference swarm finds collision-free paths even at this budget.
+    let spso = &report.algorithms[AlgorithmSpec::NAMES
+        .iter()
+        .position(|n| *n == "spso")
+        .unwrap()];
+    assert_eq!(spso.feasible_runs, 2);
+    assert!(spso.worst < 9_000.0, "{}", spso.worst);
+}
