@@ -1,5 +1,6 @@
 //! The paper's encoding: waypoint coordinates in a box.
 
+use super::unit_box::UnitBox;
 use super::Encoding;
 use crate::optim::{Bounds, OptimError};
 use crate::planning::geometry::Point;
@@ -31,8 +32,7 @@ pub struct CartesianEncoding {
     goal: Point,
     /// Present when z is encoded as height above this ground.
     ground: Option<Arc<Terrain>>,
-    centre: [f64; 3],
-    half: [f64; 3],
+    frame: UnitBox,
     bounds: Bounds,
 }
 
@@ -43,16 +43,13 @@ impl CartesianEncoding {
         let n = scenario.waypoints();
         let lower = [e.x_min, e.y_min, z_lo];
         let upper = [e.x_max, e.y_max, z_hi.max(z_lo)];
-        let centre = std::array::from_fn(|i| 0.5 * (lower[i] + upper[i]));
-        let half = std::array::from_fn(|i| 0.5 * (upper[i] - lower[i]));
         let ground = (scenario.altitude().reference == AltitudeReference::AboveGround)
             .then(|| scenario.terrain_arc().clone());
         Ok(Self {
             start: scenario.start(),
             goal: scenario.goal(),
             ground,
-            centre,
-            half,
+            frame: UnitBox::new(lower, upper),
             bounds: Bounds::cube(3 * n, -1.0, 1.0)?,
         })
     }
@@ -71,13 +68,7 @@ impl Encoding for CartesianEncoding {
             .iter()
             .flat_map(|p| {
                 let c = [p.x, p.y, p.z - self.ground_at(p.x, p.y)];
-                std::array::from_fn::<f64, 3, _>(|i| {
-                    if self.half[i] > 0.0 {
-                        (c[i] - self.centre[i]) / self.half[i]
-                    } else {
-                        0.0
-                    }
-                })
+                std::array::from_fn::<f64, 3, _>(|i| self.frame.unit(i, c[i]))
             })
             .collect()
     }
@@ -91,15 +82,15 @@ impl Encoding for CartesianEncoding {
     }
 
     fn decode(&self, x: &[f64], out: &mut PathBuf) {
-        let (c, h) = (&self.centre, &self.half);
+        let f = &self.frame;
         out.clear();
         out.push(self.start);
         for w in x.chunks_exact(3) {
-            let (px, py) = (c[0] + h[0] * w[0], c[1] + h[1] * w[1]);
+            let (px, py) = (f.value(0, w[0]), f.value(1, w[1]));
             out.push(Point::new(
                 px,
                 py,
-                c[2] + h[2] * w[2] + self.ground_at(px, py),
+                f.value(2, w[2]) + self.ground_at(px, py),
             ));
         }
         out.push(self.goal);

@@ -3,6 +3,7 @@
 
 mod cartesian;
 mod spherical;
+mod unit_box;
 
 pub use cartesian::CartesianEncoding;
 pub use spherical::SphericalEncoding;

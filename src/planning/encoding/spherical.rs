@@ -1,5 +1,6 @@
 //! SPSO's spherical-vector encoding (Phung & Ha 2021, `SphericalToCart.m`).
 
+use super::unit_box::UnitBox;
 use super::Encoding;
 use crate::optim::{Bounds, OptimError};
 use crate::planning::geometry::Point;
@@ -34,9 +35,8 @@ pub struct SphericalEncoding {
     x_range: (f64, f64),
     y_range: (f64, f64),
     z_range: (f64, f64),
-    /// (r, ψ, φ) box: centre and half-width.
-    centre: [f64; 3],
-    half: [f64; 3],
+    /// The (r, ψ, φ) box.
+    frame: UnitBox,
     ground: Option<(Arc<Terrain>, GroundModel)>,
     bounds: Bounds,
 }
@@ -68,8 +68,7 @@ impl SphericalEncoding {
             x_range: (e.x_min, e.x_max),
             y_range: (e.y_min, e.y_max),
             z_range: scenario.z_range(),
-            centre: std::array::from_fn(|i| 0.5 * (lower[i] + upper[i])),
-            half: std::array::from_fn(|i| 0.5 * (upper[i] - lower[i])),
+            frame: UnitBox::new(lower, upper),
             ground,
             bounds: Bounds::cube(3 * n, -1.0, 1.0)?,
         })
@@ -92,14 +91,12 @@ impl Encoding for SphericalEncoding {
     }
 
     fn decode(&self, x: &[f64], out: &mut PathBuf) {
-        let (c, h) = (&self.centre, &self.half);
+        let f = &self.frame;
         out.clear();
         out.push(self.start);
         let [mut px, mut py, mut pz] = self.origin;
         for w in x.chunks_exact(3) {
-            let r = c[0] + h[0] * w[0];
-            let psi = c[1] + h[1] * w[1];
-            let phi = c[2] + h[2] * w[2];
+            let (r, psi, phi) = (f.value(0, w[0]), f.value(1, w[1]), f.value(2, w[2]));
             px = (px + r * psi.cos() * phi.sin()).clamp(self.x_range.0, self.x_range.1);
             py = (py + r * psi.cos() * phi.cos()).clamp(self.y_range.0, self.y_range.1);
             pz = (pz + r * psi.sin()).clamp(self.z_range.0, self.z_range.1);
@@ -124,15 +121,10 @@ impl Encoding for SphericalEncoding {
             let phi = if r > 0.0 {
                 d[0].atan2(d[1])
             } else {
-                self.centre[2]
+                self.frame.centre[2]
             };
             for (i, v) in [r, psi, phi].into_iter().enumerate() {
-                let u = if self.half[i] > 0.0 {
-                    (v - self.centre[i]) / self.half[i]
-                } else {
-                    0.0
-                };
-                x.push(u.clamp(-1.0, 1.0));
+                x.push(self.frame.unit(i, v));
             }
             previous = here;
         }
@@ -163,15 +155,15 @@ mod tests {
         let s = scenario();
         let e = SphericalEncoding::new(&s).unwrap();
         let phi0 = (100.0f64 - 500.0).atan2(500.0 - 100.0);
-        assert!((e.centre[2] - phi0).abs() < 1e-12);
-        assert!((e.half[1] - FRAC_PI_4).abs() < 1e-12);
+        assert!((e.frame.centre[2] - phi0).abs() < 1e-12);
+        assert!((e.frame.half[1] - FRAC_PI_4).abs() < 1e-12);
         // r_max = 2‖start − goal‖/n with heights above ground.
         let g = |x: f64, y: f64| s.terrain().height_at(x, y);
         let span = (400f64.powi(2)
             + 400f64.powi(2)
             + ((300.0 - g(500.0, 100.0)) - (100.0 - g(100.0, 500.0))).powi(2))
         .sqrt();
-        assert!((2.0 * e.half[0] - 2.0 * span / 10.0).abs() < 1e-9);
+        assert!((2.0 * e.frame.half[0] - 2.0 * span / 10.0).abs() < 1e-9);
     }
 
     #[test]
@@ -184,8 +176,8 @@ mod tests {
         let x: Vec<f64> = (0..10).flat_map(|_| [1.0, 0.0, 0.0]).collect();
         e.decode(&x, &mut path);
         let pts = path.as_slice();
-        let phi0 = e.centre[2];
-        let step = 2.0 * e.half[0];
+        let phi0 = e.frame.centre[2];
+        let step = 2.0 * e.frame.half[0];
         let expected_x = (100.0 + step * phi0.sin()).clamp(0.0, 1000.0);
         assert!((pts[1].x - expected_x).abs() < 1e-9);
         assert!((pts[1].y - (500.0 + step * phi0.cos())).abs() < 1e-9);
