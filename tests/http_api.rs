@@ -92,13 +92,23 @@ impl Server {
 
     /// Polls a job until `done(status)`, for at most `secs` seconds.
     async fn wait_for(&self, id: &str, secs: u64, done: impl Fn(&str) -> bool) -> Value {
+        self.poll(&format!("/v1/jobs/{id}"), secs, done).await
+    }
+
+    /// Polls any resource with a `status` until `done(status)`; a status
+    /// of `failed` that `done` does not accept fails at once.
+    async fn poll(&self, path: &str, secs: u64, done: impl Fn(&str) -> bool) -> Value {
         let until = Instant::now() + Duration::from_secs(secs);
         loop {
-            let job = self.get_json(&format!("/v1/jobs/{id}")).await;
-            if done(job["status"].as_str().unwrap_or("")) {
-                return job;
+            let v = self.get_json(path).await;
+            let status = v["status"].as_str().unwrap_or("");
+            if done(status) {
+                return v;
             }
-            assert!(Instant::now() < until, "job {id} still {}", job["status"]);
+            assert!(
+                Instant::now() < until && status != "failed",
+                "{path} still {status}: {v}"
+            );
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
     }
@@ -674,15 +684,7 @@ async fn study_reports_the_cli_table() {
     let location = header(&r, "location");
     let study: Value = r.json().await.expect("json");
     assert_eq!(study["progress"]["total_runs"], 6);
-    let until = Instant::now() + Duration::from_secs(60);
-    let done = loop {
-        let st = s.get_json(&location).await;
-        if st["status"] == "succeeded" {
-            break st;
-        }
-        assert!(Instant::now() < until && st["status"] != "failed", "{st}");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    };
+    let done = s.poll(&location, 60, |st| st == "succeeded").await;
     assert_eq!(done["progress"]["completed_runs"], 6);
     let spec = ridgeline::planning::study::StudySpec {
         algorithms: vec![
@@ -935,15 +937,7 @@ async fn equal_evaluation_studies_report_rank_sums_against_the_reference() {
         .await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = header(&r, "location");
-    let until = Instant::now() + Duration::from_secs(60);
-    let done = loop {
-        let st = s.get_json(&location).await;
-        if st["status"] == "succeeded" {
-            break st;
-        }
-        assert!(Instant::now() < until, "study did not finish: {st}");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    };
+    let done = s.poll(&location, 60, |st| st == "succeeded").await;
     let result = &done["result"];
     assert_eq!(result["max_evaluations"], 300);
     assert_eq!(result["reference"], "lshade");

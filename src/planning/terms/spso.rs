@@ -5,7 +5,6 @@
 use crate::planning::geometry::horizontal_distance_to_segment;
 use crate::planning::objective::{CostTerm, EvalContext, TermKind};
 use crate::planning::obstacle::Obstacle;
-use crate::planning::profile::GroundModel;
 
 /// J2: for each threat and segment, with d the 2-D distance from the
 /// threat's axis to the segment: 0 beyond R + D + S, +∞ inside R + D,
@@ -49,7 +48,8 @@ impl CostTerm for SpsoThreats {
 }
 
 /// J3: Σ over the free waypoints of |h − (h_max + h_min)/2|, with h the
-/// height above the nearest ground sample and the band the scenario's
+/// height above the ground as the scenario reads it (the nearest sample
+/// under the SPSO profile) and the band the scenario's
 /// altitude limits; +∞ when a waypoint is below the ground.
 pub struct SpsoAltitude;
 
@@ -66,11 +66,10 @@ impl CostTerm for SpsoAltitude {
     fn value(&self, ctx: &EvalContext<'_>) -> f64 {
         let limits = ctx.scenario.altitude();
         let middle = 0.5 * (limits.min + limits.max);
-        let terrain = ctx.scenario.terrain();
         let n = ctx.points.len();
         let mut total = 0.0;
         for p in &ctx.points[1..n.saturating_sub(1).max(1)] {
-            let h = p.z - GroundModel::NearestSample.height(terrain, p.x, p.y);
+            let h = p.z - ctx.scenario.ground(p.x, p.y);
             if h < 0.0 {
                 return f64::INFINITY;
             }
