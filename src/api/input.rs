@@ -129,9 +129,11 @@ pub fn new_run(
         scenario_name: resolved.name,
         population: population.unwrap_or(resolved.population),
         iterations: iterations.unwrap_or(resolved.iterations),
-        problem: resolved.problem,
+        planner: crate::planning::Planner::from_problem(resolved.problem),
         seed: seed.unwrap_or(1),
         callback_url: None,
+        initialization: Default::default(),
+        polish: false,
     })
 }
 

@@ -77,6 +77,8 @@ pub async fn create_job(
         algorithm,
     };
     new.run.callback_url = callback_url;
+    new.run.initialization = req.initialization.unwrap_or_default();
+    new.run.polish = req.polish.unwrap_or(true);
     let key = body.key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
     let (job, replayed) = state.service.submit_job_once(key, new)?;
     if replayed {

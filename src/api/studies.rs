@@ -83,6 +83,8 @@ pub async fn create_study(
         evaluations: req.evaluations,
         reference: req.reference,
     };
+    new.run.initialization = req.initialization.unwrap_or_default();
+    new.run.polish = req.polish.unwrap_or(false);
     new.run.callback_url = callback_url;
     let key = body.key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
     let (study, replayed) = state.service.submit_study_once(key, new)?;

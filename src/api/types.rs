@@ -2,7 +2,7 @@
 
 use crate::jobs::{JobStatus, PoolStats};
 use crate::optim::{AlgorithmSpec, ConvergencePoint, StopReason};
-use crate::planning::ScenarioSpec;
+use crate::planning::{Initialization, ScenarioSpec};
 use crate::terrain::{DemFormat, HillsSpec};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
@@ -41,6 +41,13 @@ pub struct JobRequest {
     pub iterations: Option<usize>,
     /// RNG seed (default 1); the same request and seed give the same path.
     pub seed: Option<u64>,
+    /// Initial population: `guided` (default: a fifth seeded from the
+    /// guided planner's path, the rest from the algorithm's own
+    /// initialiser) or `random` (the algorithm's own only, as in the paper).
+    pub initialization: Option<Initialization>,
+    /// Polish the optimizer's path (default true): shortcuts, redundant
+    /// waypoints and corners, never raising the cost or losing feasibility.
+    pub polish: Option<bool>,
     /// Free text to recognise the job by (at most 200 characters).
     pub label: Option<String>,
     /// Webhook: the final job is POSTed here when it ends (succeeded,
@@ -119,6 +126,10 @@ pub struct StudyRequest {
     pub iterations: Option<usize>,
     /// Study seed; run r of every algorithm uses the same derived seed (default 1).
     pub seed: Option<u64>,
+    /// Initial populations: `guided` (default) or `random` (the paper's).
+    pub initialization: Option<Initialization>,
+    /// Polish every run's path (default false: a study compares algorithms).
+    pub polish: Option<bool>,
     pub label: Option<String>,
     /// Equal-evaluation budget: every algorithm runs to this many
     /// evaluations and its schedules end there (`iterations` is then ignored).

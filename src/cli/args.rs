@@ -77,8 +77,30 @@ pub struct ScenarioArgs {
     /// many evaluations (iterations unbounded; schedules end with the budget).
     #[arg(long, conflicts_with_all = ["iterations", "max_evaluations"])]
     pub evaluations: Option<u64>,
+    /// Initial population: `guided` (a fifth seeded from the guided
+    /// planner's path) or `random` (the algorithm's own initialiser, as in
+    /// the paper).
+    #[arg(long, value_enum, default_value_t = InitializationArg::Guided)]
+    pub initialization: InitializationArg,
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// `--initialization`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum InitializationArg {
+    #[default]
+    Guided,
+    Random,
+}
+
+impl From<InitializationArg> for crate::planning::Initialization {
+    fn from(arg: InitializationArg) -> Self {
+        match arg {
+            InitializationArg::Guided => Self::Guided,
+            InitializationArg::Random => Self::Random,
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -93,6 +115,9 @@ pub struct PlanArgs {
     pub params: Option<String>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Leave the optimizer's path as it is (no polishing pass).
+    #[arg(long)]
+    pub no_polish: bool,
     /// Also write map.svg, profile.svg and convergence.svg into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
@@ -117,6 +142,9 @@ pub struct StudyArgs {
     /// Leave wall times out of the output, so that two runs print identical bytes.
     #[arg(long)]
     pub no_timings: bool,
+    /// Polish every run's path (off by default: a study compares algorithms).
+    #[arg(long)]
+    pub polish: bool,
     /// Also write study-convergence.svg (mean curves) into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,

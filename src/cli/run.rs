@@ -8,7 +8,8 @@ use crate::planning::given_path::evaluate_given_path;
 use crate::planning::plan::{plan, PlanSettings};
 use crate::planning::presets::{self, preset, PRESET_NAMES};
 use crate::planning::study::{run_study, StudySpec};
-use crate::planning::{Scenario, ScenarioSpec, UavProblem};
+use crate::planning::Planner;
+use crate::planning::{Scenario, ScenarioSpec};
 use crate::terrain::{self, Terrain};
 use std::error::Error;
 use std::sync::Arc;
@@ -40,7 +41,7 @@ pub fn execute(cli: Cli) -> CliResult<()> {
 /// A loaded scenario with the budget it asks for.
 struct Loaded {
     name: String,
-    problem: UavProblem,
+    planner: Planner,
     budget: Budget,
     terrain: Arc<Terrain>,
     /// The terrain's geo-reference (DEM files with a CRS).
@@ -106,7 +107,7 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     }
     Ok(Loaded {
         name,
-        problem: UavProblem::new(Arc::new(scenario))?,
+        planner: Planner::new(Arc::new(scenario))?,
         budget,
         terrain,
         frame,
@@ -180,6 +181,8 @@ fn plan_command(args: PlanArgs) -> CliResult<()> {
         algorithm: algorithm(&args.algorithm, args.params.as_deref())?,
         budget: loaded.budget.clone(),
         seed: args.seed,
+        initialization: args.scenario.initialization.into(),
+        polish: !args.no_polish,
     };
     let format = args.scenario.format;
     let export = match format {
@@ -193,13 +196,13 @@ fn plan_command(args: PlanArgs) -> CliResult<()> {
         return Err(format!(
             "--format {} needs a geo-referenced terrain (a DEM file with a CRS, or --epsg); {} has none",
             export.map_or("", ExportFormat::extension_name),
-            loaded.problem.scenario().spec().terrain
+            loaded.planner.scenario().spec().terrain
         )
         .into());
     }
-    let result = plan(&loaded.problem, &settings, &mut NoObserver)?;
+    let result = plan(&loaded.planner, &settings, &mut NoObserver)?;
     if let Some(dir) = &args.plot {
-        let scenario = loaded.problem.scenario();
+        let scenario = loaded.planner.scenario();
         plot::announce(&plot::write_plan_pictures(
             dir,
             &loaded.name,
@@ -243,11 +246,13 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         runs: args.runs,
         seed: args.seed,
         budget: loaded.budget.clone(),
+        initialization: args.scenario.initialization.into(),
+        polish: args.polish,
     };
     if spec.runs == 0 {
         return Err("--runs must be at least 1".into());
     }
-    let mut report = run_study(&loaded.problem, &loaded.name, &spec)?;
+    let mut report = run_study(&loaded.planner, &loaded.name, &spec)?;
     // Variants are reported under the label they were asked for.
     for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
         summary.algorithm = label.trim().to_string();
@@ -287,7 +292,7 @@ fn evaluate_command(args: EvaluateArgs) -> CliResult<()> {
             args.path.display()
         )
     })?;
-    let report = evaluate_given_path(loaded.problem.scenario(), &path)
+    let report = evaluate_given_path(loaded.planner.scenario(), &path)
         .map_err(|e| format!("invalid path: {e}"))?;
     match args.scenario.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),

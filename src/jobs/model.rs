@@ -6,6 +6,7 @@ use crate::optim::{AlgorithmSpec, StopReason};
 use crate::planning::plan::PlanResult;
 use crate::planning::scenario::Scenario;
 use crate::planning::study::StudyReport;
+use crate::planning::Initialization;
 use crate::terrain::{Terrain, TerrainInfo};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -85,6 +86,14 @@ pub struct RunInfo {
     /// Where the final job (or study) is POSTed when it ends (webhook).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub callback_url: Option<String>,
+    /// Where the initial populations come from (records from before the
+    /// guided start read as `random`, which is how they ran).
+    #[serde(default = "Initialization::random")]
+    pub initialization: Initialization,
+    /// Whether the optimizer's path is polished (records from before
+    /// polishing read as false).
+    #[serde(default)]
+    pub polish: bool,
     #[serde(flatten)]
     pub timestamps: Timestamps,
 }
@@ -102,6 +111,8 @@ impl RunInfo {
             iterations: 0,
             seed: 0,
             callback_url: None,
+            initialization: Initialization::default(),
+            polish: false,
             timestamps: Timestamps {
                 created_at: now_rfc3339(),
                 ..Timestamps::default()

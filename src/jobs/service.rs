@@ -24,7 +24,7 @@ use crate::geo::GeoFrame;
 use crate::optim::{AlgorithmSpec, Budget, Control, Progress, StopReason};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::study::{run_study_with, StudySpec};
-use crate::planning::{Scenario, ScenarioSpec, UavProblem, ValidationErrors};
+use crate::planning::{Initialization, Planner, Scenario, ScenarioSpec, ValidationErrors};
 use crate::terrain::{self, Terrain};
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -103,12 +103,16 @@ pub struct NewRun {
     pub label: Option<String>,
     /// Preset name or `custom`.
     pub scenario_name: String,
-    pub problem: UavProblem,
+    pub planner: Planner,
     pub population: usize,
     pub iterations: usize,
     pub seed: u64,
     /// Webhook target, checked against the allow-list by the API.
     pub callback_url: Option<String>,
+    /// Where the initial population comes from.
+    pub initialization: Initialization,
+    /// Whether the optimizer's path is polished.
+    pub polish: bool,
 }
 
 impl NewRun {
@@ -119,11 +123,13 @@ impl NewRun {
             iterations: self.iterations,
             seed: self.seed,
             callback_url: self.callback_url.clone(),
+            initialization: self.initialization,
+            polish: self.polish,
             ..RunInfo::queued(
                 id,
                 self.label.clone(),
                 self.scenario_name.clone(),
-                self.problem.scenario().spec().terrain.clone(),
+                self.planner.scenario().spec().terrain.clone(),
             )
         }
     }
@@ -247,6 +253,8 @@ impl JobService {
                 algorithm: job.algorithm.clone(),
                 budget: Budget::new(job.run.population, job.run.iterations),
                 seed: job.run.seed,
+                initialization: job.run.initialization,
+                polish: job.run.polish,
             };
             self.queue_job(&id, problem, settings, true)
                 .map_err(|_| StoreError::permanent("the solver pool refused a recovered job"))?;
@@ -286,6 +294,8 @@ impl JobService {
                 runs: study.runs,
                 seed: study.run.seed,
                 budget,
+                initialization: study.run.initialization,
+                polish: study.run.polish,
             };
             self.queue_study(
                 &id,
@@ -301,8 +311,8 @@ impl JobService {
         Ok((jobs, studies))
     }
 
-    /// The problem a stored scenario describes, over its stored terrain.
-    fn rebuild(&self, spec: &ScenarioSpec) -> Result<UavProblem, String> {
+    /// The planner of a stored scenario, over its stored terrain.
+    fn rebuild(&self, spec: &ScenarioSpec) -> Result<Planner, String> {
         let terrain = self
             .store
             .terrain(&spec.terrain)
@@ -310,7 +320,7 @@ impl JobService {
             .ok_or_else(|| format!("terrain {} no longer exists", spec.terrain))?
             .terrain;
         let scenario = Scenario::new(spec.clone(), terrain).map_err(|e| e.to_string())?;
-        UavProblem::new(Arc::new(scenario)).map_err(|e| e.to_string())
+        Planner::new(Arc::new(scenario)).map_err(|e| e.to_string())
     }
 
     /// Refuses new submissions (503) and starts no queued run from now on.
@@ -520,7 +530,7 @@ impl JobService {
         self.refuse_when_draining()?;
         self.check_budget(&new.algorithm, new.run.population, new.run.iterations)?;
         let recipe = JobRecipe {
-            scenario: new.run.problem.scenario().spec().clone(),
+            scenario: new.run.planner.scenario().spec().clone(),
         };
         let job = self.store.insert_job(
             &mut |id| Job {
@@ -531,7 +541,9 @@ impl JobService {
                 stop_reason: None,
                 error: None,
                 result: None,
-                scenario: Some(KeptScenario(Arc::clone(new.run.problem.scenario_arc()))),
+                scenario: Some(KeptScenario(Arc::clone(
+                    new.run.planner.problem().scenario_arc(),
+                ))),
             },
             &recipe,
             key,
@@ -540,8 +552,10 @@ impl JobService {
             algorithm: new.algorithm,
             budget: Budget::new(new.run.population, new.run.iterations),
             seed: new.run.seed,
+            initialization: new.run.initialization,
+            polish: new.run.polish,
         };
-        if let Err(full) = self.queue_job(&job.run.id, new.run.problem, settings, false) {
+        if let Err(full) = self.queue_job(&job.run.id, new.run.planner, settings, false) {
             self.store.remove_job(&job.run.id)?;
             return Err(ServiceError::QueueFull(full));
         }
@@ -553,7 +567,7 @@ impl JobService {
     fn queue_job(
         self: &Arc<Self>,
         id: &str,
-        problem: UavProblem,
+        problem: Planner,
         settings: PlanSettings,
         recovered: bool,
     ) -> Result<(), QueueFull> {
@@ -586,7 +600,7 @@ impl JobService {
     }
 
     /// Runs on a solver thread.
-    fn run_job(&self, id: &str, live: &LiveJob, problem: &UavProblem, mut settings: PlanSettings) {
+    fn run_job(&self, id: &str, live: &LiveJob, problem: &Planner, mut settings: PlanSettings) {
         // On shutdown a queued job stays queued, to run after the restart.
         if self.is_shutting_down() {
             self.live_map().remove(id);
@@ -706,7 +720,7 @@ impl JobService {
         Ok(self
             .rebuild(&recipe.scenario)
             .ok()
-            .map(|problem| Arc::clone(problem.scenario_arc())))
+            .map(|planner| Arc::clone(planner.problem().scenario_arc())))
     }
 
     pub fn job(&self, id: &str) -> ServiceResult<Job> {
@@ -840,7 +854,7 @@ impl JobService {
             });
         }
         let recipe = StudyRecipe {
-            scenario: new.run.problem.scenario().spec().clone(),
+            scenario: new.run.planner.scenario().spec().clone(),
             algorithms: new.algorithms.clone(),
             evaluations: new.evaluations,
             reference: reference.clone(),
@@ -874,10 +888,12 @@ impl JobService {
             runs: new.runs,
             seed: new.run.seed,
             budget,
+            initialization: new.run.initialization,
+            polish: new.run.polish,
         };
         let queued = self.queue_study(
             &study.run.id,
-            new.run.problem,
+            new.run.planner,
             new.run.scenario_name,
             spec,
             reference,
@@ -893,7 +909,7 @@ impl JobService {
     fn queue_study(
         self: &Arc<Self>,
         id: &str,
-        problem: UavProblem,
+        problem: Planner,
         name: String,
         spec: StudySpec,
         reference: String,
@@ -911,14 +927,7 @@ impl JobService {
     }
 
     /// Runs on a solver thread; the runs spread over the pool.
-    fn run_study(
-        &self,
-        id: &str,
-        problem: &UavProblem,
-        name: &str,
-        spec: StudySpec,
-        reference: &str,
-    ) {
+    fn run_study(&self, id: &str, problem: &Planner, name: &str, spec: StudySpec, reference: &str) {
         if self.is_shutting_down() {
             return;
         }
@@ -951,7 +960,7 @@ impl JobService {
     fn run_started_study(
         &self,
         id: &str,
-        problem: &UavProblem,
+        problem: &Planner,
         name: &str,
         mut spec: StudySpec,
         reference: &str,

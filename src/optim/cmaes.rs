@@ -179,9 +179,21 @@ impl Solver for Cmaes {
             .fold(0.0, f64::max)
             .max(f64::MIN_POSITIVE);
         let start = bounds.uniform(ctx.rng());
-        let cost = ctx.evaluate(&start);
-        self.best = Elite::new(start.clone(), cost);
-        self.mean = DVector::from_vec(start);
+        // Without seeds the mean starts at one uniform point; with seeds, at
+        // the best of them (all evaluated), the search spreading from there.
+        self.best = if ctx.seeds().is_empty() {
+            let cost = ctx.evaluate(&start);
+            Elite::new(start, cost)
+        } else {
+            let mut seeds = ctx.seeds().to_vec();
+            for x in &mut seeds {
+                bounds.clip(x);
+            }
+            let costs = ctx.evaluate_batch(&seeds);
+            let i = crate::optim::population::argmin(&costs);
+            Elite::new(seeds[i].clone(), costs[i])
+        };
+        self.mean = DVector::from_vec(self.best.position.clone());
         self.sigma = self.params.sigma0 * widest;
         self.sigma_max = 10.0 * widest;
         self.path_sigma = DVector::zeros(n);
@@ -272,6 +284,7 @@ mod tests {
             &mut solver,
             &Budget::new(lambda, iterations),
             seed,
+            Vec::new(),
             &mut NoObserver,
         )
         .unwrap()

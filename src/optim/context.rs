@@ -19,6 +19,7 @@ pub struct Context<'a> {
     max_iterations: usize,
     max_evaluations: Option<u64>,
     evaluations: u64,
+    seeds: Vec<Vec<f64>>,
 }
 
 /// `NaN` costs are treated as the worst possible cost.
@@ -41,6 +42,32 @@ impl<'a> Context<'a> {
             max_iterations,
             max_evaluations: None,
             evaluations: 0,
+            seeds: Vec::new(),
+        }
+    }
+
+    /// The same, with positions to seed the initial population with (a
+    /// constructive planner's path and its perturbations), best first.
+    pub fn with_seeds(mut self, seeds: Vec<Vec<f64>>) -> Context<'a> {
+        self.seeds = seeds;
+        self
+    }
+
+    /// The seeds of the initial population, best first (empty: none).
+    pub fn seeds(&self) -> &[Vec<f64>] {
+        &self.seeds
+    }
+
+    /// Overwrites the first members of a freshly drawn initial population
+    /// with the seeds, clipped to the box (at most all members). The
+    /// algorithm's own initialiser has drawn every member first, so its
+    /// random stream is the same with or without seeds.
+    pub fn seed_population(&self, positions: &mut [Vec<f64>]) {
+        let bounds = self.problem.bounds();
+        for (x, seed) in positions.iter_mut().zip(&self.seeds) {
+            x.clear();
+            x.extend_from_slice(seed);
+            bounds.clip(x);
         }
     }
 

@@ -290,6 +290,7 @@ impl Solver for Dbo {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
         let n: usize = self.groups.iter().sum();
         self.x = uniform_population(ctx.bounds(), n, ctx.rng());
+        ctx.seed_population(&mut self.x);
         self.fit = ctx.evaluate_batch(&self.x);
         self.pbest = self.x.clone();
         self.pbest_fit = self.fit.clone();

@@ -37,6 +37,21 @@ pub fn run(
     seed: u64,
     observer: &mut dyn Observer,
 ) -> Result<Outcome, OptimError> {
+    run_seeded(problem, algorithm, budget, seed, Vec::new(), observer)
+}
+
+/// As [`run`], with `seeds` in the initial population: the first members
+/// the algorithm's own initialiser draws are replaced by them (see
+/// [`Context::seed_population`]), so the result is a pure function of the
+/// seeds too.
+pub fn run_seeded(
+    problem: &dyn Problem,
+    algorithm: &AlgorithmSpec,
+    budget: &Budget,
+    seed: u64,
+    seeds: Vec<Vec<f64>>,
+    observer: &mut dyn Observer,
+) -> Result<Outcome, OptimError> {
     algorithm.validate()?;
     let min = algorithm.min_population();
     if budget.population < min {
@@ -50,7 +65,7 @@ pub fn run(
         ));
     }
     let mut solver = algorithm.build_solver(budget.population)?;
-    run_solver(problem, solver.as_mut(), budget, seed, observer)
+    run_solver(problem, solver.as_mut(), budget, seed, seeds, observer)
 }
 
 /// The driver loop for any [`Solver`] (used by [`run`]; also lets a custom
@@ -62,13 +77,22 @@ pub fn run_solver(
     solver: &mut dyn Solver,
     budget: &Budget,
     seed: u64,
+    seeds: Vec<Vec<f64>>,
     observer: &mut dyn Observer,
 ) -> Result<Outcome, OptimError> {
     let start = Instant::now();
     validate(problem, budget)?;
+    if let Some(bad) = seeds.iter().find(|x| x.len() != problem.dimension()) {
+        return Err(OptimError::DimensionMismatch {
+            what: "seed".into(),
+            expected: problem.dimension(),
+            found: bad.len(),
+        });
+    }
     let max_iterations = budget.iterations;
-    let mut ctx =
-        Context::new(problem, seed, max_iterations).with_max_evaluations(budget.max_evaluations);
+    let mut ctx = Context::new(problem, seed, max_iterations)
+        .with_max_evaluations(budget.max_evaluations)
+        .with_seeds(seeds);
     solver.init(&mut ctx)?;
 
     // Reserve modestly: `iterations` comes from user input.

@@ -73,6 +73,7 @@ impl Solver for Gwo {
             ));
         }
         self.positions = uniform_population(ctx.bounds(), n, ctx.rng());
+        ctx.seed_population(&mut self.positions);
         let costs = ctx.evaluate_batch(&self.positions);
         self.leaders = order_by_cost(&costs)
             .into_iter()

@@ -208,6 +208,7 @@ impl Solver for Lshade {
             ));
         }
         self.positions = uniform_population(ctx.bounds(), self.initial_size, ctx.rng());
+        ctx.seed_population(&mut self.positions);
         self.costs = ctx.evaluate_batch(&self.positions);
         let order = order_by_cost(&self.costs);
         self.best = Elite::new(self.positions[order[0]].clone(), self.costs[order[0]]);
@@ -342,6 +343,7 @@ mod tests {
             &mut solver,
             &Budget::new(n, iterations),
             seed,
+            Vec::new(),
             &mut NoObserver,
         )
         .unwrap();

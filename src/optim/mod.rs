@@ -44,7 +44,7 @@ pub use cmaes::CmaesParams;
 pub use context::Context;
 pub use dbo::DboParams;
 pub use error::OptimError;
-pub use executor::{run, run_solver};
+pub use executor::{run, run_seeded, run_solver};
 pub use gwo::GwoParams;
 pub use lshade::LshadeParams;
 pub use mtbo::MtboParams;

@@ -231,6 +231,9 @@ impl Solver for MtboEngine {
             Initialisation::Uniform => uniform_population(bounds, n, ctx.rng()),
             Initialisation::Chaotic { alpha } => sel0_population(bounds, n, alpha, ctx.rng()),
         };
+        // Seeds take the place of the first members; opposition then
+        // applies to the whole initial set, as the paper defines it.
+        ctx.seed_population(&mut positions);
         if let Some(k) = self.strategies.opposition {
             let opposite: Vec<Vec<f64>> = positions
                 .iter()

@@ -191,6 +191,7 @@ impl Solver for Spso {
             ));
         }
         self.positions = uniform_population(ctx.bounds(), n, ctx.rng());
+        ctx.seed_population(&mut self.positions);
         self.velocities = vec![vec![0.0; ctx.dimension()]; n];
         let costs = ctx.evaluate_batch(&self.positions);
         self.personal = self
@@ -254,6 +255,7 @@ mod tests {
                     &mut solver,
                     &Budget::new(50, 500),
                     seed,
+                    Vec::new(),
                     &mut NoObserver,
                 )
                 .unwrap();

@@ -89,6 +89,7 @@ impl Solver for Woa {
             ));
         }
         self.positions = uniform_population(ctx.bounds(), n, ctx.rng());
+        ctx.seed_population(&mut self.positions);
         let costs = ctx.evaluate_batch(&self.positions);
         let i = argmin(&costs);
         self.leader = Elite::new(self.positions[i].clone(), costs[i]);

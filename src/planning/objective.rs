@@ -2,6 +2,7 @@
 //! `MultiOptimizationObjective`): each term is a small type, a cost profile
 //! is a list of terms and weights over the same decoded path.
 
+use super::constraint_handling::ConstraintHandling;
 use super::dynamics::{self, DynamicsViolations};
 use super::geometry::Point;
 use super::profile::{ObjectiveSpec, SpsoCostParams};
@@ -78,8 +79,9 @@ pub struct TermValue {
     pub value: f64,
     #[serde(deserialize_with = "crate::optim::nonfinite::f64")]
     pub weight: f64,
-    /// What the term adds to the total: weight · value for a cost,
-    /// weight · (1 + value) for a violated constraint, 0 for a satisfied one.
+    /// What the term adds: weight · value for a cost; for a violated
+    /// constraint weight · (1 + value) under the static penalty, its
+    /// measure under the feasibility rules; 0 for a satisfied one.
     #[serde(deserialize_with = "crate::optim::nonfinite::f64")]
     pub contribution: f64,
 }
@@ -89,6 +91,8 @@ pub struct TermValue {
 pub struct CostBreakdown {
     #[schema(value_type = String)]
     pub profile: Cow<'static, str>,
+    /// How violated constraints were ranked (see `total`).
+    pub constraint_handling: ConstraintHandling,
     pub terms: Vec<TermValue>,
     /// Σ of the cost terms' contributions.
     #[serde(deserialize_with = "crate::optim::nonfinite::f64")]
@@ -96,22 +100,36 @@ pub struct CostBreakdown {
     /// Σ of the constraint terms' contributions.
     #[serde(deserialize_with = "crate::optim::nonfinite::f64")]
     pub penalty: f64,
-    /// cost + penalty: what the optimizer minimised.
+    /// What the optimizer minimised. Static penalty: cost + penalty.
+    /// Feasibility rules: cost when every constraint holds, otherwise
+    /// `infeasible_offset` + penalty (an infeasible path is ranked by its
+    /// violation alone, behind every feasible path).
     #[serde(deserialize_with = "crate::optim::nonfinite::f64")]
     pub total: f64,
+    /// Feasibility rules: the scenario's bound on any feasible path's cost,
+    /// added to the violation of an infeasible one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub infeasible_offset: Option<f64>,
 }
 
-/// A cost profile: terms with weights.
+/// A cost profile: terms with weights, and the rule that folds violated
+/// constraints into the total (see [`ConstraintHandling`]).
 ///
-/// A constraint with violation measure v > 0 adds λ·(1 + v). The constant
-/// part makes every infeasible path cost more than any feasible path that is
-/// not absurdly long (λ defaults to 1000, above any difference in the paper's
-/// cost between sensible paths), so the optimizers' optima are feasible
-/// rather than grazing obstacles; the v part still guides an infeasible
-/// population towards feasibility.
+/// Static penalty: a constraint with violation measure v > 0 adds λ·(1 + v).
+/// The constant part makes an infeasible path cost more than a feasible one
+/// that is not too long (λ defaults to 1000, above any difference in the
+/// paper's cost between sensible paths on its 1 km area); the v part guides
+/// an infeasible population towards feasibility.
+///
+/// Feasibility rules: an infeasible path costs `offset + Σ v`, with the
+/// offset above the cost of every feasible path of the scenario, so any
+/// feasible path ranks first whatever its length.
 pub struct Objective {
     profile: &'static str,
     terms: Vec<WeightedTerm>,
+    handling: ConstraintHandling,
+    /// Bound on the cost of a feasible path (feasibility rules).
+    offset: f64,
 }
 
 impl Objective {
@@ -154,6 +172,8 @@ impl Objective {
                 .into_iter()
                 .map(|(term, weight)| WeightedTerm { term, weight })
                 .collect(),
+            handling: ConstraintHandling::StaticPenalty,
+            offset: 0.0,
         }
     }
 
@@ -172,29 +192,63 @@ impl Objective {
             (Box::new(terms::TURN_SPEED), lambda),
             (Box::new(terms::CLIMB_ANGLE), lambda),
         ];
-        Self::from_terms("paper", terms)
+        let mut objective = Self::from_terms("paper", terms);
+        objective.handling = scenario.constraint_handling();
+        objective.offset = feasible_cost_bound(scenario);
+        objective
     }
 
     pub fn profile(&self) -> &'static str {
         self.profile
     }
 
-    fn contribution(kind: TermKind, weight: f64, value: f64) -> f64 {
+    pub fn constraint_handling(&self) -> ConstraintHandling {
+        self.handling
+    }
+
+    fn contribution(&self, kind: TermKind, weight: f64, value: f64) -> f64 {
         match kind {
             // A zero weight switches a term off, even an infinite one (0·∞ is NaN).
             _ if weight == 0.0 => 0.0,
             TermKind::Cost => weight * value,
-            TermKind::Constraint if value > 0.0 => weight * (1.0 + value),
+            TermKind::Constraint if value > 0.0 => match self.handling {
+                ConstraintHandling::StaticPenalty => weight * (1.0 + value),
+                ConstraintHandling::FeasibilityRules => value,
+            },
             TermKind::Constraint => 0.0,
         }
     }
 
     /// The total cost (the hot path).
     pub fn cost(&self, ctx: &EvalContext<'_>) -> f64 {
-        self.terms
-            .iter()
-            .map(|t| Self::contribution(t.term.kind(), t.weight, t.term.value(ctx)))
-            .sum()
+        match self.handling {
+            ConstraintHandling::StaticPenalty => self
+                .terms
+                .iter()
+                .map(|t| self.contribution(t.term.kind(), t.weight, t.term.value(ctx)))
+                .sum(),
+            ConstraintHandling::FeasibilityRules => {
+                let (mut cost, mut violation) = (0.0, 0.0);
+                for t in &self.terms {
+                    let c = self.contribution(t.term.kind(), t.weight, t.term.value(ctx));
+                    match t.term.kind() {
+                        TermKind::Cost => cost += c,
+                        TermKind::Constraint => violation += c,
+                    }
+                }
+                self.fold(cost, violation)
+            }
+        }
+    }
+
+    /// The feasibility rules' scalar: the cost when nothing is violated,
+    /// else the offset plus the violation.
+    fn fold(&self, cost: f64, violation: f64) -> f64 {
+        if violation > 0.0 {
+            self.offset + violation
+        } else {
+            cost
+        }
     }
 
     /// Every term, with its contribution.
@@ -211,7 +265,7 @@ impl Objective {
                     unit: Cow::Borrowed(t.term.unit()),
                     value,
                     weight: t.weight,
-                    contribution: Self::contribution(kind, t.weight, value),
+                    contribution: self.contribution(kind, t.weight, value),
                 }
             })
             .collect();
@@ -223,12 +277,18 @@ impl Objective {
                 .sum()
         };
         let (cost, penalty) = (sum(TermKind::Cost), sum(TermKind::Constraint));
+        let (total, infeasible_offset) = match self.handling {
+            ConstraintHandling::StaticPenalty => (cost + penalty, None),
+            ConstraintHandling::FeasibilityRules => (self.fold(cost, penalty), Some(self.offset)),
+        };
         CostBreakdown {
             profile: Cow::Borrowed(self.profile),
+            constraint_handling: self.handling,
             terms,
             cost,
             penalty,
-            total: cost + penalty,
+            total,
+            infeasible_offset,
         }
     }
 
@@ -248,4 +308,33 @@ impl Objective {
             })
             .collect()
     }
+}
+
+/// An upper bound on w1·L + w2·H + w3·S of any feasible path of the
+/// scenario, with up to the most points any path may have: every segment is
+/// at most the diagonal of the box it must stay in (terrain extent × the
+/// altitudes the band allows), every altitude change at most its height, and
+/// every turn at most π.
+fn feasible_cost_bound(scenario: &Scenario) -> f64 {
+    use super::limits::AltitudeReference;
+    use super::path::MAX_POINTS;
+    let e = scenario.terrain().extent();
+    let stats = scenario.terrain().stats();
+    let limits = scenario.altitude();
+    let (start, goal) = (scenario.start(), scenario.goal());
+    let (mut lo, mut hi) = match limits.reference {
+        AltitudeReference::Absolute => (limits.min, limits.max),
+        AltitudeReference::AboveGround => (stats.min + limits.min, stats.max + limits.max),
+    };
+    lo = lo.min(start.z).min(goal.z);
+    hi = hi.max(start.z).max(goal.z);
+    let vertical = hi - lo;
+    let diagonal = (e.width().powi(2) + e.height().powi(2) + vertical.powi(2)).sqrt();
+    let segments = (MAX_POINTS - 1) as f64;
+    let w = scenario.weights();
+    // Rounded up to a power of ten so that the offset reads as a marker.
+    let bound = w.length * segments * diagonal
+        + w.altitude * vertical
+        + w.smoothness * segments * std::f64::consts::PI;
+    10f64.powi(bound.max(1.0).log10().ceil() as i32)
 }

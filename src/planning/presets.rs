@@ -15,6 +15,7 @@
 //! near the start at (160, 430, 120) and a capped tower near the goal at
 //! (460, 160) (top 340 m, so the goal at 300 m must be approached beside it).
 
+use super::constraint_handling::ConstraintHandling;
 use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 use super::obstacle::Obstacle;
 use super::profile::{ObjectiveSpec, SpsoCostParams};
@@ -79,6 +80,8 @@ fn paper_scenario(obstacles: Vec<Obstacle>) -> ScenarioSpec {
         vehicle: VehicleLimits::paper(),
         weights: Weights::paper(),
         penalty_weight: 1000.0,
+        // The paper folds constraints into the cost with penalty terms.
+        constraint_handling: ConstraintHandling::StaticPenalty,
         objective: Default::default(),
         encoding: Default::default(),
     }
@@ -151,6 +154,7 @@ fn spso_christmas() -> Option<ScenarioPreset> {
             vehicle: VehicleLimits::paper(),
             weights: Weights::paper(),
             penalty_weight: 1000.0,
+            constraint_handling: ConstraintHandling::default(),
             objective: ObjectiveSpec::Spso(SpsoCostParams::default()),
             encoding: EncodingKind::Spherical,
         },

@@ -1,5 +1,6 @@
 //! The UAV planning problem definition, validated on construction.
 
+use super::constraint_handling::ConstraintHandling;
 use super::error::ValidationErrors;
 use super::geometry::Point;
 use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
@@ -42,9 +43,15 @@ pub struct ScenarioSpec {
     pub vehicle: VehicleLimits,
     #[serde(default)]
     pub weights: Weights,
-    /// λ of the penalties: a violated constraint with measure v adds λ·(1 + v).
+    /// λ of the static penalty: a violated constraint with measure v adds
+    /// λ·(1 + v) (only with `constraint_handling: static_penalty`).
     #[serde(default = "default_penalty_weight")]
     pub penalty_weight: f64,
+    /// How violated constraints are ranked: `feasibility_rules` (default:
+    /// every feasible path beats every infeasible one) or `static_penalty`
+    /// (the paper's λ·(1 + v), used by the paper presets).
+    #[serde(default)]
+    pub constraint_handling: ConstraintHandling,
     /// Cost profile: `{"profile": "paper"}` (default) or `{"profile": "spso"}`.
     #[serde(default)]
     pub objective: ObjectiveSpec,
@@ -210,6 +217,9 @@ impl Scenario {
     }
     pub fn penalty_weight(&self) -> f64 {
         self.spec.penalty_weight
+    }
+    pub fn constraint_handling(&self) -> ConstraintHandling {
+        self.spec.constraint_handling
     }
     /// How the scenario's profile reads the ground.
     pub fn ground_model(&self) -> GroundModel {

@@ -2,8 +2,9 @@
 //! the paper's Table 2 (best, mean, std, worst) plus feasibility, effort and
 //! mean convergence.
 
-use super::plan::{plan, PlanResult, PlanSettings};
-use super::problem::UavProblem;
+use super::initialization::Initialization;
+use super::plan::{plan, PlanResult, PlanSettings, StageResult};
+use super::planner::Planner;
 use super::statistics::{rank_sum_test, RankSum};
 use crate::optim::{AlgorithmSpec, Budget, Control, OptimError, Progress, StopReason};
 use rayon::prelude::*;
@@ -16,6 +17,11 @@ pub struct StudySpec {
     pub runs: usize,
     pub seed: u64,
     pub budget: Budget,
+    /// Where every run's initial population comes from (default: guided).
+    pub initialization: Initialization,
+    /// Polish every run's path (default: off, so that a study compares the
+    /// algorithms and nothing else).
+    pub polish: bool,
 }
 
 /// One algorithm's row of the table.
@@ -70,6 +76,17 @@ pub struct StudyReport {
     /// The algorithm the others were tested against (see `rank_sum`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference: Option<String>,
+    /// Where the runs' initial populations came from.
+    #[serde(default)]
+    pub initialization: Initialization,
+    /// Whether each run's path was polished.
+    #[serde(default)]
+    pub polish: bool,
+    /// The guided planner's path that seeded every run (guided
+    /// initialisation with a route found): its cost is an upper bound on
+    /// every run's final cost.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guided: Option<StageResult>,
 }
 
 impl StudyReport {
@@ -108,7 +125,7 @@ pub fn run_seed(seed: u64, run: usize) -> u64 {
 /// Runs every algorithm × run as parallel tasks on the current rayon pool.
 /// The table is a pure function of the inputs (timings aside).
 pub fn run_study(
-    problem: &UavProblem,
+    problem: &Planner,
     scenario_name: &str,
     spec: &StudySpec,
 ) -> Result<StudyReport, OptimError> {
@@ -125,7 +142,7 @@ pub fn run_study(
 /// each run and after each iteration: once it says true, the runs end
 /// early and the study gives `Ok(None)` (no table of incomplete runs).
 pub fn run_study_with(
-    problem: &UavProblem,
+    problem: &Planner,
     scenario_name: &str,
     spec: &StudySpec,
     on_run: &(dyn Fn(&PlanResult) + Sync),
@@ -133,6 +150,10 @@ pub fn run_study_with(
 ) -> Result<Option<StudyReport>, OptimError> {
     for a in &spec.algorithms {
         a.validate()?;
+    }
+    // Plan the guided path once, before the runs that share it start.
+    if spec.initialization == Initialization::Guided {
+        problem.guided();
     }
     let tasks: Vec<(usize, usize)> = (0..spec.algorithms.len())
         .flat_map(|a| (0..spec.runs).map(move |r| (a, r)))
@@ -147,6 +168,8 @@ pub fn run_study_with(
                 algorithm: spec.algorithms[a].clone(),
                 budget: spec.budget.clone(),
                 seed: run_seed(spec.seed, r),
+                initialization: spec.initialization,
+                polish: spec.polish,
             };
             let mut observer = |_: &Progress| {
                 if stop() {
@@ -180,6 +203,9 @@ pub fn run_study_with(
         algorithms,
         max_evaluations: spec.budget.max_evaluations,
         reference: None,
+        initialization: spec.initialization,
+        polish: spec.polish,
+        guided: results.first().and_then(|r| r.guided),
     }))
 }
 

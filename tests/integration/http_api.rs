@@ -8,7 +8,7 @@ use ridgeline::config::Config;
 use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver};
 use ridgeline::planning::plan::{plan, PlanSettings};
 use ridgeline::planning::presets::preset;
-use ridgeline::planning::{Scenario, UavProblem};
+use ridgeline::planning::{Planner, Scenario};
 use serde_json::{json, Value};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -53,13 +53,13 @@ fn endless_job() -> Value {
     json!({"scenario": "paper-s1", "population": 30, "iterations": 10_000_000})
 }
 
-fn paper_s1() -> UavProblem {
+fn paper_s1() -> Planner {
     let p = preset("paper-s1").expect("preset");
     let t = ridgeline::terrain::builtin("paper").expect("terrain");
-    UavProblem::new(Arc::new(
+    Planner::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(t)).expect("scenario"),
     ))
-    .expect("problem")
+    .expect("planner")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -84,11 +84,7 @@ async fn job_round_trip_matches_the_library() {
     );
 
     // Same request and seed through the library: the identical path.
-    let settings = PlanSettings {
-        algorithm: AlgorithmSpec::default(),
-        budget: Budget::new(20, 20),
-        seed: 7,
-    };
+    let settings = PlanSettings::job(AlgorithmSpec::default(), Budget::new(20, 20), 7);
     let expected = plan(&paper_s1(), &settings, &mut NoObserver).expect("plan");
     let got: Vec<[f64; 3]> = serde_json::from_value(path["path"].clone()).expect("path");
     assert_eq!(got, expected.path);
@@ -577,6 +573,8 @@ async fn study_reports_the_cli_table() {
         runs: 3,
         seed: 4,
         budget: Budget::new(10, 8),
+        initialization: ridgeline::planning::Initialization::Guided,
+        polish: false,
     };
     let expected =
         ridgeline::planning::study::run_study(&paper_s1(), "paper-s1", &spec).expect("study");

@@ -25,6 +25,7 @@ fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
         vehicle: VehicleLimits::paper(),
         weights: Weights::paper(),
         penalty_weight: 1000.0,
+        constraint_handling: Default::default(),
         objective: Default::default(),
         encoding: Default::default(),
     }
@@ -254,4 +255,52 @@ fn invalid_scenarios_name_the_field() {
         .len(),
         2
     );
+}
+
+#[test]
+fn feasibility_rules_rank_every_feasible_path_before_every_infeasible_one() {
+    use ridgeline::planning::ConstraintHandling;
+    let column = Obstacle::Cylinder {
+        center: [500.0, 500.0],
+        radius: 50.0,
+        top: None,
+    };
+    let mut with_rules = spec(vec![column.clone()]);
+    with_rules.constraint_handling = ConstraintHandling::FeasibilityRules;
+    let rules = scenario(with_rules.clone(), flat());
+    let mut with_penalty = with_rules;
+    with_penalty.constraint_handling = ConstraintHandling::StaticPenalty;
+    let penalty = scenario(with_penalty, flat());
+    // Straight through the column (short) and a long zig-zag around it.
+    let through = [
+        p(100.0, 500.0, 100.0),
+        p(500.0, 500.0, 100.0),
+        p(900.0, 500.0, 100.0),
+    ];
+    let detour = [
+        p(100.0, 500.0, 100.0),
+        p(500.0, 990.0, 100.0),
+        p(900.0, 500.0, 100.0),
+    ];
+    let total = |s: &Scenario, pts: &[Point]| evaluate_path(s, &Objective::paper(s), pts);
+    let (bad, good) = (total(&rules, &through), total(&rules, &detour));
+    assert!(good.feasibility.feasible && !bad.feasibility.feasible);
+    // Feasible: the cost alone.
+    assert_eq!(good.breakdown.total, good.breakdown.cost);
+    // Infeasible: the offset (here 10^5, the power of ten above 0.5·65·1469.7
+    // + 0.3·400 + 0.2·65·π = 47,926) plus the violation, whatever the cost.
+    assert_eq!(bad.breakdown.infeasible_offset, Some(1e5));
+    let measure = term(&rules, &through, "obstacles");
+    assert_eq!(bad.breakdown.penalty, measure);
+    assert_eq!(bad.breakdown.total, 1e5 + measure);
+    assert!(bad.breakdown.total > good.breakdown.total);
+    // The same two paths under the static penalty: a deep enough shortcut
+    // is cheap (λ(1 + v) for v in m²), a shallow one still loses.
+    let (bad, good) = (total(&penalty, &through), total(&penalty, &detour));
+    assert_eq!(
+        bad.breakdown.total,
+        bad.breakdown.cost + 1000.0 * (1.0 + measure)
+    );
+    assert_eq!(good.breakdown.total, good.breakdown.cost);
+    assert_eq!(bad.breakdown.infeasible_offset, None);
 }

@@ -5,17 +5,17 @@ use ridgeline::optim::{AlgorithmSpec, Budget};
 use ridgeline::planning::plan::{plan, PlanSettings};
 use ridgeline::planning::presets::preset;
 use ridgeline::planning::study::{run_study, run_study_with, StudySpec};
-use ridgeline::planning::{Scenario, UavProblem};
+use ridgeline::planning::{Initialization, Planner, Scenario};
 use ridgeline::terrain;
 use std::sync::Arc;
 
-fn problem(name: &str) -> UavProblem {
+fn problem(name: &str) -> Planner {
     let p = preset(name).expect("preset");
     let t = terrain::builtin("paper").expect("paper terrain");
-    UavProblem::new(Arc::new(
+    Planner::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(t)).expect("valid preset"),
     ))
-    .expect("problem")
+    .expect("planner")
 }
 
 fn algorithms(names: &[&str]) -> Vec<AlgorithmSpec> {
@@ -31,6 +31,8 @@ fn assert_all_feasible(name: &str) {
         runs: 20,
         seed: 1,
         budget: Budget::new(50, 200),
+        initialization: Initialization::Random,
+        polish: false,
     };
     let report = run_study(&problem(name), name, &spec).expect("study");
     for a in &report.algorithms {
@@ -62,7 +64,8 @@ fn paper_s2_every_algorithm_feasible_in_20_of_20_runs() {
 #[test]
 fn presets_block_the_straight_line() {
     for name in ["paper-s1", "paper-s2"] {
-        let p = problem(name);
+        let planner = problem(name);
+        let p = planner.problem();
         let s = p.scenario();
         // Waypoints evenly along the straight start–goal line.
         let n = s.waypoints();
@@ -88,11 +91,8 @@ fn presets_block_the_straight_line() {
 fn uav_plans_are_identical_on_1_and_4_threads() {
     let p = problem("paper-s2");
     for spec in algorithms(AlgorithmSpec::NAMES) {
-        let settings = PlanSettings {
-            algorithm: spec.clone(),
-            budget: Budget::new(30, 40),
-            seed: 42,
-        };
+        // A job's pipeline: guided start, optimizer, polishing.
+        let settings = PlanSettings::job(spec.clone(), Budget::new(30, 40), 42);
         let on = |threads| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -118,6 +118,8 @@ fn a_stopped_study_ends_early_without_a_table() {
         seed: 1,
         // Long enough that an unstopped study would take minutes.
         budget: Budget::new(30, 1_000_000),
+        initialization: Initialization::Guided,
+        polish: false,
     };
     let finished = AtomicUsize::new(0);
     let on_run = |_: &ridgeline::planning::plan::PlanResult| {

@@ -70,6 +70,7 @@ fn flat_scenario() -> Scenario {
         vehicle: VehicleLimits::paper(),
         weights: Weights::paper(),
         penalty_weight: 1000.0,
+        constraint_handling: Default::default(),
         objective: ObjectiveSpec::Spso(SpsoCostParams::default()),
         encoding: EncodingKind::Spherical,
     };
@@ -171,7 +172,7 @@ fn spherical_decoding_clamps_to_the_map_and_band() {
 fn spso_christmas_study_in_ci_size() {
     use ridgeline::optim::{AlgorithmSpec, Budget};
     use ridgeline::planning::study::{run_study, StudySpec};
-    let problem = UavProblem::new(Arc::new(christmas())).expect("problem");
+    let problem = ridgeline::planning::Planner::new(Arc::new(christmas())).expect("planner");
     let spec = StudySpec {
         algorithms: AlgorithmSpec::NAMES
             .iter()
@@ -180,6 +181,8 @@ fn spso_christmas_study_in_ci_size() {
         runs: 2,
         seed: 1,
         budget: Budget::new(60, 40),
+        initialization: ridgeline::planning::Initialization::Random,
+        polish: false,
     };
     let mut report = run_study(&problem, "spso-christmas", &spec).expect("study");
     report.compare_with("spso").expect("reference");

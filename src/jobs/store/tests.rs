@@ -7,7 +7,7 @@ use crate::optim::{AlgorithmSpec, Budget, NoObserver};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::presets::preset;
 use crate::planning::study::{run_study, StudySpec};
-use crate::planning::{Scenario, UavProblem};
+use crate::planning::{Initialization, Planner, Scenario};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -107,23 +107,19 @@ fn study(id: String, status: JobStatus) -> Study {
     }
 }
 
-fn paper_problem(name: &str) -> UavProblem {
+fn paper_problem(name: &str) -> Planner {
     let p = preset(name).expect("preset");
     let terrain = Arc::new(crate::terrain::builtin("paper").expect("paper"));
-    UavProblem::new(Arc::new(
+    Planner::new(Arc::new(
         Scenario::new(p.scenario, terrain).expect("scenario"),
     ))
-    .expect("problem")
+    .expect("planner")
 }
 
 /// A real result, with an infinite cost written into it (the SPSO
 /// profile's collision) to check non-finite values survive.
 fn result() -> PlanResult {
-    let settings = PlanSettings {
-        algorithm: AlgorithmSpec::default(),
-        budget: Budget::new(6, 3),
-        seed: 3,
-    };
+    let settings = PlanSettings::job(AlgorithmSpec::default(), Budget::new(6, 3), 3);
     let mut r = plan(&paper_problem("paper-s1"), &settings, &mut NoObserver).expect("plan");
     r.convergence[0].best_cost = f64::INFINITY;
     r
@@ -178,6 +174,8 @@ fn studies_page_newest_first_without_their_tables() {
         runs: 1,
         seed: 1,
         budget: Budget::new(5, 2),
+        initialization: Initialization::Guided,
+        polish: false,
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     each_store(|store| {
@@ -257,6 +255,8 @@ fn every_record_round_trips() {
             runs: 2,
             seed: 1,
             budget: Budget::new(5, 2),
+            initialization: Initialization::Guided,
+            polish: false,
         };
         let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
         let done = store

@@ -6,7 +6,7 @@ use reqwest::{Client, Response, StatusCode};
 use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver};
 use ridgeline::planning::plan::{plan, PlanResult, PlanSettings};
 use ridgeline::planning::presets::preset;
-use ridgeline::planning::{Scenario, UavProblem};
+use ridgeline::planning::Scenario;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -200,15 +200,15 @@ pub fn job_body(seed: u64, algorithm: &str, iterations: usize) -> Value {
 pub fn expected(seed: u64, algorithm: &str, iterations: usize) -> PlanResult {
     let p = preset("paper-s1").expect("preset");
     let terrain = ridgeline::terrain::builtin("paper").expect("terrain");
-    let problem = UavProblem::new(Arc::new(
+    let problem = ridgeline::planning::Planner::new(Arc::new(
         Scenario::new(p.scenario, Arc::new(terrain)).expect("scenario"),
     ))
-    .expect("problem");
-    let settings = PlanSettings {
-        algorithm: AlgorithmSpec::from_name(algorithm).expect("algorithm"),
-        budget: Budget::new(60, iterations),
+    .expect("planner");
+    let settings = PlanSettings::job(
+        AlgorithmSpec::from_name(algorithm).expect("algorithm"),
+        Budget::new(60, iterations),
         seed,
-    };
+    );
     plan(&problem, &settings, &mut NoObserver).expect("plan")
 }
 
