@@ -44,12 +44,9 @@ pub enum Format {
 /// Where the scenario comes from, and its budget.
 #[derive(Debug, Args)]
 pub struct ScenarioArgs {
-    /// A preset: paper-s1, paper-s2.
-    #[arg(
-        long,
-        conflicts_with = "scenario_file",
-        required_unless_present = "scenario_file"
-    )]
+    /// A preset: paper-s1, paper-s2, spso-christmas, or a case of the
+    /// real-terrain suite (real-jacksboro-agl, …; `ridgeline scenarios`).
+    #[arg(long, conflicts_with = "scenario_file")]
     pub scenario: Option<String>,
     /// A scenario as JSON, in the shape the HTTP API accepts (including
     /// `"coordinates": "wgs84"` and `"point_altitudes": "agl"`). Its
@@ -82,8 +79,28 @@ pub struct ScenarioArgs {
     /// the paper).
     #[arg(long, value_enum, default_value_t = InitializationArg::Guided)]
     pub initialization: InitializationArg,
+    /// Override the scenario's constraint handling: `feasibility-rules`
+    /// (Deb's) or `static-penalty` (the paper's λ·(1 + v)).
+    #[arg(long, value_enum)]
+    pub constraint_handling: Option<ConstraintHandlingArg>,
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// `--constraint-handling`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ConstraintHandlingArg {
+    FeasibilityRules,
+    StaticPenalty,
+}
+
+impl From<ConstraintHandlingArg> for crate::planning::ConstraintHandling {
+    fn from(arg: ConstraintHandlingArg) -> Self {
+        match arg {
+            ConstraintHandlingArg::FeasibilityRules => Self::FeasibilityRules,
+            ConstraintHandlingArg::StaticPenalty => Self::StaticPenalty,
+        }
+    }
 }
 
 /// `--initialization`.
@@ -148,6 +165,10 @@ pub struct StudyArgs {
     /// Also write study-convergence.svg (mean curves) into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
+    /// Run the study on every case of a suite instead of one scenario:
+    /// `real-terrain` (the real DEMs of the data directory).
+    #[arg(long, conflicts_with_all = ["scenario", "scenario_file"])]
+    pub suite: Option<String>,
 }
 
 #[derive(Debug, Args)]

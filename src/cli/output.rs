@@ -117,3 +117,70 @@ pub fn study_text(r: &StudyReport) -> String {
     }
     s
 }
+
+/// The real-terrain suite: one row per case × algorithm, with the guided
+/// seed's cost (every run starts from it) and how much lower each
+/// algorithm's mean ends.
+pub fn suite_text(reports: &[StudyReport]) -> String {
+    let mut s = String::new();
+    if let Some(r) = reports.first() {
+        let _ = writeln!(
+            s,
+            "real-terrain suite: {} runs per algorithm and case, seed {}, {} initialization, population {}, {}{}\n",
+            r.runs,
+            r.seed,
+            r.initialization.as_str(),
+            r.population,
+            match r.max_evaluations {
+                Some(e) => format!("{e} evaluations each"),
+                None => format!("{} iterations", r.iterations),
+            },
+            if r.polish { ", polished" } else { "" }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "| case | algorithm | feasible | best | mean | median | worst | guided seed | mean vs seed |"
+    );
+    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    for r in reports {
+        let seed = r.guided.map_or("–".to_string(), |g| {
+            format!(
+                "{:.2}{}",
+                g.cost,
+                if g.feasible { "" } else { " (infeasible)" }
+            )
+        });
+        for a in &r.algorithms {
+            let versus = match r.guided {
+                Some(g) if g.feasible && a.feasible_runs == a.runs => {
+                    format!("{:+.1} %", 100.0 * (a.mean - g.cost) / g.cost)
+                }
+                _ => "–".to_string(),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {}/{} | {} | {} | {} | {} | {seed} | {versus} |",
+                r.scenario,
+                a.algorithm,
+                a.feasible_runs,
+                a.runs,
+                short(a.best),
+                short(a.mean),
+                short(a.median),
+                short(a.worst),
+            );
+        }
+    }
+    s
+}
+
+/// A cost in the table: two decimals, or scientific once an infeasible
+/// run's offset makes it long.
+fn short(v: f64) -> String {
+    if v.abs() < 1e6 {
+        format!("{v:.2}")
+    } else {
+        format!("{v:.3e}")
+    }
+}

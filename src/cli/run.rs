@@ -7,6 +7,7 @@ use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
 use crate::planning::given_path::evaluate_given_path;
 use crate::planning::plan::{plan, PlanSettings};
 use crate::planning::presets::{self, preset, PRESET_NAMES};
+use crate::planning::real_terrain;
 use crate::planning::study::{run_study, StudySpec};
 use crate::planning::Planner;
 use crate::planning::{Scenario, ScenarioSpec};
@@ -90,6 +91,10 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
         Some(t) => t,
         None => resolve_terrain(&spec.terrain, args.epsg)?,
     };
+    let mut spec = spec;
+    if let Some(handling) = args.constraint_handling {
+        spec.constraint_handling = handling.into();
+    }
     let scenario =
         Scenario::new(spec, Arc::clone(&terrain)).map_err(|e| format!("invalid scenario: {e}"))?;
     let mut budget = Budget::new(
@@ -235,6 +240,9 @@ fn plan_command(args: PlanArgs) -> CliResult<()> {
 }
 
 fn study_command(args: StudyArgs) -> CliResult<()> {
+    if args.suite.is_some() {
+        return suite_command(args);
+    }
     let loaded = load(&args.scenario)?;
     let algorithms = args
         .algorithms
@@ -274,6 +282,52 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     match args.scenario.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
         Format::Text => print!("{}", output::study_text(&report)),
+        _ => return Err("--format geojson, qgc, kml and csv are for `plan` only".into()),
+    }
+    Ok(())
+}
+
+/// `study --suite real-terrain`: the study on every case of the suite,
+/// one table of feasible runs and costs per algorithm × case.
+fn suite_command(mut args: StudyArgs) -> CliResult<()> {
+    let suite = args.suite.take().unwrap_or_default();
+    if suite != "real-terrain" {
+        return Err(format!("unknown suite {suite:?}; suites are real-terrain").into());
+    }
+    let algorithms = args
+        .algorithms
+        .iter()
+        .map(|a| algorithm_variant(a))
+        .collect::<CliResult<Vec<_>>>()?;
+    if args.runs == 0 {
+        return Err("--runs must be at least 1".into());
+    }
+    let mut reports = Vec::new();
+    for case in real_terrain::SUITE {
+        args.scenario.scenario = Some(case.to_string());
+        let loaded = load(&args.scenario).map_err(|e| {
+            format!("{case}: {e} (the suite reads its DEMs from RIDGELINE_DATA_DIR, default ../shared/data)")
+        })?;
+        let spec = StudySpec {
+            algorithms: algorithms.clone(),
+            runs: args.runs,
+            seed: args.seed,
+            budget: loaded.budget.clone(),
+            initialization: args.scenario.initialization.into(),
+            polish: args.polish,
+        };
+        let mut report = run_study(&loaded.planner, case, &spec)?;
+        for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
+            summary.algorithm = label.trim().to_string();
+            if args.no_timings {
+                summary.mean_seconds = None;
+            }
+        }
+        reports.push(report);
+    }
+    match args.scenario.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&reports)?),
+        Format::Text => print!("{}", output::suite_text(&reports)),
         _ => return Err("--format geojson, qgc, kml and csv are for `plan` only".into()),
     }
     Ok(())

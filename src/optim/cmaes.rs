@@ -40,7 +40,8 @@ const SIGMA0: NumberParam = NumberParam {
     max: 1.0,
     min_inclusive: false,
     max_inclusive: true,
-    description: "Initial step size as a fraction of the widest box side (0.3).",
+    description: "Initial step size as a fraction of the widest box side (0.3); a run with \
+                  seeds (guided initialisation) starts with their spread instead.",
 };
 
 impl CmaesParams {
@@ -179,8 +180,11 @@ impl Solver for Cmaes {
             .fold(0.0, f64::max)
             .max(f64::MIN_POSITIVE);
         let start = bounds.uniform(ctx.rng());
-        // Without seeds the mean starts at one uniform point; with seeds, at
-        // the best of them (all evaluated), the search spreading from there.
+        // Without seeds the mean starts at one uniform point with step size
+        // σ₀ × the widest side. With seeds (all evaluated) it starts at the
+        // best of them, with the step size their spread around it: the
+        // seeds say where to search and how far, as a user's x₀ and σ₀ would.
+        self.sigma = self.params.sigma0 * widest;
         self.best = if ctx.seeds().is_empty() {
             let cost = ctx.evaluate(&start);
             Elite::new(start, cost)
@@ -191,10 +195,13 @@ impl Solver for Cmaes {
             }
             let costs = ctx.evaluate_batch(&seeds);
             let i = crate::optim::population::argmin(&costs);
+            let spread = seed_spread(&seeds, i);
+            if spread > 0.0 {
+                self.sigma = spread;
+            }
             Elite::new(seeds[i].clone(), costs[i])
         };
         self.mean = DVector::from_vec(self.best.position.clone());
-        self.sigma = self.params.sigma0 * widest;
         self.sigma_max = 10.0 * widest;
         self.path_sigma = DVector::zeros(n);
         self.reset_covariance(n);
@@ -267,6 +274,24 @@ impl Solver for Cmaes {
 
     fn best(&self) -> (&[f64], f64) {
         (&self.best.position, self.best.cost)
+    }
+}
+
+/// Root mean square distance per coordinate of the seeds from seed
+/// `centre` (0 for a single seed).
+fn seed_spread(seeds: &[Vec<f64>], centre: usize) -> f64 {
+    let c = &seeds[centre];
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (j, x) in seeds.iter().enumerate() {
+        if j != centre {
+            sum += x.iter().zip(c).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+            count += x.len();
+        }
+    }
+    if count == 0 {
+        0.0
+    } else {
+        (sum / count as f64).sqrt()
     }
 }
 

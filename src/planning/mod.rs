@@ -39,4 +39,5 @@ pub mod plan;
 pub mod planner;
 pub mod polish;
 pub mod presets;
+pub mod real_terrain;
 pub mod study;

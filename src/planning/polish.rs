@@ -194,3 +194,107 @@ fn smooth_corners(
         k += 1;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::guided::GuidedRoute;
+    use crate::planning::presets::preset;
+    use crate::planning::report::evaluate_path;
+    use rand::{Rng, SeedableRng};
+    use std::sync::Arc;
+
+    fn scenario(name: &str) -> Scenario {
+        let p = preset(name).unwrap();
+        Scenario::new(p.scenario, Arc::new(crate::terrain::paper())).unwrap()
+    }
+
+    fn standing(s: &Scenario, o: &Objective, points: &[Point]) -> (f64, bool) {
+        let r = evaluate_path(s, o, points);
+        (r.breakdown.total, r.feasibility.feasible)
+    }
+
+    #[test]
+    fn never_raises_the_cost_nor_loses_feasibility() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut feasible_inputs = 0;
+        for name in ["paper-s1", "paper-s2"] {
+            let s = scenario(name);
+            let o = Objective::paper(&s);
+            let guided = GuidedRoute::plan(&s).fit(&s, &o, 10).unwrap().points;
+            for trial in 0..60 {
+                // Random paths, and the guided path pushed about.
+                let mut points = guided.clone();
+                let spread = if trial < 30 { 40.0 } else { 400.0 };
+                for p in &mut points[1..11] {
+                    p.x = (p.x + rng.random_range(-spread..spread)).clamp(0.0, 1000.0);
+                    p.y = (p.y + rng.random_range(-spread..spread)).clamp(0.0, 1000.0);
+                    p.z = (p.z + rng.random_range(-spread..spread)).clamp(50.0, 450.0);
+                }
+                let (before, was_feasible) = standing(&s, &o, &points);
+                feasible_inputs += usize::from(was_feasible);
+                let polished = polish(&s, &o, &points, 300);
+                let (after, is_feasible) = standing(&s, &o, &polished.points);
+                assert!(after <= before, "{name} #{trial}: {before} → {after}");
+                assert!(
+                    is_feasible || !was_feasible,
+                    "{name} #{trial} lost feasibility"
+                );
+                assert!(polished.points.len() <= points.len());
+                assert!(polished.evaluations <= 300);
+                assert_eq!(polished.points.first(), points.first());
+                assert_eq!(polished.points.last(), points.last());
+            }
+        }
+        // Both kinds of input occur.
+        assert!((10..110).contains(&feasible_inputs), "{feasible_inputs}");
+    }
+
+    #[test]
+    fn takes_a_knot_out_of_a_straight_path() {
+        let s = Scenario::new(
+            {
+                let mut spec = preset("paper-s1").unwrap().scenario;
+                spec.obstacles.clear();
+                spec.start = [100.0, 500.0, 320.0];
+                spec.goal = [900.0, 500.0, 320.0];
+                spec
+            },
+            Arc::new(crate::terrain::paper()),
+        )
+        .unwrap();
+        let o = Objective::paper(&s);
+        // Straight at 320 m, with waypoints 4–7 looping around (500, 540).
+        let mut points: Vec<Point> = (0..12)
+            .map(|k| Point::new(100.0 + 800.0 * k as f64 / 11.0, 500.0, 320.0))
+            .collect();
+        for (k, (dx, dy)) in [
+            (4, (30.0, 60.0)),
+            (5, (0.0, 90.0)),
+            (6, (-30.0, 60.0)),
+            (7, (0.0, 20.0)),
+        ] {
+            points[k].x += dx;
+            points[k].y += dy;
+        }
+        let (before, feasible) = standing(&s, &o, &points);
+        assert!(feasible, "{:?}", evaluate_path(&s, &o, &points).feasibility);
+        let polished = polish(&s, &o, &points, 500);
+        let (after, still) = standing(&s, &o, &polished.points);
+        assert!(still && after < before);
+        let report = evaluate_path(&s, &o, &polished.points);
+        // The loop is gone: next to no turning and the straight length.
+        assert!(
+            report.metrics.total_turning_deg < 1.0,
+            "{}",
+            report.metrics.total_turning_deg
+        );
+        assert!(
+            (report.metrics.length_m - 800.0).abs() < 1.0,
+            "{}",
+            report.metrics.length_m
+        );
+        // The same input polishes to the same path.
+        assert_eq!(polish(&s, &o, &points, 500), polished);
+    }
+}

@@ -33,7 +33,16 @@ pub struct ScenarioPreset {
     pub iterations: usize,
 }
 
-pub const PRESET_NAMES: &[&str] = &["paper-s1", "paper-s2", "spso-christmas"];
+pub const PRESET_NAMES: &[&str] = &[
+    "paper-s1",
+    "paper-s2",
+    "spso-christmas",
+    "real-jacksboro-agl",
+    "real-jacksboro-absolute",
+    "real-christmas-agl",
+    "real-olinda-tower",
+    "real-hugo-sphere",
+];
 
 fn column(x: f64, y: f64, radius: f64) -> Obstacle {
     Obstacle::Cylinder {
@@ -115,7 +124,7 @@ pub fn preset(name: &str) -> Option<ScenarioPreset> {
             })
         }
         "spso-christmas" => spso_christmas(),
-        _ => None,
+        other => super::real_terrain::preset(other),
     }
 }
 

@@ -1,5 +1,7 @@
 //! The built-in terrains (`builtin:NAME`): the synthetic `paper` terrain,
-//! and `spso-christmas`, the SPSO benchmark's DEM in the benchmark's frame.
+//! `spso-christmas`, the SPSO benchmark's DEM in the benchmark's frame, and
+//! the real DEMs of the data directory in their own metric frames (the
+//! real-terrain suite flies over them).
 
 use super::error::TerrainError;
 use super::geotiff::read_geotiff;
@@ -10,7 +12,24 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 /// Names accepted by [`builtin`].
-pub const BUILTIN_NAMES: &[&str] = &["paper", "spso-christmas"];
+pub const BUILTIN_NAMES: &[&str] = &[
+    "paper",
+    "spso-christmas",
+    "jacksboro",
+    "christmas",
+    "olinda",
+    "hugo",
+];
+
+/// The real DEMs of the data directory, by built-in name: file and format.
+/// All four are metric (UTM, MGA or a local frame), so they are used in
+/// their own coordinates, as the files give them.
+const REAL_DEMS: [(&str, &str); 4] = [
+    ("jacksboro", "jacksboro_fault_dem_utm16n_90m.asc"),
+    ("christmas", "ChrismasTerrain.tif"),
+    ("olinda", "olinda_dem_utm25s.tif"),
+    ("hugo", "hugo_site.asc"),
+];
 
 /// Where the real DEMs live: `RIDGELINE_DATA_DIR`, else `../shared/data`
 /// (relative to the working directory, i.e. a checkout's root).
@@ -26,8 +45,41 @@ pub fn builtin(name: &str) -> Option<Terrain> {
     match name {
         "paper" => Some(paper()),
         "spso-christmas" => spso_christmas().ok().cloned(),
-        _ => None,
+        other => real_dem(other).ok().cloned(),
     }
+}
+
+/// A real DEM of the data directory by built-in name, read once.
+pub fn real_dem(name: &str) -> Result<&'static Terrain, TerrainError> {
+    static CACHE: [OnceLock<Result<Terrain, String>>; 4] = [
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+    ];
+    let Some(i) = REAL_DEMS.iter().position(|(n, _)| *n == name) else {
+        return Err(TerrainError::InvalidGrid(format!(
+            "no built-in terrain {name:?}"
+        )));
+    };
+    CACHE[i]
+        .get_or_init(|| {
+            let path = data_dir().join(REAL_DEMS[i].1);
+            let read = |e: std::io::Error| format!("{}: {e}", path.display());
+            let limits = ReadLimits::default();
+            let grid = if path.extension().is_some_and(|e| e == "asc") {
+                let text = std::fs::read_to_string(&path).map_err(read)?;
+                super::parse_asc(&text, name, &limits).map_err(|e| e.to_string())?
+            } else {
+                let bytes = std::fs::read(&path).map_err(read)?;
+                read_geotiff(&bytes, name, &limits)
+                    .map_err(|e| e.to_string())?
+                    .0
+            };
+            Ok(grid.rename(name))
+        })
+        .as_ref()
+        .map_err(|e| TerrainError::InvalidGrid(e.clone()))
 }
 
 /// `ChrismasTerrain.tif` in the SPSO benchmark's frame, read once.
@@ -97,6 +149,22 @@ mod tests {
         assert_eq!(b.height_nearest(2.0, 2.0), 0.0);
         assert_eq!(b.height_nearest(3.4, 1.6), 3.0);
         assert_eq!(b.extent().x_max, 3.0);
+    }
+
+    #[test]
+    fn real_dems_are_read_in_their_own_frames() {
+        let j = real_dem("jacksboro").expect("jacksboro in ../shared/data");
+        assert_eq!((j.cols(), j.rows(), j.cell_size()), (325, 345, 90.0));
+        // Node-registered: the first sample is half a cell in from the corner.
+        assert!((j.origin().0 - (731_749.219_465_799 + 45.0)).abs() < 1e-6);
+        let c = real_dem("christmas").expect("christmas");
+        assert_eq!((c.cols(), c.rows(), c.cell_size()), (1045, 879, 5.0));
+        assert!((c.stats().max - 296.04).abs() < 0.01);
+        let o = real_dem("olinda").expect("olinda");
+        assert_eq!((o.cols(), o.rows()), (111, 111));
+        let h = real_dem("hugo").expect("hugo");
+        assert!(h.filled_cells() > 2000, "{}", h.filled_cells());
+        assert!(real_dem("nope").is_err());
     }
 
     #[test]

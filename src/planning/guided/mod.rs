@@ -20,6 +20,9 @@ mod simplify;
 mod taut_string;
 mod tube;
 
+#[cfg(test)]
+mod tests;
+
 pub use simplify::segment_violation;
 pub use tube::ObstacleMode;
 
