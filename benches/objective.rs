@@ -9,7 +9,7 @@ use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver, Problem};
 use ridgeline::planning::plan::{plan, PlanSettings};
 use ridgeline::planning::presets::preset;
 use ridgeline::planning::Point;
-use ridgeline::planning::{Scenario, UavProblem};
+use ridgeline::planning::{Initialization, Planner, Scenario, UavProblem};
 use ridgeline::terrain;
 use std::sync::Arc;
 
@@ -41,13 +41,21 @@ fn candidates(p: &UavProblem) -> Vec<Vec<f64>> {
 }
 
 /// 1000 small perturbations of a converged plan: what a late population sees.
-fn near_optimum(p: &UavProblem) -> Vec<Vec<f64>> {
+fn near_optimum(name: &str) -> Vec<Vec<f64>> {
+    // The paper's setting (random start, no polishing): the benchmark's
+    // plan is the same as before the guided start existed.
     let settings = PlanSettings {
-        algorithm: AlgorithmSpec::from_name("gwo").expect("gwo"),
-        budget: Budget::new(50, 200),
-        seed: 1,
+        initialization: Initialization::Random,
+        polish: false,
+        ..PlanSettings::job(
+            AlgorithmSpec::from_name("gwo").expect("gwo"),
+            Budget::new(50, 200),
+            1,
+        )
     };
-    let best = plan(p, &settings, &mut NoObserver).expect("plan");
+    let planner = Planner::from_problem(problem(name));
+    let best = plan(&planner, &settings, &mut NoObserver).expect("plan");
+    let p = planner.problem();
     let points: Vec<Point> = best.path[1..best.path.len() - 1]
         .iter()
         .map(|q| Point::new(q[0], q[1], q[2]))
@@ -70,7 +78,7 @@ fn evaluations(c: &mut Criterion) {
         let p = problem(name);
         for (label, xs) in [
             ("random_1000", candidates(&p)),
-            ("near_optimum_1000", near_optimum(&p)),
+            ("near_optimum_1000", near_optimum(name)),
         ] {
             group.bench_with_input(BenchmarkId::new(label, name), &xs, |b, xs| {
                 b.iter(|| xs.iter().map(|x| p.evaluate(black_box(x))).sum::<f64>())

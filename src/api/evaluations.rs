@@ -46,7 +46,7 @@ pub async fn evaluate(
     ApiJson(req): ApiJson<EvaluationRequest>,
 ) -> ApiResult<Json<PathReport>> {
     let resolved = input::scenario(&state, req.scenario)?;
-    let report = evaluate_given_path(resolved.problem.scenario(), &req.path)
-        .map_err(ApiError::validation)?;
+    let report =
+        evaluate_given_path(&resolved.scenario, &req.path).map_err(ApiError::validation)?;
     Ok(Json(report))
 }

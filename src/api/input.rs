@@ -8,7 +8,7 @@ use crate::geo;
 use crate::jobs::NewRun;
 use crate::optim::{AlgorithmSpec, OptimError};
 use crate::planning::presets::{preset, PRESET_NAMES};
-use crate::planning::{Scenario, ScenarioSpec, UavProblem, ValidationErrors};
+use crate::planning::{Scenario, ScenarioSpec, ValidationErrors};
 use serde_json::Value;
 use std::sync::Arc;
 
@@ -21,10 +21,10 @@ pub const MAX_LABEL_CHARS: usize = 200;
 pub const DEFAULT_PAGE: usize = 20;
 pub const MAX_PAGE: usize = 100;
 
-/// A scenario ready to optimise, with its default budget.
+/// A validated scenario, with its default budget.
 pub struct Resolved {
     pub name: String,
-    pub problem: UavProblem,
+    pub scenario: Arc<Scenario>,
     pub population: usize,
     pub iterations: usize,
 }
@@ -76,11 +76,9 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
         .terrain;
     let scenario = Scenario::new(spec, terrain)
         .map_err(|errors| ApiError::validation(errors).under("/scenario"))?;
-    let problem = UavProblem::new(Arc::new(scenario))
-        .map_err(|e| ApiError::invalid("/scenario", e.to_string()))?;
     Ok(Resolved {
         name,
-        problem,
+        scenario: Arc::new(scenario),
         population,
         iterations,
     })
@@ -129,7 +127,7 @@ pub fn new_run(
         scenario_name: resolved.name,
         population: population.unwrap_or(resolved.population),
         iterations: iterations.unwrap_or(resolved.iterations),
-        planner: crate::planning::Planner::from_problem(resolved.problem),
+        scenario: resolved.scenario,
         seed: seed.unwrap_or(1),
         callback_url: None,
         initialization: Default::default(),

@@ -103,7 +103,8 @@ pub struct NewRun {
     pub label: Option<String>,
     /// Preset name or `custom`.
     pub scenario_name: String,
-    pub planner: Planner,
+    /// Validated; the solver thread plans it (guided route, problem).
+    pub scenario: Arc<Scenario>,
     pub population: usize,
     pub iterations: usize,
     pub seed: u64,
@@ -129,7 +130,7 @@ impl NewRun {
                 id,
                 self.label.clone(),
                 self.scenario_name.clone(),
-                self.planner.scenario().spec().terrain.clone(),
+                self.scenario.spec().terrain.clone(),
             )
         }
     }
@@ -311,8 +312,8 @@ impl JobService {
         Ok((jobs, studies))
     }
 
-    /// The planner of a stored scenario, over its stored terrain.
-    fn rebuild(&self, spec: &ScenarioSpec) -> Result<Planner, String> {
+    /// A stored scenario, validated again over its stored terrain.
+    fn rebuild(&self, spec: &ScenarioSpec) -> Result<Arc<Scenario>, String> {
         let terrain = self
             .store
             .terrain(&spec.terrain)
@@ -320,7 +321,7 @@ impl JobService {
             .ok_or_else(|| format!("terrain {} no longer exists", spec.terrain))?
             .terrain;
         let scenario = Scenario::new(spec.clone(), terrain).map_err(|e| e.to_string())?;
-        Planner::new(Arc::new(scenario)).map_err(|e| e.to_string())
+        Ok(Arc::new(scenario))
     }
 
     /// Refuses new submissions (503) and starts no queued run from now on.
@@ -530,7 +531,7 @@ impl JobService {
         self.refuse_when_draining()?;
         self.check_budget(&new.algorithm, new.run.population, new.run.iterations)?;
         let recipe = JobRecipe {
-            scenario: new.run.planner.scenario().spec().clone(),
+            scenario: new.run.scenario.spec().clone(),
         };
         let job = self.store.insert_job(
             &mut |id| Job {
@@ -541,9 +542,7 @@ impl JobService {
                 stop_reason: None,
                 error: None,
                 result: None,
-                scenario: Some(KeptScenario(Arc::clone(
-                    new.run.planner.problem().scenario_arc(),
-                ))),
+                scenario: Some(KeptScenario(Arc::clone(&new.run.scenario))),
             },
             &recipe,
             key,
@@ -555,7 +554,7 @@ impl JobService {
             initialization: new.run.initialization,
             polish: new.run.polish,
         };
-        if let Err(full) = self.queue_job(&job.run.id, new.run.planner, settings, false) {
+        if let Err(full) = self.queue_job(&job.run.id, new.run.scenario, settings, false) {
             self.store.remove_job(&job.run.id)?;
             return Err(ServiceError::QueueFull(full));
         }
@@ -567,7 +566,7 @@ impl JobService {
     fn queue_job(
         self: &Arc<Self>,
         id: &str,
-        problem: Planner,
+        problem: Arc<Scenario>,
         settings: PlanSettings,
         recovered: bool,
     ) -> Result<(), QueueFull> {
@@ -600,7 +599,13 @@ impl JobService {
     }
 
     /// Runs on a solver thread.
-    fn run_job(&self, id: &str, live: &LiveJob, problem: &Planner, mut settings: PlanSettings) {
+    fn run_job(
+        &self,
+        id: &str,
+        live: &LiveJob,
+        scenario: &Arc<Scenario>,
+        mut settings: PlanSettings,
+    ) {
         // On shutdown a queued job stays queued, to run after the restart.
         if self.is_shutting_down() {
             self.live_map().remove(id);
@@ -632,7 +637,10 @@ impl JobService {
                 Control::Continue
             }
         };
-        let outcome = catch_unwind(AssertUnwindSafe(|| plan(problem, &settings, &mut observer)));
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            let planner = Planner::new(Arc::clone(scenario))?;
+            plan(&planner, &settings, &mut observer)
+        }));
         match outcome {
             Ok(Ok(result)) => {
                 let status = if result.stop_reason == StopReason::Cancelled {
@@ -717,10 +725,7 @@ impl JobService {
         let Some(recipe) = self.store.job_recipe(id)? else {
             return Ok(None);
         };
-        Ok(self
-            .rebuild(&recipe.scenario)
-            .ok()
-            .map(|planner| Arc::clone(planner.problem().scenario_arc())))
+        Ok(self.rebuild(&recipe.scenario).ok())
     }
 
     pub fn job(&self, id: &str) -> ServiceResult<Job> {
@@ -854,7 +859,7 @@ impl JobService {
             });
         }
         let recipe = StudyRecipe {
-            scenario: new.run.planner.scenario().spec().clone(),
+            scenario: new.run.scenario.spec().clone(),
             algorithms: new.algorithms.clone(),
             evaluations: new.evaluations,
             reference: reference.clone(),
@@ -893,7 +898,7 @@ impl JobService {
         };
         let queued = self.queue_study(
             &study.run.id,
-            new.run.planner,
+            new.run.scenario,
             new.run.scenario_name,
             spec,
             reference,
@@ -909,7 +914,7 @@ impl JobService {
     fn queue_study(
         self: &Arc<Self>,
         id: &str,
-        problem: Planner,
+        problem: Arc<Scenario>,
         name: String,
         spec: StudySpec,
         reference: String,
@@ -927,7 +932,14 @@ impl JobService {
     }
 
     /// Runs on a solver thread; the runs spread over the pool.
-    fn run_study(&self, id: &str, problem: &Planner, name: &str, spec: StudySpec, reference: &str) {
+    fn run_study(
+        &self,
+        id: &str,
+        problem: &Arc<Scenario>,
+        name: &str,
+        spec: StudySpec,
+        reference: &str,
+    ) {
         if self.is_shutting_down() {
             return;
         }
@@ -960,7 +972,7 @@ impl JobService {
     fn run_started_study(
         &self,
         id: &str,
-        problem: &Planner,
+        problem: &Arc<Scenario>,
         name: &str,
         mut spec: StudySpec,
         reference: &str,
@@ -981,7 +993,8 @@ impl JobService {
         };
         let stopped = || stop.load(Ordering::Acquire);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
-            run_study_with(problem, name, &spec, &on_run, &stopped)
+            let planner = Planner::new(Arc::clone(problem))?;
+            run_study_with(&planner, name, &spec, &on_run, &stopped)
         }));
         let (status, mut report, mut error) = match outcome {
             Ok(Ok(None)) => (JobStatus::Cancelled, None, None),

@@ -3,12 +3,14 @@
 //! Depends on `terrain` (the ground) and `optim` (the `Problem` trait) only.
 
 pub mod constraint_handling;
+pub mod diagnosis;
 pub mod dynamics;
 pub mod encoding;
 pub mod error;
 pub mod geometry;
 pub mod given_path;
 pub mod guided;
+pub mod hints;
 pub mod initialization;
 pub mod limits;
 pub mod objective;
@@ -21,6 +23,7 @@ pub mod sampling;
 pub mod scenario;
 pub mod statistics;
 pub mod terms;
+pub mod waypoint_count;
 
 pub use constraint_handling::ConstraintHandling;
 pub use encoding::{CartesianEncoding, Encoding};
@@ -35,6 +38,7 @@ pub use problem::UavProblem;
 pub use profile::{GroundModel, ObjectiveSpec, SpsoCostParams};
 pub use report::{evaluate_path, Feasibility, Metrics, PathReport, Violation};
 pub use scenario::{EncodingKind, Scenario, ScenarioSpec};
+pub use waypoint_count::WaypointCount;
 pub mod plan;
 pub mod planner;
 pub mod polish;

@@ -1,5 +1,6 @@
 //! One planning run, as a pipeline: guided start → optimizer → polishing.
 
+use super::hints::hints;
 use super::initialization::{guided_seeds, seeded_members, Initialization};
 use super::planner::Planner;
 use super::polish::{evaluation_allowance, polish};
@@ -76,6 +77,13 @@ pub struct PlanResult {
     /// The polished path (when polishing ran); `path` and the report are its.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub polished: Option<StageResult>,
+    /// Free waypoints the optimizer worked with: the scenario's count, or
+    /// the one `"waypoints": "auto"` chose.
+    pub waypoints: usize,
+    /// When the path is infeasible: what to change (more waypoints, a
+    /// wider band, a margin from a zone, a larger budget, …).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hints: Vec<String>,
     /// Objective evaluations of the optimizer (polishing's are in `polish_evaluations`).
     pub evaluations: u64,
     #[serde(default)]
@@ -128,6 +136,7 @@ pub fn plan(
     } else {
         (raw, raw_report, None, 0)
     };
+    let hints = hints(planner, settings, &report);
     Ok(PlanResult {
         algorithm: settings.algorithm.clone(),
         seed: settings.seed,
@@ -137,6 +146,8 @@ pub fn plan(
         guided: guided.map(|g| StageResult::of(&g.report, g.points.len())),
         optimized,
         polished,
+        waypoints: scenario.waypoints(),
+        hints,
         evaluations: outcome.evaluations,
         polish_evaluations,
         iterations: outcome.iterations,

@@ -2,6 +2,7 @@
 //! guided planner's path, computed once (a study's runs share it too).
 
 use super::guided::{GuidedPath, GuidedRoute};
+use super::path::MAX_WAYPOINTS;
 use super::problem::UavProblem;
 use super::scenario::Scenario;
 use crate::optim::OptimError;
@@ -15,9 +16,17 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// The planner of a validated scenario.
+    /// The planner of a validated scenario. For `"waypoints": "auto"` the
+    /// guided route is planned here, to choose the count.
     pub fn new(scenario: Arc<Scenario>) -> Result<Planner, OptimError> {
-        Ok(Planner::from_problem(UavProblem::new(scenario)?))
+        if !scenario.needs_waypoint_count() {
+            return Ok(Planner::from_problem(UavProblem::new(scenario)?));
+        }
+        let route = GuidedRoute::plan(&scenario);
+        let n = route.auto_waypoints(MAX_WAYPOINTS);
+        let planner = Planner::from_problem(UavProblem::new(Arc::new(scenario.with_waypoints(n)))?);
+        let _ = planner.route.set(route);
+        Ok(planner)
     }
 
     /// The planner of a problem built elsewhere.

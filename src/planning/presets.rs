@@ -21,6 +21,7 @@ use super::obstacle::Obstacle;
 use super::profile::{ObjectiveSpec, SpsoCostParams};
 use super::scenario::EncodingKind;
 use super::scenario::ScenarioSpec;
+use super::waypoint_count::WaypointCount;
 use serde::Serialize;
 
 /// A named scenario with its default budget.
@@ -82,7 +83,7 @@ fn paper_scenario(obstacles: Vec<Obstacle>) -> ScenarioSpec {
         terrain: "builtin:paper".into(),
         start: [100.0, 500.0, 100.0],
         goal: [500.0, 100.0, 300.0],
-        waypoints: 10,
+        waypoints: WaypointCount::Fixed(10),
         obstacles,
         altitude: AltitudeLimits::absolute(50.0, 450.0),
         min_clearance: 10.0,
@@ -152,7 +153,7 @@ fn spso_christmas() -> Option<ScenarioPreset> {
             terrain: "builtin:spso-christmas".into(),
             start: above(200.0, 100.0, 150.0),
             goal: above(800.0, 800.0, 150.0),
-            waypoints: 10,
+            waypoints: WaypointCount::Fixed(10),
             obstacles: threats.iter().map(|&(x, y, r)| column(x, y, r)).collect(),
             altitude: AltitudeLimits {
                 reference: AltitudeReference::AboveGround,

@@ -20,6 +20,11 @@ pub struct UavProblem {
 impl UavProblem {
     /// The encoding and cost profile the scenario asks for.
     pub fn new(scenario: Arc<Scenario>) -> Result<Self, OptimError> {
+        if scenario.needs_waypoint_count() {
+            return Err(OptimError::InvalidBounds(
+                "waypoints is \"auto\": let the planner choose the count (Planner::new)".into(),
+            ));
+        }
         let encoding = encoding::for_scenario(&scenario)?;
         let objective = Objective::for_scenario(&scenario);
         Ok(Self {

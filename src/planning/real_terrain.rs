@@ -12,6 +12,7 @@ use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 use super::obstacle::Obstacle;
 use super::presets::ScenarioPreset;
 use super::scenario::ScenarioSpec;
+use super::waypoint_count::WaypointCount;
 use crate::terrain::{builtin::real_dem, Terrain};
 
 /// The suite's presets, in table order.
@@ -166,7 +167,7 @@ pub fn preset(name: &str) -> Option<ScenarioPreset> {
             terrain: format!("builtin:{}", c.dem),
             start: end(c.start),
             goal: end(c.goal),
-            waypoints: c.waypoints,
+            waypoints: WaypointCount::Fixed(c.waypoints),
             obstacles: c.obstacles,
             altitude: c.altitude,
             min_clearance: 20.0,

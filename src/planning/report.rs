@@ -1,5 +1,6 @@
 //! What a path is like: cost breakdown, metrics and feasibility.
 
+use super::diagnosis::{worst, Worst};
 use super::dynamics::{climb_angle_deg, speed_profile};
 use super::geometry::{angle_between, for_each_segment_and_corner, Point};
 use super::objective::{CostBreakdown, EvalContext, Objective};
@@ -59,6 +60,9 @@ pub struct Violation {
     #[schema(value_type = String)]
     pub unit: Cow<'static, str>,
     pub detail: String,
+    /// Where the constraint is broken worst, and by how much.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst: Option<Worst>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -85,11 +89,25 @@ pub fn evaluate_path(scenario: &Scenario, objective: &Objective, points: &[Point
     let violations = objective
         .violated(&ctx)
         .into_iter()
-        .map(|(constraint, measure, unit)| Violation {
-            constraint: Cow::Borrowed(constraint),
-            measure,
-            unit: Cow::Borrowed(unit),
-            detail: describe(constraint, scenario, &metrics),
+        .map(|(constraint, measure, unit)| {
+            let worst = worst(scenario, points, constraint);
+            let mut detail = describe(constraint, scenario, &metrics);
+            if let Some(w) = &worst {
+                let zone = w
+                    .obstacle
+                    .map_or(String::new(), |i| format!(" (obstacle {i})"));
+                detail.push_str(&format!(
+                    "; worst {:.2} {} at ({:.1}, {:.1}, {:.1}){zone}",
+                    w.amount, w.unit, w.at[0], w.at[1], w.at[2]
+                ));
+            }
+            Violation {
+                constraint: Cow::Borrowed(constraint),
+                measure,
+                unit: Cow::Borrowed(unit),
+                detail,
+                worst,
+            }
         })
         .collect::<Vec<_>>();
     PathReport {

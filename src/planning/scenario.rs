@@ -7,6 +7,7 @@ use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 use super::obstacle::Obstacle;
 use super::path::MAX_WAYPOINTS;
 use super::profile::{GroundModel, ObjectiveSpec};
+use super::waypoint_count::WaypointCount;
 use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -30,9 +31,10 @@ pub struct ScenarioSpec {
     /// [x, y, z]: local metres, z absolute.
     #[schema(min_items = 3, max_items = 3, example = json!([500.0, 100.0, 300.0]))]
     pub goal: [f64; 3],
-    /// Free waypoints between start and goal (1–64; paper: 10).
+    /// Free waypoints between start and goal: 1–64 (paper: 10), or
+    /// `"auto"` (chosen by the guided planner from the terrain and band).
     #[serde(default = "default_waypoints")]
-    pub waypoints: usize,
+    pub waypoints: WaypointCount,
     #[serde(default)]
     pub obstacles: Vec<Obstacle>,
     pub altitude: AltitudeLimits,
@@ -72,8 +74,8 @@ pub enum EncodingKind {
     Spherical,
 }
 
-fn default_waypoints() -> usize {
-    10
+fn default_waypoints() -> WaypointCount {
+    WaypointCount::Fixed(10)
 }
 fn default_min_clearance() -> f64 {
     10.0
@@ -91,20 +93,22 @@ pub struct Scenario {
     goal: Point,
     sample_step: f64,
     z_range: (f64, f64),
+    /// The free waypoint count: the spec's, or for `"auto"` the one the
+    /// planner chose (0 until then).
+    waypoints: usize,
 }
 
 impl Scenario {
     /// Validates `spec` against `terrain`, collecting every problem found.
     pub fn new(spec: ScenarioSpec, terrain: Arc<Terrain>) -> Result<Scenario, ValidationErrors> {
         let mut errors = ValidationErrors::default();
-        if spec.waypoints == 0 || spec.waypoints > MAX_WAYPOINTS {
-            errors.push(
-                "/waypoints",
-                format!(
-                    "must be between 1 and {MAX_WAYPOINTS}, got {}",
-                    spec.waypoints
-                ),
-            );
+        if let WaypointCount::Fixed(n) = spec.waypoints {
+            if n == 0 || n > MAX_WAYPOINTS {
+                errors.push(
+                    "/waypoints",
+                    format!("must be between 1 and {MAX_WAYPOINTS} or \"auto\", got {n}"),
+                );
+            }
         }
         if spec.obstacles.len() > MAX_OBSTACLES {
             errors.push(
@@ -172,9 +176,14 @@ impl Scenario {
                 (spec.altitude.min.max(spec.min_clearance), spec.altitude.max)
             }
         };
+        let waypoints = match spec.waypoints {
+            WaypointCount::Fixed(n) => n,
+            WaypointCount::Auto => 0,
+        };
         Ok(Scenario {
             start: Point::from(spec.start),
             goal: Point::from(spec.goal),
+            waypoints,
             spec,
             terrain,
             sample_step,
@@ -197,8 +206,23 @@ impl Scenario {
     pub fn goal(&self) -> Point {
         self.goal
     }
+    /// The free waypoint count (0 while `"auto"` is unresolved).
     pub fn waypoints(&self) -> usize {
-        self.spec.waypoints
+        self.waypoints
+    }
+
+    /// Whether the count is `"auto"` and not chosen yet.
+    pub fn needs_waypoint_count(&self) -> bool {
+        self.waypoints == 0
+    }
+
+    /// The same scenario with `n` free waypoints (for `"auto"`; the spec
+    /// keeps saying `"auto"`, so a rebuilt scenario chooses again, the same way).
+    pub fn with_waypoints(&self, n: usize) -> Scenario {
+        Scenario {
+            waypoints: n.clamp(1, MAX_WAYPOINTS),
+            ..self.clone()
+        }
     }
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.spec.obstacles

@@ -18,7 +18,7 @@ fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
         terrain: "test".into(),
         start: [100.0, 500.0, 100.0],
         goal: [900.0, 500.0, 100.0],
-        waypoints: 1,
+        waypoints: 1.into(),
         obstacles,
         altitude: AltitudeLimits::absolute(50.0, 450.0),
         min_clearance: 10.0,

@@ -55,7 +55,7 @@ fn flat_scenario() -> Scenario {
         terrain: "flat".into(),
         start: [11.0, 11.0, 150.0],
         goal: [191.0, 11.0, 150.0],
-        waypoints: 2,
+        waypoints: 2.into(),
         obstacles: vec![Obstacle::Cylinder {
             center: [100.0, 100.0],
             radius: 20.0,

@@ -58,6 +58,9 @@ const UNKNOWN: f32 = f32::INFINITY;
 struct Grid<'a> {
     tube: &'a Tube<'a>,
     scenario: &'a Scenario,
+    /// Judge a node by its own point rather than by the square around it
+    /// (the reachability check, which must not refuse a possible request).
+    pointwise: bool,
     x0: f64,
     y0: f64,
     step: f64,
@@ -83,6 +86,7 @@ impl<'a> Grid<'a> {
         Grid {
             tube,
             scenario,
+            pointwise: false,
             x0: w.x_min,
             y0: w.y_min,
             step,
@@ -114,7 +118,7 @@ impl<'a> Grid<'a> {
     /// Lowest free altitude anywhere in the square of side `side` around
     /// (x, y), or `None` when some point of it has none.
     fn floor_at(&self, x: f64, y: f64, side: f64) -> Option<f64> {
-        let half = 0.5 * side;
+        let half = if self.pointwise { 0.0 } else { 0.5 * side };
         let terrain = self.scenario.terrain();
         let ground = match self.scenario.altitude().reference {
             AltitudeReference::Absolute => {
@@ -137,6 +141,42 @@ impl<'a> Grid<'a> {
         } else {
             (!v.is_nan()).then_some(f64::from(v))
         }
+    }
+}
+
+/// Whether any chain of passable grid nodes joins start and goal, judging
+/// each node at its own point: `Some(false)` only when the grid is the
+/// DEM's own (a coarser grid could miss a narrow gap, so it says `None`).
+pub fn connected(scenario: &Scenario, tube: &Tube<'_>) -> Option<bool> {
+    let mut grid = Grid::new(scenario, tube, Window::terrain(scenario));
+    grid.pointwise = true;
+    let (start, goal) = (scenario.start(), scenario.goal());
+    let (s, t) = (grid.nearest(start.x, start.y), grid.nearest(goal.x, goal.y));
+    let mut seen = vec![false; grid.cols * grid.rows];
+    let mut stack = vec![s];
+    seen[s] = true;
+    while let Some(u) = stack.pop() {
+        if u == t {
+            return Some(true);
+        }
+        let (c, r) = ((u % grid.cols) as i64, (u / grid.cols) as i64);
+        for (dc, dr) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+            let (nc, nr) = (c + dc, r + dr);
+            if nc < 0 || nr < 0 || nc >= grid.cols as i64 || nr >= grid.rows as i64 {
+                continue;
+            }
+            let v = nr as usize * grid.cols + nc as usize;
+            if !seen[v] && (v == t || grid.node_floor(v).is_some()) {
+                seen[v] = true;
+                stack.push(v);
+            }
+        }
+    }
+    let fine = grid.step <= scenario.terrain().cell_size() * (1.0 + 1e-9);
+    if fine {
+        Some(false)
+    } else {
+        None
     }
 }
 

@@ -46,6 +46,9 @@ struct Candidate {
     points: Vec<Point>,
     /// Whether every segment of `points` passed the exact checks.
     clear: bool,
+    /// Where the dense route turns: its 2-D corners and the taut string's
+    /// bends (ends excluded).
+    turning_points: usize,
 }
 
 /// The guided planner's routes for one scenario (independent of the
@@ -82,12 +85,13 @@ impl GuidedRoute {
                 let Some(corners) = corners else {
                     break;
                 };
-                let dense = along(scenario, &tube, &corners);
+                let (dense, turning_points) = along(scenario, &tube, &corners);
                 let (points, clear) = simplify::fewest_points(scenario, &dense);
                 candidates.push(Candidate {
                     mode,
                     points,
                     clear,
+                    turning_points,
                 });
                 if clear {
                     break;
@@ -109,6 +113,22 @@ impl GuidedRoute {
             .filter(|c| c.clear)
             .map(|c| c.points.len() - 2)
             .min()
+    }
+
+    /// The waypoint count for `"waypoints": "auto"`: as many as the best
+    /// clear route has turning points (its 2-D corners and the bends of its
+    /// altitude profile, so more over rugged ground and in a thin band),
+    /// never fewer than it needs, at least 2 and at most `cap`.
+    pub fn auto_waypoints(&self, cap: usize) -> usize {
+        let best = self
+            .candidates
+            .iter()
+            .filter(|c| c.clear)
+            .min_by_key(|c| c.points.len())
+            .or_else(|| self.candidates.first());
+        best.map_or(cap.min(10), |c| {
+            c.turning_points.max(c.points.len() - 2).clamp(2, cap)
+        })
     }
 
     /// The best route with exactly `waypoints` free waypoints: feasible
@@ -142,6 +162,15 @@ impl GuidedRoute {
     }
 }
 
+/// Whether the goal can be reached at all: some chain of DEM grid nodes
+/// with free altitudes (band, clearance, no-fly zones at their own size,
+/// towers and spheres passable over or under) joins start and goal.
+/// `None` when the terrain is too large to decide at its own resolution.
+pub fn reachable(scenario: &Scenario) -> Option<bool> {
+    let tube = Tube::new(scenario, ObstacleMode::Overfly, 0.0, 0.0);
+    grid_search::connected(scenario, &tube)
+}
+
 /// The band's usable thickness (m): above ground, from the higher of its
 /// floor and the clearance to its ceiling; absolute, its full range.
 fn band_thickness(scenario: &Scenario) -> f64 {
@@ -168,8 +197,9 @@ fn modes(scenario: &Scenario) -> Vec<ObstacleMode> {
 }
 
 /// The route sampled densely (half a DEM cell apart, at most
-/// [`MAX_DENSE_SAMPLES`]), each sample at the taut string's altitude.
-fn along(scenario: &Scenario, tube: &Tube<'_>, corners: &[(f64, f64)]) -> Vec<Point> {
+/// [`MAX_DENSE_SAMPLES`]), each sample at the taut string's altitude, and
+/// how many samples are turning points (2-D corners or profile bends).
+fn along(scenario: &Scenario, tube: &Tube<'_>, corners: &[(f64, f64)]) -> (Vec<Point>, usize) {
     let length: f64 = corners
         .windows(2)
         .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
@@ -177,6 +207,7 @@ fn along(scenario: &Scenario, tube: &Tube<'_>, corners: &[(f64, f64)]) -> Vec<Po
     let spacing = (0.5 * scenario.terrain().cell_size()).max(length / MAX_DENSE_SAMPLES as f64);
     let mut xy = vec![corners[0]];
     let mut s = vec![0.0];
+    let mut corner_at = Vec::new();
     for w in corners.windows(2) {
         let (p, q) = (w[0], w[1]);
         let piece = (q.0 - p.0).hypot(q.1 - p.1);
@@ -190,7 +221,9 @@ fn along(scenario: &Scenario, tube: &Tube<'_>, corners: &[(f64, f64)]) -> Vec<Po
             xy.push((p.0 + (q.0 - p.0) * t, p.1 + (q.1 - p.1) * t));
             s.push(base + piece * t);
         }
+        corner_at.push(xy.len() - 1);
     }
+    corner_at.pop();
     let (mut floor, mut ceiling): (Vec<f64>, Vec<f64>) = xy
         .iter()
         .map(|&(x, y)| match tube.interval(x, y, 0.0) {
@@ -207,9 +240,14 @@ fn along(scenario: &Scenario, tube: &Tube<'_>, corners: &[(f64, f64)]) -> Vec<Po
     let last = xy.len() - 1;
     (floor[0], ceiling[0]) = (scenario.start().z, scenario.start().z);
     (floor[last], ceiling[last]) = (scenario.goal().z, scenario.goal().z);
-    let z = taut_string::taut_string(&s, &floor, &ceiling);
-    xy.iter()
+    let (z, bends) = taut_string::taut_string(&s, &floor, &ceiling);
+    let mut turning: Vec<usize> = corner_at.into_iter().chain(bends).collect();
+    turning.sort_unstable();
+    turning.dedup();
+    let points = xy
+        .iter()
         .zip(z)
         .map(|(&(x, y), z)| Point::new(x, y, z))
-        .collect()
+        .collect();
+    (points, turning.len())
 }

@@ -8,6 +8,7 @@
 //! makes few waypoints enough.
 
 /// Altitudes at `s` (strictly increasing distances along the route) of the
+/// taut string, and the samples where it bends (ends excluded), of the
 /// taut string from (s₀, floor₀) to (s_K, floor_K) through
 /// `floor[k] ≤ z ≤ ceiling[k]`. The ends are pinned to their floors;
 /// `floor[k] ≤ ceiling[k]` is assumed (the caller closes empty intervals).
@@ -16,7 +17,7 @@
 /// pass above every floor and below every ceiling seen so far, with the
 /// samples that set its two sides. When a new sample falls outside the
 /// range, the string bends at the sample that set the side it crossed.
-pub fn taut_string(s: &[f64], floor: &[f64], ceiling: &[f64]) -> Vec<f64> {
+pub fn taut_string(s: &[f64], floor: &[f64], ceiling: &[f64]) -> (Vec<f64>, Vec<usize>) {
     let last = s.len().saturating_sub(1);
     let mut bends = vec![(0usize, floor[0])];
     let (mut a, mut za) = (0usize, floor[0]);
@@ -58,6 +59,10 @@ pub fn taut_string(s: &[f64], floor: &[f64], ceiling: &[f64]) -> Vec<f64> {
         }
     }
     let mut z = vec![0.0; s.len()];
+    let inner = bends[1..bends.len().saturating_sub(1)]
+        .iter()
+        .map(|&(k, _)| k)
+        .collect();
     for w in bends.windows(2) {
         let ((i, zi), (j, zj)) = (w[0], w[1]);
         for k in i..=j {
@@ -69,7 +74,7 @@ pub fn taut_string(s: &[f64], floor: &[f64], ceiling: &[f64]) -> Vec<f64> {
             z[k] = zi + (zj - zi) * t;
         }
     }
-    z
+    (z, inner)
 }
 
 #[cfg(test)]
@@ -83,7 +88,8 @@ mod tests {
         let ceiling = vec![100.0; 11];
         let mut f = floor.clone();
         (f[0], f[10]) = (0.0, 10.0);
-        let z = taut_string(&s, &f, &ceiling);
+        let (z, bends) = taut_string(&s, &f, &ceiling);
+        assert!(bends.is_empty());
         for (k, z) in z.iter().enumerate() {
             assert!((z - k as f64).abs() < 1e-12, "{k}: {z}");
         }
@@ -96,7 +102,8 @@ mod tests {
         let mut floor = vec![0.0; 11];
         floor[5] = 10.0;
         let ceiling = vec![50.0; 11];
-        let z = taut_string(&s, &floor, &ceiling);
+        let (z, bends) = taut_string(&s, &floor, &ceiling);
+        assert_eq!(bends, [5]);
         // Two straight legs meeting on the ridge top: a tent.
         for (k, z) in z.iter().enumerate() {
             let expected = 10.0 - 2.0 * (k as f64 - 5.0).abs();
@@ -110,7 +117,7 @@ mod tests {
         };
         let mut ceiling = vec![50.0; 11];
         ceiling[5] = 0.0;
-        let z = taut_string(&s, &floor, &ceiling);
+        let (z, _) = taut_string(&s, &floor, &ceiling);
         assert!((z[5] - 0.0).abs() < 1e-12);
         assert!((z[2] - 6.0).abs() < 1e-12, "{}", z[2]);
     }
@@ -126,7 +133,7 @@ mod tests {
         let mut floor: Vec<f64> = ground.iter().map(|g| g + 30.0).collect();
         let ceiling: Vec<f64> = ground.iter().map(|g| g + 120.0).collect();
         (floor[0], floor[n - 1]) = (ground[0] + 75.0, ground[n - 1] + 75.0);
-        let z = taut_string(&s, &floor, &ceiling);
+        let (z, _) = taut_string(&s, &floor, &ceiling);
         for k in 1..n - 1 {
             assert!(
                 z[k] >= floor[k] - 1e-9 && z[k] <= ceiling[k] + 1e-9,

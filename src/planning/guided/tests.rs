@@ -29,7 +29,7 @@ fn spec(altitude: AltitudeLimits, z: f64, obstacles: Vec<Obstacle>) -> ScenarioS
         terrain: "test".into(),
         start: [100.0, 500.0, z],
         goal: [900.0, 500.0, z],
-        waypoints: 12,
+        waypoints: 12.into(),
         obstacles,
         altitude,
         min_clearance: 20.0,
