@@ -54,6 +54,12 @@ fn main() -> ExitCode {
             command,
         }),
     };
+    // What the memory estimates are checked against (README, "Memory").
+    if std::env::var_os("RIDGELINE_REPORT_PEAK_RSS").is_some() {
+        if let Some(bytes) = ridgeline::optim::memory::peak_rss_bytes() {
+            eprintln!("peak RSS: {bytes} bytes");
+        }
+    }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -19,8 +19,10 @@ pub struct Budget {
 }
 
 impl Budget {
-    /// Largest population accepted, to keep user input from exhausting memory.
-    pub const MAX_POPULATION: usize = 1_000_000;
+    /// Largest population accepted: a cap of its own, whatever the
+    /// evaluation budget (a population of a million with one iteration fits
+    /// any evaluation cap but not memory; see [`super::memory`]).
+    pub const MAX_POPULATION: usize = 10_000;
 
     /// `population` members for `iterations` iterations, no other limit.
     pub fn new(population: usize, iterations: usize) -> Budget {

@@ -22,6 +22,7 @@ pub mod executor;
 pub mod gwo;
 pub mod init;
 pub mod lshade;
+pub mod memory;
 pub mod mtbo;
 pub mod nonfinite;
 pub mod nqsma;
