@@ -47,6 +47,23 @@ pub const DEFAULT_IDEMPOTENCY_WINDOW_SECONDS: u64 = 86_400;
 /// How long finished jobs and studies are kept (seven days; 0 = no time limit).
 pub const DEFAULT_RETENTION_SECONDS: u64 = 7 * 86_400;
 
+// ---- store: memory and storage budgets, crash loops ----
+/// Estimated peak memory of one job or study (MiB). The shipped pod has
+/// 1 GiB: two solver threads × 256 MiB, the terrain cache (128 MiB), the
+/// process itself and requests in flight (see README, "Memory").
+pub const DEFAULT_MAX_JOB_MEMORY_MB: u64 = 256;
+/// Decoded terrain grids kept in memory (MiB): eight 4 M-cell terrains.
+pub const DEFAULT_TERRAIN_CACHE_MB: u64 = 128;
+/// Uploaded terrains kept.
+pub const DEFAULT_MAX_TERRAINS: usize = 100;
+/// Bytes of heights of all uploaded terrains (512 MiB, half the shipped
+/// 1 GiB volume: 32 terrains of 4 M cells).
+pub const DEFAULT_MAX_TERRAIN_BYTES: u64 = 512 * 1024 * 1024;
+/// Times the service may stop while a job runs before the job fails.
+pub const DEFAULT_MAX_ATTEMPTS: u32 = 2;
+
+const MIB: u64 = 1024 * 1024;
+
 /// Which store keeps jobs, studies, terrains and idempotency keys.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum StoreKind {
@@ -151,6 +168,25 @@ pub struct Config {
     /// `--retained-jobs` still bounds their number).
     #[arg(long, env = "RIDGELINE_RETENTION_SECONDS", default_value_t = DEFAULT_RETENTION_SECONDS)]
     pub retention_seconds: u64,
+    /// Largest estimated peak memory of one job or study (MiB); larger
+    /// requests get 422.
+    #[arg(long, env = "RIDGELINE_MAX_JOB_MEMORY_MB", default_value_t = DEFAULT_MAX_JOB_MEMORY_MB,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_job_memory_mb: u64,
+    /// Memory for decoded terrain grids (MiB), least recently used first out.
+    #[arg(long, env = "RIDGELINE_TERRAIN_CACHE_MB", default_value_t = DEFAULT_TERRAIN_CACHE_MB)]
+    pub terrain_cache_mb: u64,
+    /// Most uploaded terrains kept; more get 507.
+    #[arg(long, env = "RIDGELINE_MAX_TERRAINS", default_value_t = DEFAULT_MAX_TERRAINS)]
+    pub max_terrains: usize,
+    /// Most bytes of heights (4 a cell) of all uploaded terrains; more get 507.
+    #[arg(long, env = "RIDGELINE_MAX_TERRAIN_BYTES", default_value_t = DEFAULT_MAX_TERRAIN_BYTES)]
+    pub max_terrain_bytes: u64,
+    /// A job or study the service stopped (crashed) this many times while it
+    /// ran fails instead of running again.
+    #[arg(long, env = "RIDGELINE_MAX_ATTEMPTS", default_value_t = DEFAULT_MAX_ATTEMPTS,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_attempts: u32,
 }
 
 /// How logs are written.
@@ -195,6 +231,11 @@ impl Default for Config {
             shutdown_grace_seconds: DEFAULT_SHUTDOWN_GRACE_SECONDS,
             idempotency_window_seconds: DEFAULT_IDEMPOTENCY_WINDOW_SECONDS,
             retention_seconds: DEFAULT_RETENTION_SECONDS,
+            max_job_memory_mb: DEFAULT_MAX_JOB_MEMORY_MB,
+            terrain_cache_mb: DEFAULT_TERRAIN_CACHE_MB,
+            max_terrains: DEFAULT_MAX_TERRAINS,
+            max_terrain_bytes: DEFAULT_MAX_TERRAIN_BYTES,
+            max_attempts: DEFAULT_MAX_ATTEMPTS,
         }
     }
 }
@@ -245,6 +286,11 @@ impl Config {
             retention: (self.retention_seconds > 0)
                 .then(|| Duration::from_secs(self.retention_seconds)),
             idempotency_window: Duration::from_secs(self.idempotency_window_seconds),
+            max_job_memory_bytes: self.max_job_memory_mb.saturating_mul(MIB),
+            max_attempts: self.max_attempts.max(1),
+            terrain_cache_bytes: self.terrain_cache_mb.saturating_mul(MIB),
+            max_terrains: self.max_terrains,
+            max_terrain_bytes: self.max_terrain_bytes,
         }
     }
 }

@@ -94,5 +94,9 @@ fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
         tracing::info!(jobs, studies, "queued again after a restart");
     }
     service.apply_retention();
-    startup::run(&config, service, app)
+    let stopping = Arc::clone(&service);
+    let served = startup::run(&config, service, app);
+    // A deliberate stop: runs still going did not crash the service.
+    stopping.release_running();
+    served
 }

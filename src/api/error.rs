@@ -205,6 +205,17 @@ impl From<ServiceError> for ApiError {
                 e.0.retry_after = Some(RETRY_AFTER_SECONDS);
                 e
             }
+            ServiceError::Full {
+                limit,
+                value,
+                detail,
+            } => ApiError::new(
+                StatusCode::INSUFFICIENT_STORAGE,
+                "insufficient-storage",
+                "Insufficient storage",
+                detail,
+            )
+            .with_limit(limit, value),
             ServiceError::Conflict(detail) => ApiError::conflict(detail),
             ServiceError::ShuttingDown => {
                 let mut e = ApiError::new(

@@ -2,6 +2,7 @@
 
 use super::error::{ApiError, ApiResult};
 use super::AppState;
+use crate::jobs::{JobId, StudyId, TerrainId};
 use crate::planning::ValidationErrors;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, PathRejection, QueryRejection};
@@ -28,6 +29,44 @@ impl From<QueryRejection> for ApiError {
 impl From<PathRejection> for ApiError {
     fn from(r: PathRejection) -> Self {
         ApiError::bad_request(format!("invalid path: {}", r.body_text()))
+    }
+}
+
+/// A resource's `{id}` path segment, parsed into its typed id. Any text
+/// that is not an id of the kind (`job-01`, `terrain-+3`, `nonsense`) is
+/// 404 like an id that is unknown: ids have one spelling, no aliases.
+#[derive(Debug)]
+pub struct IdPath<T>(pub T);
+
+/// An id kind named in paths.
+pub trait PathId: std::str::FromStr + Send {
+    /// What 404s call it (`no job with id ...`).
+    const KIND: &'static str;
+}
+
+impl PathId for JobId {
+    const KIND: &'static str = "job";
+}
+
+impl PathId for StudyId {
+    const KIND: &'static str = "study";
+}
+
+impl PathId for TerrainId {
+    const KIND: &'static str = "terrain";
+}
+
+impl<S: Send + Sync, T: PathId> FromRequestParts<S> for IdPath<T> {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &S,
+    ) -> ApiResult<Self> {
+        let ApiPath(text) = ApiPath::<String>::from_request_parts(parts, state).await?;
+        text.parse()
+            .map(IdPath)
+            .map_err(|_| ApiError::not_found(format!("no {} with id {text:?}", T::KIND)))
     }
 }
 

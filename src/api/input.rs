@@ -5,7 +5,7 @@ use super::error::{ApiError, ApiResult};
 use super::extract::from_value;
 use super::AppState;
 use crate::geo;
-use crate::jobs::NewRun;
+use crate::jobs::{LoadedTerrain, NewRun, ServiceError, TerrainId};
 use crate::optim::{AlgorithmSpec, OptimError};
 use crate::planning::presets::{preset, PRESET_NAMES};
 use crate::planning::{Scenario, ScenarioSpec, UavProblem, ValidationErrors};
@@ -24,6 +24,8 @@ pub const MAX_PAGE: usize = 100;
 /// A scenario ready to optimise, with its default budget.
 pub struct Resolved {
     pub name: String,
+    /// The scenario's terrain, parsed.
+    pub terrain: TerrainId,
     pub problem: UavProblem,
     pub population: usize,
     pub iterations: usize,
@@ -61,25 +63,14 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
             ))
         }
     };
-    let terrain = state
-        .service
-        .terrain(&spec.terrain)
-        .map_err(|_| {
-            ApiError::invalid(
-                "/scenario/terrain",
-                format!(
-                    "no terrain with id {:?} (see GET /v1/terrains)",
-                    spec.terrain
-                ),
-            )
-        })?
-        .terrain;
-    let scenario = Scenario::new(spec, terrain)
+    let (terrain, loaded) = known_terrain(state, &spec.terrain)?;
+    let scenario = Scenario::new(spec, loaded.grid)
         .map_err(|errors| ApiError::validation(errors).under("/scenario"))?;
     let problem = UavProblem::new(Arc::new(scenario))
         .map_err(|e| ApiError::invalid("/scenario", e.to_string()))?;
     Ok(Resolved {
         name,
+        terrain,
         problem,
         population,
         iterations,
@@ -93,19 +84,14 @@ fn localize(state: &AppState, mut value: Value) -> ApiResult<Value> {
     if !geo::scenario::wants_localizing(&value) {
         return Ok(value);
     }
-    let unknown = |id: &str| {
-        ApiError::invalid(
-            "/scenario/terrain",
-            format!("no terrain with id {id:?} (see GET /v1/terrains)"),
-        )
-    };
     let id = value
         .get("terrain")
         .and_then(Value::as_str)
-        .ok_or_else(|| unknown(""))?
+        .unwrap_or_default()
         .to_string();
-    let record = state.service.terrain(&id).map_err(|_| unknown(&id))?;
-    geo::scenario::localize(&mut value, &record.terrain, record.geo.as_ref()).map_err(|errs| {
+    let (_, loaded) = known_terrain(state, &id)?;
+    let frame = loaded.record.geo.as_ref();
+    geo::scenario::localize(&mut value, &loaded.grid, frame).map_err(|errs| {
         let mut errors = ValidationErrors::default();
         for (pointer, message) in errs {
             errors.push(format!("/scenario{pointer}"), message);
@@ -113,6 +99,24 @@ fn localize(state: &AppState, mut value: Value) -> ApiResult<Value> {
         ApiError::validation(errors)
     })?;
     Ok(value)
+}
+
+/// The terrain a scenario names: 422 at `/scenario/terrain` unless `id` is
+/// the id of a registered terrain, spelt exactly (`terrain-03` is not
+/// `terrain-3`).
+fn known_terrain(state: &AppState, id: &str) -> ApiResult<(TerrainId, LoadedTerrain)> {
+    let unknown = || {
+        ApiError::invalid(
+            "/scenario/terrain",
+            format!("no terrain with id {id:?} (see GET /v1/terrains)"),
+        )
+    };
+    let parsed: TerrainId = id.parse().map_err(|_| unknown())?;
+    match state.service.load_terrain(&parsed) {
+        Ok(record) => Ok((parsed, record)),
+        Err(ServiceError::NotFound { .. }) => Err(unknown()),
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// The common part of a submission: the scenario with the request's
@@ -127,6 +131,7 @@ pub fn new_run(
     Ok(NewRun {
         label: self::label(label, "/label")?,
         scenario_name: resolved.name,
+        terrain: resolved.terrain,
         population: population.unwrap_or(resolved.population),
         iterations: iterations.unwrap_or(resolved.iterations),
         problem: resolved.problem,

@@ -1,14 +1,14 @@
 //! `/v1/jobs`: submit, read, list, cancel, path, convergence, events.
 
 use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems};
-use super::extract::{ApiPath, ApiQuery, KeyedJson};
+use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::types::{
     ConvergenceResponse, JobEvent, JobRequest, JobView, ListQuery, PathQuery, PathResponse,
 };
 use super::AppState;
 use crate::export::{ExportFormat, Mission};
-use crate::jobs::{Job, NewJob, Page};
+use crate::jobs::{Job, JobId, NewJob, Page};
 use axum::extract::State;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -80,13 +80,13 @@ pub async fn create_job(
     let key = body.key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
     let (job, replayed) = state.service.submit_job_once(key, new)?;
     if replayed {
-        tracing::info!(job = %job.run.id, "job submission replayed (Idempotency-Key)");
+        tracing::info!(job = %job.id, "job submission replayed (Idempotency-Key)");
     } else {
-        tracing::info!(job = %job.run.id, algorithm = job.algorithm.name(), "job queued");
+        tracing::info!(job = %job.id, algorithm = job.algorithm.name(), "job queued");
     }
     Ok(created(
         StatusCode::ACCEPTED,
-        format!("/v1/jobs/{}", job.run.id),
+        format!("/v1/jobs/{}", job.id),
         job,
     ))
 }
@@ -122,13 +122,16 @@ pub async fn list_jobs(
 )]
 pub async fn get_job(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Json<JobView>> {
-    let job = state.service.job(&id)?;
+    let job = state.service.job(id)?;
     let path_wgs84 = job.result.as_ref().and_then(|result| {
-        let record = state.service.terrain(&job.run.terrain).ok()?;
-        let frame = record.geo.as_ref()?;
-        Mission::new(&job.run.id, result, Some(&record.terrain), Some(frame))
+        // The metadata says whether there are coordinates before any
+        // heights are loaded.
+        state.service.terrain(&job.run.terrain).ok()?.geo?;
+        let loaded = state.service.load_terrain(&job.run.terrain).ok()?;
+        let frame = loaded.record.geo.as_ref()?;
+        Mission::new(&job.id.to_string(), result, Some(&loaded.grid), Some(frame))
             .ok()?
             .wgs84()
     });
@@ -151,14 +154,17 @@ pub async fn get_job(
 )]
 pub async fn cancel_job(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
-    let job = state.service.cancel_job(&id)?;
-    tracing::info!(job = %job.run.id, "job cancellation requested");
+    let job = state.service.cancel_job(id)?;
+    tracing::info!(job = %job.id, "job cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(job)))
 }
 
-fn finished_job(state: &AppState, id: &str) -> ApiResult<(Job, crate::planning::plan::PlanResult)> {
+fn finished_job(
+    state: &AppState,
+    id: JobId,
+) -> ApiResult<(Job, crate::planning::plan::PlanResult)> {
     let mut job = state.service.job(id)?;
     match job.result.take() {
         Some(result) => Ok((job, result)),
@@ -204,7 +210,7 @@ fn finished_job(state: &AppState, id: &str) -> ApiResult<(Job, crate::planning::
 )]
 pub async fn job_path(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
     ApiQuery(q): ApiQuery<PathQuery>,
 ) -> ApiResult<Response> {
     let format = match q.format.as_deref() {
@@ -216,18 +222,18 @@ pub async fn job_path(
             )
         })?,
     };
-    let (job, result) = finished_job(&state, &id)?;
-    let record = state.service.terrain(&job.run.terrain).ok();
+    let (job, result) = finished_job(&state, id)?;
+    let record = state.service.load_terrain(&job.run.terrain).ok();
     let mission = Mission::new(
-        &job.run.id,
+        &job.id.to_string(),
         &result,
-        record.as_ref().map(|r| &*r.terrain),
-        record.as_ref().and_then(|r| r.geo.as_ref()),
+        record.as_ref().map(|r| &*r.grid),
+        record.as_ref().and_then(|r| r.record.geo.as_ref()),
     )
     .map_err(|e| ApiError::internal(format!("cannot convert the path to WGS 84: {e}")))?;
     if format == ExportFormat::Json {
         return Ok(Json(PathResponse {
-            job: job.run.id,
+            job: job.id,
             status: job.run.status,
             stop_reason: result.stop_reason,
             cost: result.report.breakdown.total,
@@ -250,11 +256,7 @@ pub async fn job_path(
             format.extension_name()
         )));
     };
-    let disposition = format!(
-        "attachment; filename=\"{}.{}\"",
-        job.run.id,
-        format.extension()
-    );
+    let disposition = format!("attachment; filename=\"{}.{}\"", job.id, format.extension());
     let mut response = body.into_response();
     let headers = response.headers_mut();
     headers.insert(
@@ -278,11 +280,11 @@ pub async fn job_path(
 )]
 pub async fn job_convergence(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Json<ConvergenceResponse>> {
-    let (job, result) = finished_job(&state, &id)?;
+    let (job, result) = finished_job(&state, id)?;
     Ok(Json(ConvergenceResponse {
-        job: job.run.id,
+        job: job.id,
         status: job.run.status,
         convergence: result.convergence,
     }))
@@ -311,10 +313,10 @@ fn status_event(job: &Job) -> Event {
 )]
 pub async fn job_events(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
-    let job = state.service.job(&id)?;
-    let updates = state.service.subscribe(&id);
+    let job = state.service.job(id)?;
+    let updates = state.service.subscribe(id);
     let (tx, rx) = mpsc::channel::<Event>(16);
     tokio::spawn(async move {
         if tx.send(status_event(&job)).await.is_err() || job.run.status.is_finished() {
@@ -331,7 +333,7 @@ pub async fn job_events(
                 }
                 if live.status != last_status {
                     last_status = live.status;
-                    if let Ok(job) = state.service.job(&id) {
+                    if let Ok(job) = state.service.job(id) {
                         if tx.send(status_event(&job)).await.is_err() {
                             return;
                         }
@@ -352,7 +354,7 @@ pub async fn job_events(
         // The final status, from the store (wait for the record if the
         // channel closed a moment before the store was written).
         for _ in 0..100 {
-            match state.service.job(&id) {
+            match state.service.job(id) {
                 Ok(job) if job.run.status.is_finished() => {
                     let _ = tx.send(status_event(&job)).await;
                     return;

@@ -3,9 +3,9 @@
 //! `/v1/terrains/{id}/preview.svg`. Drawing runs off the async runtime.
 
 use super::error::{ApiError, ApiResult, Problem, ResultProblems};
-use super::extract::ApiPath;
+use super::extract::IdPath;
 use super::AppState;
-use crate::jobs::Job;
+use crate::jobs::{Job, JobId, StudyId, TerrainId};
 use crate::planning::plan::PlanResult;
 use crate::planning::presets::preset;
 use crate::planning::Scenario;
@@ -36,28 +36,25 @@ async fn draw(
     }
 }
 
-/// The scenario a job flew: the one it kept, or else the one the store
-/// rebuilds from its recipe (a job read back from storage comes without
-/// it), or else its preset.
+/// The scenario a job flew, rebuilt from its recipe in the store (over its
+/// terrain, while that is registered), or else its preset.
 fn job_scenario(state: &AppState, job: &Job) -> ApiResult<Arc<Scenario>> {
-    if let Some(kept) = &job.scenario {
-        return Ok(Arc::clone(&kept.0));
-    }
-    if let Ok(Some(scenario)) = state.service.stored_scenario(&job.run.id) {
+    if let Ok(Some(scenario)) = state.service.stored_scenario(job.id) {
         return Ok(scenario);
     }
     let unavailable = || {
         ApiError::conflict(format!(
             "the scenario of job {} is no longer available to draw",
-            job.run.id
+            job.id
         ))
     };
     let p = preset(&job.run.scenario).ok_or_else(unavailable)?;
+    let id: TerrainId = p.scenario.terrain.parse().map_err(|_| unavailable())?;
     let terrain = state
         .service
-        .terrain(&p.scenario.terrain)
+        .load_terrain(&id)
         .map_err(|_| unavailable())?
-        .terrain;
+        .grid;
     Scenario::new(p.scenario, terrain)
         .map(Arc::new)
         .map_err(|_| unavailable())
@@ -68,7 +65,7 @@ fn result_of(job: &mut Job) -> ApiResult<PlanResult> {
     job.result.take().ok_or_else(|| {
         ApiError::conflict(format!(
             "job {} has no result yet (status {}); its pictures need one",
-            job.run.id,
+            job.id,
             job.run.status.as_str()
         ))
     })
@@ -77,7 +74,7 @@ fn result_of(job: &mut Job) -> ApiResult<PlanResult> {
 fn job_title(job: &Job, what: &str) -> String {
     format!(
         "{what} — {} ({}, {}, seed {})",
-        job.run.id,
+        job.id,
         job.run.scenario,
         job.algorithm.name(),
         job.run.seed
@@ -102,9 +99,9 @@ fn job_title(job: &Job, what: &str) -> String {
 )]
 pub async fn job_map(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.service.job(&id)?;
+    let mut job = state.service.job(id)?;
     let scenario = job_scenario(&state, &job)?;
     let path = job.result.take().map(|r| r.path);
     let title = job_title(&job, "Map");
@@ -127,9 +124,9 @@ pub async fn job_map(
 )]
 pub async fn job_profile(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.service.job(&id)?;
+    let mut job = state.service.job(id)?;
     let result = result_of(&mut job)?;
     let scenario = job_scenario(&state, &job)?;
     let title = job_title(&job, "Profile");
@@ -150,9 +147,9 @@ pub async fn job_profile(
 )]
 pub async fn job_convergence_svg(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.service.job(&id)?;
+    let mut job = state.service.job(id)?;
     let result = result_of(&mut job)?;
     let title = job_title(&job, "Convergence");
     let curve = Curve::of_plan(&result);
@@ -174,9 +171,9 @@ pub async fn job_convergence_svg(
 )]
 pub async fn study_convergence_svg(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<Response> {
-    let study = state.service.study(&id)?;
+    let study = state.service.study(id)?;
     let Some(report) = study.result else {
         return Err(ApiError::conflict(format!(
             "study {id} has no result yet (status {})",
@@ -185,7 +182,7 @@ pub async fn study_convergence_svg(
     };
     let title = format!(
         "Mean convergence — {} ({}, {} runs)",
-        study.run.id, report.scenario, report.runs
+        study.id, report.scenario, report.runs
     );
     draw(move || plot::convergence::study_svg(&report, &title)).await
 }
@@ -202,9 +199,9 @@ pub async fn study_convergence_svg(
 )]
 pub async fn terrain_preview(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Response> {
-    let record = state.service.terrain(&id)?;
-    let title = format!("Terrain {} ({})", record.id, record.terrain.name());
-    draw(move || plot::terrain_svg(&record.terrain, &title)).await
+    let loaded = state.service.load_terrain(&id)?;
+    let title = format!("Terrain {} ({})", loaded.record.id, loaded.grid.name());
+    draw(move || plot::terrain_svg(&loaded.grid, &title)).await
 }

@@ -1,12 +1,12 @@
 //! `/v1/studies`: algorithms × seeded runs on one scenario.
 
 use super::error::{ApiError, ApiResult, Problem, SubmitProblems};
-use super::extract::{ApiPath, ApiQuery, KeyedJson};
+use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::jobs::created;
 use super::types::{ListQuery, StudyRequest};
 use super::AppState;
-use crate::jobs::{NewStudy, Page, Study};
+use crate::jobs::{NewStudy, Page, Study, StudyId};
 use crate::optim::AlgorithmSpec;
 use axum::extract::State;
 use axum::http::StatusCode;
@@ -87,13 +87,13 @@ pub async fn create_study(
     let key = body.key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
     let (study, replayed) = state.service.submit_study_once(key, new)?;
     if replayed {
-        tracing::info!(study = %study.run.id, "study submission replayed (Idempotency-Key)");
+        tracing::info!(study = %study.id, "study submission replayed (Idempotency-Key)");
     } else {
-        tracing::info!(study = %study.run.id, runs = study.progress.total_runs, "study queued");
+        tracing::info!(study = %study.id, runs = study.progress.total_runs, "study queued");
     }
     Ok(created(
         StatusCode::ACCEPTED,
-        format!("/v1/studies/{}", study.run.id),
+        format!("/v1/studies/{}", study.id),
         study,
     ))
 }
@@ -125,9 +125,9 @@ pub async fn list_studies(
 )]
 pub async fn get_study(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<Json<Study>> {
-    Ok(Json(state.service.study(&id)?))
+    Ok(Json(state.service.study(id)?))
 }
 
 /// Cancel a study.
@@ -146,9 +146,9 @@ pub async fn get_study(
 )]
 pub async fn cancel_study(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<(StatusCode, Json<Study>)> {
-    let study = state.service.cancel_study(&id)?;
-    tracing::info!(study = %study.run.id, "study cancellation requested");
+    let study = state.service.cancel_study(id)?;
+    tracing::info!(study = %study.id, "study cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(study)))
 }

@@ -2,7 +2,7 @@
 //! sample elevations.
 
 use super::error::{ApiError, ApiResult, Problem};
-use super::extract::{is_json, media_type, parse_json, ApiBytes, ApiPath, ApiQuery};
+use super::extract::{is_json, media_type, parse_json, ApiBytes, ApiQuery, IdPath};
 use super::input;
 use super::jobs::created;
 use super::types::{
@@ -11,7 +11,7 @@ use super::types::{
 };
 use super::AppState;
 use crate::geo::{self, GeoTerrain};
-use crate::jobs::{Page, TerrainView};
+use crate::jobs::{Page, TerrainId, TerrainView};
 use crate::terrain::{self, DemFormat, DemSource, ReadLimits, Terrain, MAX_CELLS_HARD};
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode};
@@ -66,9 +66,13 @@ pub const DEFAULT_LINE_SAMPLES: usize = 100;
          example = json!({"type": "urn:ridgeline:problem:payload-too-large", "title": "Payload too large", "status": 413,
                           "detail": "grid has 10000000000 cells, more than the limit of 4000000", "limit": "max_dem_cells", "limit_value": 4000000})),
         (status = 415, description = "Unsupported content type", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid or corrupt DEM, unknown CRS, bad query value", body = Problem, content_type = "application/problem+json",
+        (status = 422, description = "Invalid or corrupt DEM, unknown CRS, bad query value, or a terrain larger than max_terrain_bytes on its own", body = Problem, content_type = "application/problem+json",
          example = json!({"type": "urn:ridgeline:problem:invalid-terrain", "title": "Invalid terrain", "status": 422,
                           "detail": "invalid GeoTIFF file: not a TIFF file"})),
+        (status = 507, description = "The uploaded terrains are at max_terrains, or this one would take them over max_terrain_bytes (named in `limit`): delete some first", body = Problem, content_type = "application/problem+json",
+         example = json!({"type": "urn:ridgeline:problem:insufficient-storage", "title": "Insufficient storage", "status": 507,
+                          "detail": "100 uploaded terrains are stored, the limit max_terrains = 100; delete one (DELETE /v1/terrains/{id}) to make room",
+                          "limit": "max_terrains", "limit_value": 100})),
     )
 )]
 pub async fn create_terrain(
@@ -81,6 +85,8 @@ pub async fn create_terrain(
     // The query is checked whatever the body, so a bad value is refused
     // rather than silently ignored by a JSON body.
     let upload = upload_options(q)?;
+    // A full quota is refused before the body is parsed.
+    state.service.check_terrain_room()?;
     let media = media_type(&headers).unwrap_or_default();
     let max_cells = state.service.limits().max_dem_cells.min(MAX_CELLS_HARD);
     let max_bytes = state.service.limits().max_body_bytes;
@@ -291,7 +297,7 @@ pub async fn list_terrains(
 )]
 pub async fn get_terrain(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Json<TerrainView>> {
     Ok(Json(state.service.terrain(&id)?.view()))
 }
@@ -308,7 +314,7 @@ pub async fn get_terrain(
 )]
 pub async fn delete_terrain(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<StatusCode> {
     state.service.delete_terrain(&id)?;
     Ok(StatusCode::NO_CONTENT)
@@ -327,10 +333,10 @@ pub async fn delete_terrain(
 )]
 pub async fn elevation(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<String>,
+    IdPath(id): IdPath<TerrainId>,
     ApiQuery(q): ApiQuery<ElevationQuery>,
 ) -> ApiResult<Json<ElevationResponse>> {
-    let record = state.service.terrain(&id)?;
+    let loaded = state.service.load_terrain(&id)?;
     let max = state.service.limits().max_elevation_samples;
     let points = match (q.points.as_deref(), q.line.as_deref()) {
         (Some(points), None) => parse_points(points, max)?,
@@ -341,7 +347,7 @@ pub async fn elevation(
             ))
         }
     };
-    let grid = &record.terrain;
+    let grid = &loaded.grid;
     let extent = grid.extent();
     let mut errors = crate::planning::ValidationErrors::default();
     for (i, (x, y)) in points.iter().enumerate() {
@@ -367,7 +373,7 @@ pub async fn elevation(
         })
         .collect();
     Ok(Json(ElevationResponse {
-        terrain: record.id,
+        terrain: loaded.record.id,
         samples,
     }))
 }

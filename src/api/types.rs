@@ -265,14 +265,14 @@ pub struct ElevationSample {
 
 #[derive(Debug, Serialize, ToSchema)]
 pub struct ElevationResponse {
-    pub terrain: String,
+    pub terrain: crate::jobs::TerrainId,
     pub samples: Vec<ElevationSample>,
 }
 
 /// `GET /v1/jobs/{id}/path`.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct PathResponse {
-    pub job: String,
+    pub job: crate::jobs::JobId,
     pub status: JobStatus,
     pub stop_reason: StopReason,
     /// Start, waypoints and goal as [x, y, z] (m, z absolute).
@@ -335,7 +335,7 @@ pub struct PathQuery {
 /// `GET /v1/jobs/{id}/convergence`.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct ConvergenceResponse {
-    pub job: String,
+    pub job: crate::jobs::JobId,
     pub status: JobStatus,
     /// Best cost after initialisation (iteration 0) and after every iteration.
     pub convergence: Vec<ConvergencePoint>,

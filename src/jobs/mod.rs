@@ -3,23 +3,30 @@
 //! Dependencies: `jobs → planning → {terrain, optim}`; nothing here knows
 //! about HTTP.
 
+pub mod budget;
 pub mod events;
+pub mod ids;
 pub mod model;
 pub mod pool;
 pub mod service;
 pub mod store;
+pub mod terrain_cache;
 pub mod time;
 
+pub use budget::RunShape;
 pub use events::{EventFanout, JobEvents};
+pub use ids::{BadId, JobId, StudyId, TerrainId};
 pub use model::{
-    Job, JobProgress, JobStatus, Page, RunInfo, Study, StudyProgress, TerrainRecord, TerrainView,
-    Timestamps,
+    Job, JobProgress, JobStatus, LoadedTerrain, Page, RunInfo, Study, StudyProgress, TerrainRecord,
+    TerrainView, Timestamps,
 };
 pub use pool::{PoolStats, QueueFull, SolverPool};
 pub use service::{
     JobService, Limits, LiveState, NewJob, NewRun, NewStudy, ServiceError, ServiceResult,
 };
 pub use store::{
-    parse_id, DeleteError, JobRecipe, KeyRecord, KeyScope, MemoryStore, PendingWebhook, Retention,
-    SqliteStore, Store, StoreError, StoreResult, StudyRecipe,
+    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, MemoryStore, NewTerrain,
+    PendingWebhook, Retention, SqliteStore, Store, StoreError, StoreResult, StudyRecipe,
+    TerrainQuota, TerrainUsage,
 };
+pub use terrain_cache::CacheStats;

@@ -1,10 +1,10 @@
 //! What the service keeps about jobs, studies and terrains.
 
+use super::ids::{JobId, StudyId, TerrainId};
 use super::time::now_rfc3339;
 use crate::geo::GeoFrame;
 use crate::optim::{AlgorithmSpec, StopReason};
 use crate::planning::plan::PlanResult;
-use crate::planning::scenario::Scenario;
 use crate::planning::study::StudyReport;
 use crate::terrain::{Terrain, TerrainInfo};
 use serde::{Deserialize, Serialize};
@@ -67,21 +67,24 @@ pub struct Timestamps {
     pub finished_at: Option<String>,
 }
 
-/// What jobs and studies share: identity, status, scenario, budget, times.
+/// What jobs and studies share: status, scenario, budget, times.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct RunInfo {
-    /// `job-N` or `study-N`.
-    pub id: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
     pub status: JobStatus,
     /// Preset name, or `custom` for an inline scenario.
     pub scenario: String,
     /// Terrain id the scenario flies over.
-    pub terrain: String,
+    pub terrain: TerrainId,
     pub population: usize,
     pub iterations: usize,
     pub seed: u64,
+    /// How many times it has started running. Each start after the first
+    /// is a restart of the service that stopped it while it ran; after
+    /// `--max-attempts` of those it fails instead of running again.
+    #[serde(default)]
+    pub attempts: u32,
     /// Where the final job (or study) is POSTed when it ends (webhook).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub callback_url: Option<String>,
@@ -91,9 +94,8 @@ pub struct RunInfo {
 
 impl RunInfo {
     /// A run just queued, created now.
-    pub fn queued(id: String, label: Option<String>, scenario: String, terrain: String) -> Self {
+    pub fn queued(label: Option<String>, scenario: String, terrain: TerrainId) -> Self {
         RunInfo {
-            id,
             label,
             status: JobStatus::Queued,
             scenario,
@@ -101,6 +103,7 @@ impl RunInfo {
             population: 0,
             iterations: 0,
             seed: 0,
+            attempts: 0,
             callback_url: None,
             timestamps: Timestamps {
                 created_at: now_rfc3339(),
@@ -109,12 +112,14 @@ impl RunInfo {
         }
     }
 
-    /// Queued → running, stamped; false (unchanged) unless it was queued.
+    /// Queued → running, stamped and counted as an attempt; false
+    /// (unchanged) unless it was queued.
     pub fn start(&mut self) -> bool {
         let queued = self.status == JobStatus::Queued;
         if queued {
             self.status = JobStatus::Running;
             self.timestamps.started_at = Some(now_rfc3339());
+            self.attempts = self.attempts.saturating_add(1);
         }
         queued
     }
@@ -129,6 +134,7 @@ impl RunInfo {
 /// A planning job as the API shows it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Job {
+    pub id: JobId,
     #[serde(flatten)]
     pub run: RunInfo,
     pub algorithm: AlgorithmSpec,
@@ -146,27 +152,6 @@ pub struct Job {
     /// The best path with its report (succeeded, and cancelled after a first iteration).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub result: Option<PlanResult>,
-    /// The validated scenario the job flies, for its pictures (not part of
-    /// the API's JSON; absent for a job read back without it).
-    #[serde(skip)]
-    pub scenario: Option<KeptScenario>,
-}
-
-/// A job's scenario with its terrain, shared and never serialised. Two are
-/// equal when they are the same allocation; Debug leaves out the heights.
-#[derive(Clone)]
-pub struct KeptScenario(pub Arc<Scenario>);
-
-impl PartialEq for KeptScenario {
-    fn eq(&self, other: &Self) -> bool {
-        Arc::ptr_eq(&self.0, &other.0)
-    }
-}
-
-impl std::fmt::Debug for KeptScenario {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "KeptScenario({})", self.0.spec().terrain)
-    }
 }
 
 impl Job {
@@ -174,6 +159,7 @@ impl Job {
     /// without copying the result.
     pub fn summary(&self) -> Job {
         Job {
+            id: self.id,
             run: self.run.clone(),
             algorithm: self.algorithm.clone(),
             progress: self.progress,
@@ -181,7 +167,6 @@ impl Job {
             stop_reason: self.stop_reason,
             error: self.error.clone(),
             result: None,
-            scenario: self.scenario.clone(),
         }
     }
 }
@@ -190,6 +175,7 @@ impl Study {
     /// The study without its table (listings).
     pub fn summary(&self) -> Study {
         Study {
+            id: self.id,
             run: self.run.clone(),
             algorithms: self.algorithms.clone(),
             runs: self.runs,
@@ -211,6 +197,7 @@ pub struct StudyProgress {
 /// A study (algorithms × seeded runs on one scenario) as the API shows it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Study {
+    pub id: StudyId,
     #[serde(flatten)]
     pub run: RunInfo,
     /// Algorithm names, in table order.
@@ -229,13 +216,14 @@ pub struct Study {
     pub result: Option<StudyReport>,
 }
 
-/// A registered terrain: its grid and when it came.
-#[derive(Clone, Debug)]
+/// A registered terrain's metadata: what listings show and quotas count.
+/// Its heights stay in the store until a grid is asked for.
+#[derive(Clone, Debug, PartialEq)]
 pub struct TerrainRecord {
-    pub id: String,
+    pub id: TerrainId,
     pub builtin: bool,
     pub created_at: String,
-    pub terrain: Arc<Terrain>,
+    pub info: TerrainInfo,
     /// The terrain's CRS and WGS 84 footprint; `None` for local-only terrains.
     pub geo: Option<GeoFrame>,
 }
@@ -244,7 +232,7 @@ pub struct TerrainRecord {
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
 pub struct TerrainView {
     /// `terrain-N`, or `builtin:NAME` for the read-only built-ins.
-    pub id: String,
+    pub id: TerrainId,
     pub builtin: bool,
     pub created_at: String,
     #[serde(flatten)]
@@ -261,10 +249,29 @@ impl TerrainRecord {
             id: self.id.clone(),
             builtin: self.builtin,
             created_at: self.created_at.clone(),
-            info: self.terrain.info(),
+            info: self.info.clone(),
             crs: self.geo.clone(),
         }
     }
+
+    /// Bytes its heights take in the store: 4 a cell (f32).
+    pub fn stored_bytes(&self) -> u64 {
+        stored_bytes(&self.info)
+    }
+}
+
+/// Bytes the heights of a grid shaped as `info` take in a store.
+pub fn stored_bytes(info: &TerrainInfo) -> u64 {
+    (info.cols as u64)
+        .saturating_mul(info.rows as u64)
+        .saturating_mul(std::mem::size_of::<f32>() as u64)
+}
+
+/// A terrain with its grid (decoded through the service's cache).
+#[derive(Clone, Debug)]
+pub struct LoadedTerrain {
+    pub record: TerrainRecord,
+    pub grid: Arc<Terrain>,
 }
 
 /// One page of a listing, newest first.

@@ -10,18 +10,22 @@
 //! queued run; runs still going when the process exits stay `queued` or
 //! `running` in the store and run again on the next start.
 
+use super::budget::{self, RunShape};
 use super::events::JobEvents;
+use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{
-    Job, JobProgress, JobStatus, KeptScenario, Page, RunInfo, Study, StudyProgress, TerrainRecord,
-    TerrainView,
+    stored_bytes, Job, JobProgress, JobStatus, LoadedTerrain, Page, RunInfo, Study, StudyProgress,
+    TerrainRecord, TerrainView,
 };
 use super::pool::{PoolStats, QueueFull, SolverPool};
 use super::store::{
-    DeleteError, JobRecipe, KeyRecord, KeyScope, Retention, Store, StoreError, StudyRecipe,
+    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, Retention, Store,
+    StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
 };
+use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{now_rfc3339, rfc3339_ago};
 use crate::geo::GeoFrame;
-use crate::optim::{AlgorithmSpec, Budget, Control, Progress, StopReason};
+use crate::optim::{AlgorithmSpec, Budget, Control, Problem, Progress, StopReason};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::study::{run_study_with, StudySpec};
 use crate::planning::{Scenario, ScenarioSpec, UavProblem, ValidationErrors};
@@ -47,6 +51,15 @@ pub struct Limits {
     pub retention: Option<Duration>,
     /// How long an `Idempotency-Key` is remembered.
     pub idempotency_window: Duration,
+    /// Estimated peak memory of one job or study ([`crate::optim::memory`]).
+    pub max_job_memory_bytes: u64,
+    /// Times the service may stop while a run runs before the run fails.
+    pub max_attempts: u32,
+    /// Budget of the cache of decoded terrain grids.
+    pub terrain_cache_bytes: u64,
+    /// Uploaded terrains kept, in number and in bytes of heights.
+    pub max_terrains: usize,
+    pub max_terrain_bytes: u64,
 }
 
 impl Default for Limits {
@@ -70,6 +83,12 @@ pub enum ServiceError {
     },
     /// The queue is full; try again later.
     QueueFull(QueueFull),
+    /// A quota of stored data (`limit`, of `value`) is used up (507).
+    Full {
+        limit: &'static str,
+        value: u64,
+        detail: String,
+    },
     /// The request conflicts with the resource's state.
     Conflict(String),
     /// The service is shutting down and takes no new work.
@@ -103,6 +122,8 @@ pub struct NewRun {
     pub label: Option<String>,
     /// Preset name or `custom`.
     pub scenario_name: String,
+    /// The terrain the problem flies over, as parsed from the request.
+    pub terrain: TerrainId,
     pub problem: UavProblem,
     pub population: usize,
     pub iterations: usize,
@@ -112,18 +133,17 @@ pub struct NewRun {
 }
 
 impl NewRun {
-    /// Its record, queued now under `id`.
-    fn queued(&self, id: String) -> RunInfo {
+    /// Its record, queued now.
+    fn queued(&self) -> RunInfo {
         RunInfo {
             population: self.population,
             iterations: self.iterations,
             seed: self.seed,
             callback_url: self.callback_url.clone(),
             ..RunInfo::queued(
-                id,
                 self.label.clone(),
                 self.scenario_name.clone(),
-                self.problem.scenario().spec().terrain.clone(),
+                self.terrain.clone(),
             )
         }
     }
@@ -151,10 +171,12 @@ pub struct NewStudy {
 pub struct JobService {
     store: Arc<dyn Store>,
     pool: SolverPool,
+    /// Decoded grids of uploaded terrains, within `--terrain-cache-mb`.
+    terrain_cache: TerrainCache,
     limits: Limits,
-    live: Mutex<HashMap<String, Arc<LiveJob>>>,
+    live: Mutex<HashMap<JobId, Arc<LiveJob>>>,
     /// The stop flag of every running study, by id.
-    study_stops: Mutex<HashMap<String, Arc<AtomicBool>>>,
+    study_stops: Mutex<HashMap<StudyId, Arc<AtomicBool>>>,
     /// Serialises submissions that carry an idempotency key.
     keyed_submissions: Mutex<()>,
     /// Told when a job or study reaches its final state (webhooks, metrics).
@@ -172,13 +194,13 @@ impl JobService {
         for name in terrain::BUILTIN_NAMES {
             if let Some(grid) = terrain::builtin(name) {
                 let record = TerrainRecord {
-                    id: format!("builtin:{name}"),
+                    id: TerrainId::builtin(name),
                     builtin: true,
                     created_at: now_rfc3339(),
-                    terrain: Arc::new(grid),
+                    info: grid.info(),
                     geo: None,
                 };
-                if let Err(e) = store.put_builtin_terrain(&record) {
+                if let Err(e) = store.put_builtin_terrain(&record, Arc::new(grid)) {
                     tracing::error!(terrain = %record.id, error = %e, "cannot register a built-in terrain");
                 }
             }
@@ -186,6 +208,7 @@ impl JobService {
         Arc::new(JobService {
             store,
             pool,
+            terrain_cache: TerrainCache::new(limits.terrain_cache_bytes),
             limits,
             live: Mutex::new(HashMap::new()),
             study_stops: Mutex::new(HashMap::new()),
@@ -222,58 +245,52 @@ impl JobService {
     pub fn recover(self: &Arc<Self>) -> Result<(usize, usize), StoreError> {
         let mut jobs = 0;
         for (job, recipe) in self.store.unfinished_jobs()? {
-            let id = job.run.id.clone();
+            let id = job.id;
             if job.cancel_requested {
                 let cancelled = self
                     .store
-                    .update_job(&id, &mut |j| j.run.finish(JobStatus::Cancelled))?;
+                    .update_job(id, &mut |j| j.run.finish(JobStatus::Cancelled))?;
                 self.job_ended(cancelled);
                 continue;
             }
-            let problem = match self.rebuild(&recipe.scenario) {
-                Ok(problem) => problem,
-                Err(reason) => {
-                    let failed = self.store.update_job(&id, &mut |j| {
-                        j.run.finish(JobStatus::Failed);
-                        j.error = Some(format!("cannot run again after a restart: {reason}"));
-                    })?;
-                    self.job_ended(failed);
-                    continue;
-                }
-            };
+            if let Some(reason) = self.unrecoverable("job", &job.run, &recipe.scenario)? {
+                let failed = self.store.update_job(id, &mut |j| {
+                    j.run.finish(JobStatus::Failed);
+                    j.error = Some(reason.clone());
+                })?;
+                self.job_ended(failed);
+                continue;
+            }
             self.store
-                .update_job(&id, &mut |j| requeue(&mut j.run, &mut j.progress))?;
+                .update_job(id, &mut |j| requeue(&mut j.run, &mut j.progress))?;
             let settings = PlanSettings {
                 algorithm: job.algorithm.clone(),
                 budget: Budget::new(job.run.population, job.run.iterations),
                 seed: job.run.seed,
             };
-            self.queue_job(&id, problem, settings, true)
+            self.queue_job(id, recipe.scenario, settings, true)
                 .map_err(|_| StoreError::permanent("the solver pool refused a recovered job"))?;
             jobs += 1;
         }
         let mut studies = 0;
         for (study, recipe) in self.store.unfinished_studies()? {
-            let id = study.run.id.clone();
+            let id = study.id;
             if study.cancel_requested {
                 let cancelled = self
                     .store
-                    .update_study(&id, &mut |s| s.run.finish(JobStatus::Cancelled))?;
+                    .update_study(id, &mut |s| s.run.finish(JobStatus::Cancelled))?;
                 self.study_ended(cancelled);
                 continue;
             }
-            let problem = match self.rebuild(&recipe.scenario) {
-                Ok(problem) => problem,
-                Err(reason) => {
-                    let failed = self.store.update_study(&id, &mut |s| {
-                        s.run.finish(JobStatus::Failed);
-                        s.error = Some(format!("cannot run again after a restart: {reason}"));
-                    })?;
-                    self.study_ended(failed);
-                    continue;
-                }
-            };
-            self.store.update_study(&id, &mut |s| {
+            if let Some(reason) = self.unrecoverable("study", &study.run, &recipe.scenario)? {
+                let failed = self.store.update_study(id, &mut |s| {
+                    s.run.finish(JobStatus::Failed);
+                    s.error = Some(reason.clone());
+                })?;
+                self.study_ended(failed);
+                continue;
+            }
+            self.store.update_study(id, &mut |s| {
                 requeue(&mut s.run, &mut None);
                 s.progress.completed_runs = 0;
             })?;
@@ -288,8 +305,8 @@ impl JobService {
                 budget,
             };
             self.queue_study(
-                &id,
-                problem,
+                id,
+                recipe.scenario,
                 study.run.scenario.clone(),
                 spec,
                 recipe.reference,
@@ -301,16 +318,92 @@ impl JobService {
         Ok((jobs, studies))
     }
 
-    /// The problem a stored scenario describes, over its stored terrain.
-    fn rebuild(&self, spec: &ScenarioSpec) -> Result<UavProblem, String> {
-        let terrain = self
-            .store
-            .terrain(&spec.terrain)
-            .map_err(|e| e.to_string())?
-            .ok_or_else(|| format!("terrain {} no longer exists", spec.terrain))?
-            .terrain;
-        let scenario = Scenario::new(spec.clone(), terrain).map_err(|e| e.to_string())?;
-        UavProblem::new(Arc::new(scenario)).map_err(|e| e.to_string())
+    /// Why a run found unfinished at start-up must not run again, if it
+    /// must not: the service stopped `max_attempts` times while it ran (so
+    /// running it again would likely stop the service again), or its
+    /// terrain is gone. Reads the terrain's metadata only, never its heights.
+    fn unrecoverable(
+        &self,
+        kind: &str,
+        run: &RunInfo,
+        scenario: &ScenarioSpec,
+    ) -> Result<Option<String>, StoreError> {
+        let max = self.limits.max_attempts;
+        if run.status == JobStatus::Running && run.attempts >= max {
+            return Ok(Some(format!(
+                "the service stopped {} while running this {kind}; it is not run again \
+                 (max_attempts = {max})",
+                times(run.attempts)
+            )));
+        }
+        let known = match scenario.terrain.parse::<TerrainId>() {
+            Ok(id) => self.store.terrain(&id)?.is_some(),
+            Err(_) => false,
+        };
+        Ok((!known).then(|| {
+            format!(
+                "cannot run again after a restart: terrain {} no longer exists",
+                scenario.terrain
+            )
+        }))
+    }
+
+    /// Gives back the attempt of every run still running (the process is
+    /// exiting on purpose, after its grace period): a deliberate stop is
+    /// not a crash, so it does not count towards `max_attempts`.
+    pub fn release_running(&self) {
+        let release = |run: &mut RunInfo| {
+            if run.status == JobStatus::Running {
+                run.attempts = run.attempts.saturating_sub(1);
+            }
+        };
+        let result = self.store.unfinished_jobs().and_then(|jobs| {
+            for (job, _) in jobs {
+                self.store
+                    .update_job(job.id, &mut |j| release(&mut j.run))?;
+            }
+            for (study, _) in self.store.unfinished_studies()? {
+                self.store
+                    .update_study(study.id, &mut |s| release(&mut s.run))?;
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            tracing::warn!(error = %e, "cannot give back the attempts of running work");
+        }
+    }
+
+    /// The problem a stored scenario describes, over its stored terrain
+    /// (decoded through the cache).
+    fn rebuild(&self, spec: &ScenarioSpec) -> Result<UavProblem, Unbuildable> {
+        let gone = || Unbuildable::Invalid(format!("terrain {} no longer exists", spec.terrain));
+        let id: TerrainId = spec.terrain.parse().map_err(|_| gone())?;
+        let grid = self
+            .terrain_grid(&id)
+            .map_err(Unbuildable::Store)?
+            .ok_or_else(gone)?;
+        let invalid = |e: String| Unbuildable::Invalid(e);
+        let scenario = Scenario::new(spec.clone(), grid).map_err(|e| invalid(e.to_string()))?;
+        UavProblem::new(Arc::new(scenario)).map_err(|e| invalid(e.to_string()))
+    }
+
+    /// A terrain's grid: built-ins from the store, which holds them; the
+    /// others through the cache of decoded grids.
+    fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
+        match id {
+            TerrainId::Builtin(_) => self.store.terrain_grid(id),
+            TerrainId::User(_) => self.terrain_cache.get(id, || self.store.terrain_grid(id)),
+        }
+    }
+
+    /// What the cache of decoded grids holds (metrics).
+    pub fn terrain_cache_stats(&self) -> CacheStats {
+        self.terrain_cache.stats()
+    }
+
+    /// What the uploaded terrains take in the store (metrics).
+    pub fn terrain_usage(&self) -> ServiceResult<TerrainUsage> {
+        Ok(self.store.terrain_usage()?)
     }
 
     /// Refuses new submissions (503) and starts no queued run from now on.
@@ -374,49 +467,10 @@ impl JobService {
 
     // ---- budgets --------------------------------------------------------
 
-    /// Checks a run's budget: the algorithm's minimum population, at least
-    /// one iteration, and population × (iterations + 1) within
-    /// `max_evaluations`. Pointers are relative to the request root.
-    pub fn check_budget(
-        &self,
-        algorithm: &AlgorithmSpec,
-        population: usize,
-        iterations: usize,
-    ) -> ServiceResult<()> {
-        let mut errors = ValidationErrors::default();
-        let min = algorithm.min_population();
-        if population < min {
-            errors.push(
-                "/population",
-                format!(
-                    "must be at least {min} for {}, got {population}",
-                    algorithm.name()
-                ),
-            );
-        }
-        if iterations < 1 {
-            errors.push("/iterations", "must be at least 1, got 0");
-        }
-        if !errors.is_empty() {
-            return Err(ServiceError::Invalid(errors));
-        }
-        let evaluations = (population as u128) * (iterations as u128 + 1);
-        let limit = self.limits.max_evaluations;
-        if evaluations > limit as u128 || population > Budget::MAX_POPULATION {
-            return Err(ServiceError::Limit {
-                limit: "max_evaluations",
-                value: limit,
-                errors: ValidationErrors::single(
-                    "/population",
-                    format!(
-                        "population × (iterations + 1) = {population} × {} = {evaluations} \
-                         evaluations exceeds the limit max_evaluations = {limit}",
-                        iterations as u128 + 1
-                    ),
-                ),
-            });
-        }
-        Ok(())
+    /// Checks what a job or study asks for against the limits
+    /// ([`super::budget::check`]: population, evaluations, memory).
+    pub fn check_budget(&self, shape: &RunShape<'_>) -> ServiceResult<()> {
+        budget::check(shape, &self.limits, self.pool.stats().solver_threads)
     }
 
     /// The work a run may do is bounded up front by [`Self::check_budget`]
@@ -441,7 +495,10 @@ impl JobService {
         self.submit_once(
             KeyScope::Jobs,
             key,
-            |id| self.find_job(id),
+            |id| match id.parse() {
+                Ok(id) => self.find_job(id),
+                Err(_) => Ok(None),
+            },
             |key| self.submit_job_keyed(new, key),
         )
     }
@@ -456,7 +513,10 @@ impl JobService {
         self.submit_once(
             KeyScope::Studies,
             key,
-            |id| Ok(self.store.study(id)?),
+            |id| match id.parse() {
+                Ok(id) => Ok(self.store.study(id)?),
+                Err(_) => Ok(None),
+            },
             |key| self.submit_study_keyed(new, key),
         )
     }
@@ -518,20 +578,26 @@ impl JobService {
         key: Option<&KeyRecord>,
     ) -> ServiceResult<Job> {
         self.refuse_when_draining()?;
-        self.check_budget(&new.algorithm, new.run.population, new.run.iterations)?;
+        self.check_budget(&RunShape {
+            algorithms: std::slice::from_ref(&new.algorithm),
+            population: new.run.population,
+            iterations: new.run.iterations,
+            dimension: new.run.problem.dimension(),
+            runs: 1,
+        })?;
         let recipe = JobRecipe {
             scenario: new.run.problem.scenario().spec().clone(),
         };
         let job = self.store.insert_job(
             &mut |id| Job {
-                run: new.run.queued(id),
+                id,
+                run: new.run.queued(),
                 algorithm: new.algorithm.clone(),
                 progress: None,
                 cancel_requested: false,
                 stop_reason: None,
                 error: None,
                 result: None,
-                scenario: Some(KeptScenario(Arc::clone(new.run.problem.scenario_arc()))),
             },
             &recipe,
             key,
@@ -541,19 +607,21 @@ impl JobService {
             budget: Budget::new(new.run.population, new.run.iterations),
             seed: new.run.seed,
         };
-        if let Err(full) = self.queue_job(&job.run.id, new.run.problem, settings, false) {
-            self.store.remove_job(&job.run.id)?;
+        if let Err(full) = self.queue_job(job.id, recipe.scenario, settings, false) {
+            self.store.remove_job(job.id)?;
             return Err(ServiceError::QueueFull(full));
         }
         Ok(job)
     }
 
     /// Puts a stored, queued job on the pool with its live channel;
-    /// `recovered` jobs may go beyond the queue's length.
+    /// `recovered` jobs may go beyond the queue's length. The queue holds
+    /// the scenario's description, not its problem: a waiting job keeps no
+    /// terrain grid in memory.
     fn queue_job(
         self: &Arc<Self>,
-        id: &str,
-        problem: UavProblem,
+        id: JobId,
+        scenario: ScenarioSpec,
         settings: PlanSettings,
         recovered: bool,
     ) -> Result<(), QueueFull> {
@@ -565,10 +633,9 @@ impl JobService {
             cancel: AtomicBool::new(false),
             updates,
         });
-        self.live_map().insert(id.to_string(), Arc::clone(&live));
+        self.live_map().insert(id, Arc::clone(&live));
         let service = Arc::clone(self);
-        let task_id = id.to_string();
-        let task = move || service.run_job(&task_id, &live, &problem, settings);
+        let task = move || service.run_job(id, &live, &scenario, settings);
         let submitted = if recovered {
             self.pool.submit_unbounded(task);
             Ok(())
@@ -576,29 +643,61 @@ impl JobService {
             self.pool.submit(task)
         };
         if submitted.is_err() {
-            self.live_map().remove(id);
+            self.live_map().remove(&id);
         }
         submitted
     }
 
-    fn live_map(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<LiveJob>>> {
+    fn live_map(&self) -> std::sync::MutexGuard<'_, HashMap<JobId, Arc<LiveJob>>> {
         self.live.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Runs on a solver thread.
-    fn run_job(&self, id: &str, live: &LiveJob, problem: &UavProblem, mut settings: PlanSettings) {
+    fn run_job(
+        &self,
+        id: JobId,
+        live: &LiveJob,
+        scenario: &ScenarioSpec,
+        mut settings: PlanSettings,
+    ) {
         // On shutdown a queued job stays queued, to run after the restart.
         if self.is_shutting_down() {
-            self.live_map().remove(id);
+            self.live_map().remove(&id);
             return;
         }
+        let problem = match self.rebuild(scenario) {
+            Ok(problem) => problem,
+            Err(Unbuildable::Invalid(reason)) => {
+                let failed = self.store.update_job(id, &mut |j| {
+                    if j.run.status == JobStatus::Queued {
+                        j.run.finish(JobStatus::Failed);
+                        j.error = Some(format!("cannot run: {reason}"));
+                    }
+                });
+                if let Ok(Some(job)) = failed {
+                    live.updates.send_modify(|s| s.status = job.run.status);
+                    if job.run.status == JobStatus::Failed {
+                        self.job_ended(Some(job));
+                    }
+                }
+                self.live_map().remove(&id);
+                return;
+            }
+            Err(Unbuildable::Store(e)) => {
+                // It stays queued in the store and runs after a restart.
+                tracing::error!(job = %id, error = %e, "cannot start a job: the store failed");
+                self.live_map().remove(&id);
+                return;
+            }
+        };
+        let problem = &problem;
         // Queued → running under the store's lock, unless a DELETE got there first.
         let mut start = false;
         if let Err(e) = self.store.update_job(id, &mut |j| start = j.run.start()) {
-            tracing::error!(job = id, error = %e, "cannot start a job: the store failed");
+            tracing::error!(job = %id, error = %e, "cannot start a job: the store failed");
         }
         if !start {
-            self.live_map().remove(id);
+            self.live_map().remove(&id);
             return;
         }
         live.updates.send_modify(|s| s.status = JobStatus::Running);
@@ -641,7 +740,7 @@ impl JobService {
 
     fn finish_job(
         &self,
-        id: &str,
+        id: JobId,
         live: &LiveJob,
         status: JobStatus,
         result: Option<PlanResult>,
@@ -667,16 +766,16 @@ impl JobService {
         });
         match written {
             // The record stays queued or running: it runs again after a restart.
-            Err(e) => tracing::error!(job = id, error = %e, "cannot store a finished job"),
+            Err(e) => tracing::error!(job = %id, error = %e, "cannot store a finished job"),
             Ok(finished) => self.job_ended(finished),
         }
         live.updates.send_modify(|s| s.status = status);
-        self.live_map().remove(id);
+        self.live_map().remove(&id);
         self.prune();
     }
 
     /// A job with its live progress, if it has not finished.
-    fn find_job(&self, id: &str) -> ServiceResult<Option<Job>> {
+    fn find_job(&self, id: JobId) -> ServiceResult<Option<Job>> {
         let mut job = self.store.job(id)?;
         if let Some(job) = &mut job {
             self.with_live_progress(job);
@@ -688,7 +787,7 @@ impl JobService {
         if job.run.status.is_finished() {
             return;
         }
-        if let Some(live) = self.live_map().get(&job.run.id) {
+        if let Some(live) = self.live_map().get(&job.id) {
             if let Some(progress) = live.updates.borrow().progress {
                 job.progress = Some(progress);
             }
@@ -699,7 +798,7 @@ impl JobService {
     /// The scenario a job was made from, rebuilt from the store (a job read
     /// back from a persistent store does not carry it); `None` if the job
     /// or its terrain is gone.
-    pub fn stored_scenario(&self, id: &str) -> ServiceResult<Option<Arc<Scenario>>> {
+    pub fn stored_scenario(&self, id: JobId) -> ServiceResult<Option<Arc<Scenario>>> {
         let Some(recipe) = self.store.job_recipe(id)? else {
             return Ok(None);
         };
@@ -709,7 +808,7 @@ impl JobService {
             .map(|problem| Arc::clone(problem.scenario_arc())))
     }
 
-    pub fn job(&self, id: &str) -> ServiceResult<Job> {
+    pub fn job(&self, id: JobId) -> ServiceResult<Job> {
         self.find_job(id)?.ok_or_else(|| not_found("job", id))
     }
 
@@ -728,7 +827,7 @@ impl JobService {
 
     /// Asks a job to stop. A queued job is cancelled at once; a running one
     /// stops after its current iteration and keeps its best path.
-    pub fn cancel_job(&self, id: &str) -> ServiceResult<Job> {
+    pub fn cancel_job(&self, id: JobId) -> ServiceResult<Job> {
         let job = self.job(id)?;
         if job.run.status.is_finished() {
             return Err(ServiceError::Conflict(format!(
@@ -736,7 +835,7 @@ impl JobService {
                 job.run.status.as_str()
             )));
         }
-        let live = self.live_map().get(id).cloned();
+        let live = self.live_map().get(&id).cloned();
         if let Some(live) = &live {
             live.cancel.store(true, Ordering::Release);
         }
@@ -765,8 +864,8 @@ impl JobService {
     }
 
     /// Updates of a live job; `None` once it has finished (read the store).
-    pub fn subscribe(&self, id: &str) -> Option<watch::Receiver<LiveState>> {
-        self.live_map().get(id).map(|l| l.updates.subscribe())
+    pub fn subscribe(&self, id: JobId) -> Option<watch::Receiver<LiveState>> {
+        self.live_map().get(&id).map(|l| l.updates.subscribe())
     }
 
     // ---- studies --------------------------------------------------------
@@ -806,24 +905,7 @@ impl JobService {
                 .max(1) as usize,
             None => new.run.iterations,
         };
-        for a in &new.algorithms {
-            self.check_budget(a, new.run.population, budget_iterations)?;
-        }
-        let reference = match new.reference.take() {
-            Some(r) if new.algorithms.iter().any(|a| a.name() == r) => r,
-            Some(r) => {
-                return Err(ServiceError::Invalid(ValidationErrors::single(
-                    "/reference",
-                    format!("{r:?} is not among the study's algorithms"),
-                )))
-            }
-            None => new
-                .algorithms
-                .first()
-                .map(|a| a.name().to_string())
-                .unwrap_or_default(),
-        };
-        let total = new.algorithms.len() * new.runs;
+        let total = new.algorithms.len().saturating_mul(new.runs);
         if total > self.limits.max_study_runs {
             return Err(ServiceError::Limit {
                 limit: "max_study_runs",
@@ -839,6 +921,27 @@ impl JobService {
                 ),
             });
         }
+        self.check_budget(&RunShape {
+            algorithms: &new.algorithms,
+            population: new.run.population,
+            iterations: budget_iterations,
+            dimension: new.run.problem.dimension(),
+            runs: total,
+        })?;
+        let reference = match new.reference.take() {
+            Some(r) if new.algorithms.iter().any(|a| a.name() == r) => r,
+            Some(r) => {
+                return Err(ServiceError::Invalid(ValidationErrors::single(
+                    "/reference",
+                    format!("{r:?} is not among the study's algorithms"),
+                )))
+            }
+            None => new
+                .algorithms
+                .first()
+                .map(|a| a.name().to_string())
+                .unwrap_or_default(),
+        };
         let recipe = StudyRecipe {
             scenario: new.run.problem.scenario().spec().clone(),
             algorithms: new.algorithms.clone(),
@@ -847,7 +950,8 @@ impl JobService {
         };
         let study = self.store.insert_study(
             &mut |id| Study {
-                run: new.run.queued(id),
+                id,
+                run: new.run.queued(),
                 algorithms: new
                     .algorithms
                     .iter()
@@ -876,32 +980,33 @@ impl JobService {
             budget,
         };
         let queued = self.queue_study(
-            &study.run.id,
-            new.run.problem,
+            study.id,
+            recipe.scenario,
             new.run.scenario_name,
             spec,
             reference,
             false,
         );
         if let Err(full) = queued {
-            self.store.remove_study(&study.run.id)?;
+            self.store.remove_study(study.id)?;
             return Err(ServiceError::QueueFull(full));
         }
         Ok(study)
     }
 
+    /// Puts a stored, queued study on the pool (with its scenario's
+    /// description, as [`Self::queue_job`] does).
     fn queue_study(
         self: &Arc<Self>,
-        id: &str,
-        problem: UavProblem,
+        id: StudyId,
+        scenario: ScenarioSpec,
         name: String,
         spec: StudySpec,
         reference: String,
         recovered: bool,
     ) -> Result<(), QueueFull> {
         let service = Arc::clone(self);
-        let id = id.to_string();
-        let task = move || service.run_study(&id, &problem, &name, spec, &reference);
+        let task = move || service.run_study(id, &scenario, &name, spec, &reference);
         if recovered {
             self.pool.submit_unbounded(task);
             Ok(())
@@ -913,8 +1018,8 @@ impl JobService {
     /// Runs on a solver thread; the runs spread over the pool.
     fn run_study(
         &self,
-        id: &str,
-        problem: &UavProblem,
+        id: StudyId,
+        scenario: &ScenarioSpec,
         name: &str,
         spec: StudySpec,
         reference: &str,
@@ -922,17 +1027,39 @@ impl JobService {
         if self.is_shutting_down() {
             return;
         }
+        let problem = match self.rebuild(scenario) {
+            Ok(problem) => problem,
+            Err(Unbuildable::Invalid(reason)) => {
+                let failed = self.store.update_study(id, &mut |s| {
+                    if s.run.status == JobStatus::Queued {
+                        s.run.finish(JobStatus::Failed);
+                        s.error = Some(format!("cannot run: {reason}"));
+                    }
+                });
+                if let Ok(Some(study)) = failed {
+                    if study.run.status == JobStatus::Failed {
+                        self.study_ended(Some(study));
+                    }
+                }
+                return;
+            }
+            Err(Unbuildable::Store(e)) => {
+                tracing::error!(study = %id, error = %e, "cannot start a study: the store failed");
+                return;
+            }
+        };
+        let problem = &problem;
         // Registered before the start, so a cancellation that sees the
         // study running always finds its flag.
         let stop = Arc::new(AtomicBool::new(false));
-        self.study_stops().insert(id.to_string(), Arc::clone(&stop));
+        self.study_stops().insert(id, Arc::clone(&stop));
         // Removed however this ends (a panic outside the runs included).
         let registered = Deregister(|| {
-            self.study_stops().remove(id);
+            self.study_stops().remove(&id);
         });
         let mut start = false;
         if let Err(e) = self.store.update_study(id, &mut |s| start = s.run.start()) {
-            tracing::error!(study = id, error = %e, "cannot start a study: the store failed");
+            tracing::error!(study = %id, error = %e, "cannot start a study: the store failed");
         }
         if start {
             self.run_started_study(id, problem, name, spec, reference, &stop);
@@ -941,7 +1068,7 @@ impl JobService {
         self.prune();
     }
 
-    fn study_stops(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<AtomicBool>>> {
+    fn study_stops(&self) -> std::sync::MutexGuard<'_, HashMap<StudyId, Arc<AtomicBool>>> {
         self.study_stops
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -950,7 +1077,7 @@ impl JobService {
     /// Runs a study that has just started, until it ends or `stop` is set.
     fn run_started_study(
         &self,
-        id: &str,
+        id: StudyId,
         problem: &UavProblem,
         name: &str,
         mut spec: StudySpec,
@@ -967,7 +1094,7 @@ impl JobService {
                 .store
                 .update_study(id, &mut |s| s.progress.completed_runs = completed)
             {
-                tracing::warn!(study = id, error = %e, "cannot store a study's progress");
+                tracing::warn!(study = %id, error = %e, "cannot store a study's progress");
             }
         };
         let stopped = || stop.load(Ordering::Acquire);
@@ -994,7 +1121,7 @@ impl JobService {
             s.error = error.take();
         });
         match written {
-            Err(e) => tracing::error!(study = id, error = %e, "cannot store a finished study"),
+            Err(e) => tracing::error!(study = %id, error = %e, "cannot store a finished study"),
             Ok(finished) => self.study_ended(finished),
         }
     }
@@ -1008,7 +1135,7 @@ impl JobService {
     /// Cancels a study: a queued one at once, a running one as soon as
     /// each of its runs has finished its current iteration (the runs done
     /// so far are not reported: a study's table compares complete runs).
-    pub fn cancel_study(&self, id: &str) -> ServiceResult<Study> {
+    pub fn cancel_study(&self, id: StudyId) -> ServiceResult<Study> {
         let study = self.study(id)?;
         if study.run.status.is_finished() {
             return Err(ServiceError::Conflict(format!(
@@ -1030,7 +1157,7 @@ impl JobService {
         // Looked up after the update: a study this update saw running had
         // registered its flag before it started.
         if study.run.status == JobStatus::Running {
-            if let Some(stop) = self.study_stops().get(id) {
+            if let Some(stop) = self.study_stops().get(&id) {
                 stop.store(true, Ordering::Release);
             }
         }
@@ -1051,7 +1178,7 @@ impl JobService {
     }
 
     /// A study; 404 once it is unknown (never made, or forgotten by retention).
-    pub fn study(&self, id: &str) -> ServiceResult<Study> {
+    pub fn study(&self, id: StudyId) -> ServiceResult<Study> {
         self.store.study(id)?.ok_or_else(|| not_found("study", id))
     }
 
@@ -1062,29 +1189,99 @@ impl JobService {
         self.register_geo_terrain(grid, None)
     }
 
-    /// Registers a terrain with its geo-reference (if any) under a new id.
+    /// Registers a terrain with its geo-reference (if any) under a new id,
+    /// within the terrain quota: a terrain larger than the whole quota is
+    /// refused as invalid (422), one the stored terrains leave no room for
+    /// as a full store (507).
     pub fn register_geo_terrain(
         &self,
         grid: Terrain,
         geo: Option<GeoFrame>,
     ) -> ServiceResult<TerrainView> {
-        let grid = Arc::new(grid);
-        Ok(self
-            .store
-            .insert_terrain(&mut |id| TerrainRecord {
-                id,
-                builtin: false,
-                created_at: now_rfc3339(),
-                terrain: Arc::clone(&grid),
-                geo: geo.clone(),
-            })?
-            .view())
+        let quota = self.terrain_quota();
+        let bytes = stored_bytes(&grid.info());
+        if bytes > quota.max_bytes {
+            return Err(ServiceError::Limit {
+                limit: "max_terrain_bytes",
+                value: quota.max_bytes,
+                errors: ValidationErrors::single(
+                    "",
+                    format!(
+                        "the terrain's heights take {bytes} bytes, more than the limit \
+                         max_terrain_bytes = {} for all uploaded terrains together",
+                        quota.max_bytes
+                    ),
+                ),
+            });
+        }
+        let new = NewTerrain {
+            grid: Arc::new(grid),
+            geo,
+            created_at: now_rfc3339(),
+        };
+        match self.store.insert_terrain(&new, &quota) {
+            Ok(record) => Ok(record.view()),
+            Err(InsertTerrainError::Store(e)) => Err(ServiceError::Store(e)),
+            Err(InsertTerrainError::Full { limit, value, used }) => {
+                let detail = match limit {
+                    "max_terrains" => format!(
+                        "{used} uploaded terrains are stored, the limit max_terrains = {value}; \
+                         delete one (DELETE /v1/terrains/{{id}}) to make room"
+                    ),
+                    _ => format!(
+                        "the uploaded terrains take {used} bytes; this one's {bytes} more would \
+                         exceed the limit max_terrain_bytes = {value}; delete some \
+                         (DELETE /v1/terrains/{{id}}) to make room"
+                    ),
+                };
+                Err(ServiceError::Full {
+                    limit,
+                    value,
+                    detail,
+                })
+            }
+        }
     }
 
-    pub fn terrain(&self, id: &str) -> ServiceResult<TerrainRecord> {
+    /// Stop uploads early when the quota is already used up (the store
+    /// checks it again, atomically, when the terrain is stored).
+    pub fn check_terrain_room(&self) -> ServiceResult<()> {
+        let usage = self.store.terrain_usage()?;
+        let quota = self.terrain_quota();
+        match quota.refuses(usage, 0) {
+            Some(InsertTerrainError::Full { limit, value, used }) => Err(ServiceError::Full {
+                limit,
+                value,
+                detail: format!(
+                    "the uploaded terrains are at the limit {limit} = {value} ({used} stored); \
+                     delete some (DELETE /v1/terrains/{{id}}) to make room"
+                ),
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    fn terrain_quota(&self) -> TerrainQuota {
+        TerrainQuota {
+            max_terrains: self.limits.max_terrains,
+            max_bytes: self.limits.max_terrain_bytes,
+        }
+    }
+
+    /// A terrain's metadata (never its heights).
+    pub fn terrain(&self, id: &TerrainId) -> ServiceResult<TerrainRecord> {
         self.store
             .terrain(id)?
             .ok_or_else(|| not_found("terrain", id))
+    }
+
+    /// A terrain with its grid, decoded through the cache if need be.
+    pub fn load_terrain(&self, id: &TerrainId) -> ServiceResult<LoadedTerrain> {
+        let record = self.terrain(id)?;
+        let grid = self
+            .terrain_grid(id)?
+            .ok_or_else(|| not_found("terrain", id))?;
+        Ok(LoadedTerrain { record, grid })
     }
 
     pub fn list_terrains(
@@ -1099,8 +1296,12 @@ impl JobService {
         })
     }
 
-    pub fn delete_terrain(&self, id: &str) -> ServiceResult<()> {
-        self.store.delete_terrain(id).map_err(|e| match e {
+    pub fn delete_terrain(&self, id: &TerrainId) -> ServiceResult<()> {
+        let deleted = self.store.delete_terrain(id);
+        if deleted.is_ok() {
+            self.terrain_cache.forget(id);
+        }
+        deleted.map_err(|e| match e {
             DeleteError::NotFound => not_found("terrain", id),
             DeleteError::Builtin => {
                 ServiceError::Conflict(format!("terrain {id} is built in and read-only"))
@@ -1113,10 +1314,27 @@ impl JobService {
     }
 }
 
-fn not_found(kind: &'static str, id: &str) -> ServiceError {
+fn not_found(kind: &'static str, id: impl std::fmt::Display) -> ServiceError {
     ServiceError::NotFound {
         kind,
         id: id.to_string(),
+    }
+}
+
+/// Why a stored scenario cannot be flown now.
+enum Unbuildable {
+    /// For good: its terrain is gone, or it no longer validates.
+    Invalid(String),
+    /// The store failed; it may work later.
+    Store(StoreError),
+}
+
+/// "once", "twice", "3 times".
+fn times(n: u32) -> String {
+    match n {
+        1 => "once".into(),
+        2 => "twice".into(),
+        n => format!("{n} times"),
     }
 }
 

@@ -76,6 +76,11 @@ pub struct Metrics {
     running: Gauge,
     solver_threads: Gauge,
     evaluation_rate: Gauge<f64, AtomicU64>,
+    terrains_decoded: Counter,
+    terrain_cache_bytes: Gauge,
+    terrain_cache_entries: Gauge,
+    terrains_stored: Gauge,
+    terrain_stored_bytes: Gauge,
     /// Total evaluations (finished + running) at the previous scrape.
     last_scrape: Mutex<Option<(Instant, u64)>>,
 }
@@ -119,6 +124,11 @@ impl Metrics {
             running: Gauge::default(),
             solver_threads: Gauge::default(),
             evaluation_rate: Gauge::default(),
+            terrains_decoded: Counter::default(),
+            terrain_cache_bytes: Gauge::default(),
+            terrain_cache_entries: Gauge::default(),
+            terrains_stored: Gauge::default(),
+            terrain_stored_bytes: Gauge::default(),
             last_scrape: Mutex::new(None),
         };
         registry.register(
@@ -187,6 +197,31 @@ impl Metrics {
             m.solver_threads.clone(),
         );
         registry.register(
+            "terrains_decoded",
+            "Terrain grids decoded from the store since start (cache misses)",
+            m.terrains_decoded.clone(),
+        );
+        registry.register(
+            "terrain_cache_bytes",
+            "Bytes of decoded terrain grids the cache holds (terrain_cache_mb bounds it)",
+            m.terrain_cache_bytes.clone(),
+        );
+        registry.register(
+            "terrain_cache_entries",
+            "Decoded terrain grids the cache holds",
+            m.terrain_cache_entries.clone(),
+        );
+        registry.register(
+            "terrains_stored",
+            "Uploaded terrains in the store (max_terrains bounds it)",
+            m.terrains_stored.clone(),
+        );
+        registry.register(
+            "terrain_stored_bytes",
+            "Bytes of heights of the uploaded terrains (max_terrain_bytes bounds it)",
+            m.terrain_stored_bytes.clone(),
+        );
+        registry.register(
             "webhook_deliveries",
             "Webhook deliveries by outcome",
             m.webhook_deliveries.clone(),
@@ -228,6 +263,13 @@ impl Metrics {
         self.queue_capacity.set(pool.queue_length as i64);
         self.running.set(pool.running as i64);
         self.solver_threads.set(pool.solver_threads as i64);
+        let cache = service.terrain_cache_stats();
+        self.terrain_cache_bytes.set(cache.bytes as i64);
+        self.terrain_cache_entries.set(cache.entries as i64);
+        if let Ok(usage) = service.terrain_usage() {
+            self.terrains_stored.set(usage.count as i64);
+            self.terrain_stored_bytes.set(usage.bytes as i64);
+        }
         let counts = jobs::count_jobs(service);
         for (state, n) in counts.by_state {
             self.jobs_retained
@@ -240,6 +282,9 @@ impl Metrics {
             .last_scrape
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        // Under the lock, so concurrent scrapes add the difference once.
+        self.terrains_decoded
+            .inc_by(cache.decoded.saturating_sub(self.terrains_decoded.get()));
         match *last {
             Some((at, before)) => {
                 let seconds = now.duration_since(at).as_secs_f64();

@@ -44,6 +44,11 @@ impl BlockRanges {
         }
     }
 
+    /// Bytes of its table on the heap.
+    pub fn heap_bytes(&self) -> usize {
+        self.ranges.capacity() * std::mem::size_of::<(f32, f32)>()
+    }
+
     /// (min, max) of block (bc, br), clamped to the grid.
     pub fn range(&self, bc: i64, br: i64) -> (f64, f64) {
         let bc = bc.clamp(0, self.cols as i64 - 1) as usize;

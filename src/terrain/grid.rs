@@ -1,7 +1,7 @@
 //! The terrain grid: a regular, node-registered grid of f32 heights with
 //! bilinear sampling and precomputed statistics.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::blocks::{BlockRanges, BLOCK_CELLS};
 use super::error::TerrainError;
@@ -11,7 +11,7 @@ use super::error::TerrainError;
 pub const MAX_CELLS_HARD: usize = 100_000_000;
 
 /// Rectangle spanned by the first and last sample coordinates of a grid.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Extent {
     /// x of column 0.
     pub x_min: f64,
@@ -41,7 +41,7 @@ impl Extent {
 }
 
 /// Height statistics over all samples, computed once at construction.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct HeightStats {
     /// Lowest sample.
     pub min: f64,
@@ -52,7 +52,7 @@ pub struct HeightStats {
 }
 
 /// Metadata of a terrain, without the heights (what an API lists).
-#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct TerrainInfo {
     /// Name of the terrain.
     pub name: String,
@@ -213,6 +213,11 @@ impl Terrain {
         let (fx, fy) = self.frac(x, y);
         let per = BLOCK_CELLS as f64;
         self.blocks.range((fx / per) as i64, (fy / per) as i64)
+    }
+
+    /// Bytes it holds on the heap: the heights and the block ranges.
+    pub fn heap_bytes(&self) -> usize {
+        self.heights.capacity() * std::mem::size_of::<f32>() + self.blocks.heap_bytes()
     }
 
     /// Records how many NODATA cells were filled (used by the readers).

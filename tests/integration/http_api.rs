@@ -38,12 +38,14 @@ impl Server {
     }
 }
 
-/// `config` on one solver thread with no evaluation limit to speak of, so
-/// one long job holds the whole pool.
+/// `config` on one solver thread with no evaluation or memory limit to
+/// speak of, so one long job holds the whole pool (its convergence record
+/// would outgrow the memory limit, but the tests stop it long before).
 fn one_thread(config: Config) -> Config {
     Config {
         solver_threads: Some(1),
         max_evaluations: u64::MAX / 4,
+        max_job_memory_mb: 1 << 30,
         ..config
     }
 }

@@ -81,6 +81,8 @@ async fn a_job_running_past_the_grace_period_runs_again_after_a_restart() {
             .await
             .expect("library runs");
     assert_same_result(&long_job, &a);
+    // A deliberate stop is no crash: the attempt it cut short was given back.
+    assert_eq!(long_job["attempts"], 1, "{long_job}");
     assert_same_result(&waiting_job, &b);
 }
 

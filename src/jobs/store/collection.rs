@@ -1,7 +1,6 @@
 //! Items under increasing sequence numbers, paged newest first: the
 //! in-memory part of both stores.
 
-use super::parse_id;
 use crate::jobs::model::Page;
 use std::collections::BTreeMap;
 
@@ -34,20 +33,18 @@ impl<T: Clone> Collection<T> {
         item
     }
 
-    pub fn get(&self, prefix: &str, id: &str) -> Option<T> {
-        self.items.get(&parse_id(prefix, id)?).cloned()
+    pub fn get(&self, seq: u64) -> Option<T> {
+        self.items.get(&seq).cloned()
     }
 
-    pub fn update(&mut self, prefix: &str, id: &str, change: &mut dyn FnMut(&mut T)) -> Option<T> {
-        let item = self.items.get_mut(&parse_id(prefix, id)?)?;
+    pub fn update(&mut self, seq: u64, change: &mut dyn FnMut(&mut T)) -> Option<T> {
+        let item = self.items.get_mut(&seq)?;
         change(item);
         Some(item.clone())
     }
 
-    pub fn remove(&mut self, prefix: &str, id: &str) {
-        if let Some(seq) = parse_id(prefix, id) {
-            self.items.remove(&seq);
-        }
+    pub fn remove(&mut self, seq: u64) {
+        self.items.remove(&seq);
     }
 
     /// Up to `limit` items older than `cursor` that `keep` accepts, newest

@@ -3,12 +3,22 @@
 
 use super::collection::Collection;
 use super::{
-    parse_id, DeleteError, JobRecipe, KeyRecord, KeyScope, PendingWebhook, Retention, Store,
-    StoreResult, StudyRecipe, JOB_PREFIX, STUDY_PREFIX, TERRAIN_PREFIX,
+    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, PendingWebhook,
+    Retention, Store, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
 };
-use crate::jobs::model::{Job, JobStatus, Page, RunInfo, Study, TerrainRecord};
+use crate::jobs::ids::{JobId, StudyId, TerrainId};
+use crate::jobs::model::{stored_bytes, Job, JobStatus, Page, RunInfo, Study, TerrainRecord};
+use crate::terrain::Terrain;
 use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
 use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+
+/// A terrain's record with its grid (this store is the heap).
+#[derive(Clone, Debug)]
+struct StoredTerrain {
+    record: TerrainRecord,
+    grid: Arc<Terrain>,
+}
 
 /// A job or study with what it takes to run it again.
 #[derive(Clone, Debug)]
@@ -21,7 +31,7 @@ struct Entry<T, R> {
 struct Inner {
     jobs: Collection<Entry<Job, JobRecipe>>,
     studies: Collection<Entry<Study, StudyRecipe>>,
-    terrains: Collection<TerrainRecord>,
+    terrains: Collection<StoredTerrain>,
     keys: HashMap<(&'static str, String), KeyRecord>,
     /// Pending webhooks by insertion number (oldest first).
     webhooks: BTreeMap<u64, PendingWebhook>,
@@ -50,6 +60,17 @@ impl Default for MemoryStore {
 }
 
 impl Inner {
+    /// The uploaded terrains' count and bytes.
+    fn usage(&self) -> TerrainUsage {
+        let uploaded = self.terrains.items.values().filter(|t| !t.record.builtin);
+        let mut usage = TerrainUsage::default();
+        for t in uploaded {
+            usage.count += 1;
+            usage.bytes += t.record.stored_bytes();
+        }
+        usage
+    }
+
     /// Keeps `key` as the key of `resource`.
     fn keep_key(&mut self, key: &KeyRecord, resource: &str) {
         let record = KeyRecord {
@@ -80,14 +101,14 @@ impl MemoryStore {
         self.inner.write().unwrap_or_else(PoisonError::into_inner)
     }
 
-    fn terrain_seq(inner: &Inner, id: &str) -> Option<u64> {
-        match parse_id(TERRAIN_PREFIX, id) {
+    fn terrain_seq(inner: &Inner, id: &TerrainId) -> Option<u64> {
+        match id.user_seq() {
             Some(seq) => inner.terrains.items.contains_key(&seq).then_some(seq),
             None => inner
                 .terrains
                 .items
                 .iter()
-                .find(|(_, t)| t.id == id)
+                .find(|(_, t)| t.record.id == *id)
                 .map(|(seq, _)| *seq),
         }
     }
@@ -96,49 +117,40 @@ impl MemoryStore {
 impl Store for MemoryStore {
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(String) -> Job,
+        build: &mut dyn FnMut(JobId) -> Job,
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job> {
         let mut inner = self.write();
         let entry = inner.jobs.insert(|seq| Entry {
-            record: build(format!("{JOB_PREFIX}{seq}")),
+            record: build(JobId(seq)),
             recipe: recipe.clone(),
         });
         if let Some(key) = key {
-            inner.keep_key(key, &entry.record.run.id);
+            inner.keep_key(key, &entry.record.id.to_string());
         }
         Ok(entry.record)
     }
 
-    fn job(&self, id: &str) -> StoreResult<Option<Job>> {
-        let inner = self.read();
-        let seq = parse_id(JOB_PREFIX, id);
-        Ok(seq
-            .and_then(|seq| inner.jobs.items.get(&seq))
-            .map(|e| e.record.clone()))
+    fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
+        Ok(self.read().jobs.items.get(&id.0).map(|e| e.record.clone()))
     }
 
-    fn job_recipe(&self, id: &str) -> StoreResult<Option<JobRecipe>> {
-        let inner = self.read();
-        let seq = parse_id(JOB_PREFIX, id);
-        Ok(seq
-            .and_then(|seq| inner.jobs.items.get(&seq))
-            .map(|e| e.recipe.clone()))
+    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
+        Ok(self.read().jobs.items.get(&id.0).map(|e| e.recipe.clone()))
     }
 
-    fn remove_job(&self, id: &str) -> StoreResult<()> {
-        self.write().jobs.remove(JOB_PREFIX, id);
+    fn remove_job(&self, id: JobId) -> StoreResult<()> {
+        self.write().jobs.remove(id.0);
         Ok(())
     }
 
-    fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>> {
-        let mut inner = self.write();
-        let entry = parse_id(JOB_PREFIX, id).and_then(|seq| inner.jobs.items.get_mut(&seq));
-        Ok(entry.map(|e| {
-            change(&mut e.record);
-            e.record.clone()
-        }))
+    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>> {
+        Ok(self
+            .write()
+            .jobs
+            .update(id.0, &mut |e| change(&mut e.record))
+            .map(|e| e.record))
     }
 
     fn list_jobs(
@@ -169,23 +181,23 @@ impl Store for MemoryStore {
 
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(String) -> Study,
+        build: &mut dyn FnMut(StudyId) -> Study,
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study> {
         let mut inner = self.write();
         let entry = inner.studies.insert(|seq| Entry {
-            record: build(format!("{STUDY_PREFIX}{seq}")),
+            record: build(StudyId(seq)),
             recipe: recipe.clone(),
         });
         if let Some(key) = key {
-            inner.keep_key(key, &entry.record.run.id);
+            inner.keep_key(key, &entry.record.id.to_string());
         }
         Ok(entry.record)
     }
 
-    fn study(&self, id: &str) -> StoreResult<Option<Study>> {
-        Ok(self.read().studies.get(STUDY_PREFIX, id).map(|e| e.record))
+    fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
+        Ok(self.read().studies.get(id.0).map(|e| e.record))
     }
 
     fn list_studies(
@@ -203,20 +215,20 @@ impl Store for MemoryStore {
         Ok(page)
     }
 
-    fn remove_study(&self, id: &str) -> StoreResult<()> {
-        self.write().studies.remove(STUDY_PREFIX, id);
+    fn remove_study(&self, id: StudyId) -> StoreResult<()> {
+        self.write().studies.remove(id.0);
         Ok(())
     }
 
     fn update_study(
         &self,
-        id: &str,
+        id: StudyId,
         change: &mut dyn FnMut(&mut Study),
     ) -> StoreResult<Option<Study>> {
         Ok(self
             .write()
             .studies
-            .update(STUDY_PREFIX, id, &mut |e| change(&mut e.record))
+            .update(id.0, &mut |e| change(&mut e.record))
             .map(|e| e.record))
     }
 
@@ -233,59 +245,93 @@ impl Store for MemoryStore {
 
     fn insert_terrain(
         &self,
-        build: &mut dyn FnMut(String) -> TerrainRecord,
-    ) -> StoreResult<TerrainRecord> {
-        Ok(self
-            .write()
-            .terrains
-            .insert(|seq| build(format!("{TERRAIN_PREFIX}{seq}"))))
+        new: &NewTerrain,
+        quota: &TerrainQuota,
+    ) -> Result<TerrainRecord, InsertTerrainError> {
+        let mut inner = self.write();
+        let info = new.grid.info();
+        if let Some(full) = quota.refuses(inner.usage(), stored_bytes(&info)) {
+            return Err(full);
+        }
+        let stored = inner.terrains.insert(|seq| StoredTerrain {
+            record: TerrainRecord {
+                id: TerrainId::User(seq),
+                builtin: false,
+                created_at: new.created_at.clone(),
+                info,
+                geo: new.geo.clone(),
+            },
+            grid: Arc::clone(&new.grid),
+        });
+        Ok(stored.record)
     }
 
-    fn put_builtin_terrain(&self, record: &TerrainRecord) -> StoreResult<()> {
+    fn put_builtin_terrain(&self, record: &TerrainRecord, grid: Arc<Terrain>) -> StoreResult<()> {
         let mut inner = self.write();
+        let stored = StoredTerrain {
+            record: record.clone(),
+            grid,
+        };
         match Self::terrain_seq(&inner, &record.id) {
             Some(seq) => {
-                inner.terrains.items.insert(seq, record.clone());
+                inner.terrains.items.insert(seq, stored);
             }
             None => {
-                inner.terrains.insert(|_| record.clone());
+                inner.terrains.insert(|_| stored);
             }
         }
         Ok(())
     }
 
-    fn terrain(&self, id: &str) -> StoreResult<Option<TerrainRecord>> {
+    fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>> {
         let inner = self.read();
-        Ok(Self::terrain_seq(&inner, id).and_then(|seq| inner.terrains.items.get(&seq).cloned()))
+        Ok(Self::terrain_seq(&inner, id)
+            .and_then(|seq| inner.terrains.items.get(&seq))
+            .map(|t| t.record.clone()))
+    }
+
+    fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
+        let inner = self.read();
+        Ok(Self::terrain_seq(&inner, id)
+            .and_then(|seq| inner.terrains.items.get(&seq))
+            .map(|t| Arc::clone(&t.grid)))
     }
 
     fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>> {
         Ok(self
             .read()
             .terrains
-            .page(|_| true, TerrainRecord::clone, cursor, limit))
+            .page(|_| true, |t| t.record.clone(), cursor, limit))
     }
 
-    fn delete_terrain(&self, id: &str) -> Result<(), DeleteError> {
+    fn terrain_usage(&self) -> StoreResult<TerrainUsage> {
+        Ok(self.read().usage())
+    }
+
+    fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {
         let mut inner = self.write();
         let seq = Self::terrain_seq(&inner, id).ok_or(DeleteError::NotFound)?;
-        if inner.terrains.items.get(&seq).is_some_and(|t| t.builtin) {
+        if inner
+            .terrains
+            .items
+            .get(&seq)
+            .is_some_and(|t| t.record.builtin)
+        {
             return Err(DeleteError::Builtin);
         }
+        let uses = |run: &RunInfo| run.terrain == *id && !run.status.is_finished();
         let job_user = inner
             .jobs
             .items
             .values()
-            .map(|e| &e.record.run)
-            .find(|r| r.terrain == id && !r.status.is_finished())
-            .map(|r| r.id.clone());
+            .find(|e| uses(&e.record.run))
+            .map(|e| e.record.id.to_string());
         let study_user = inner
             .studies
             .items
             .values()
-            .map(|e| &e.record.run)
-            .find(|r| r.terrain == id && !r.status.is_finished())
-            .map(|r| r.id.clone());
+            .find(|e| uses(&e.record.run))
+            .map(|e| e.record.id.to_string());
         if let Some(user) = job_user.or(study_user) {
             return Err(DeleteError::InUse(user));
         }
@@ -328,8 +374,14 @@ impl Store for MemoryStore {
                 .as_deref()
                 .is_none_or(|before| k.created_at.as_str() >= before);
             let exists = match k.scope {
-                KeyScope::Jobs => jobs.get(JOB_PREFIX, &k.resource).is_some(),
-                KeyScope::Studies => studies.get(STUDY_PREFIX, &k.resource).is_some(),
+                KeyScope::Jobs => k
+                    .resource
+                    .parse::<JobId>()
+                    .is_ok_and(|id| jobs.items.contains_key(&id.0)),
+                KeyScope::Studies => k
+                    .resource
+                    .parse::<StudyId>()
+                    .is_ok_and(|id| studies.items.contains_key(&id.0)),
             };
             current && exists
         });

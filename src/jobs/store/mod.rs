@@ -19,21 +19,17 @@ mod tests;
 pub use memory::MemoryStore;
 pub use sqlite::SqliteStore;
 
+use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{Job, JobStatus, Page, Study, TerrainRecord};
+use crate::geo::GeoFrame;
 use crate::optim::AlgorithmSpec;
 use crate::planning::ScenarioSpec;
+use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
-/// Ids are `PREFIX-N` with N increasing and never reused; cursors are the
-/// N of the last item of a page (listings are newest first).
-pub const JOB_PREFIX: &str = "job-";
-pub const STUDY_PREFIX: &str = "study-";
-pub const TERRAIN_PREFIX: &str = "terrain-";
-
-/// The sequence number of `id` if it has the form `PREFIX-N`.
-pub fn parse_id(prefix: &str, id: &str) -> Option<u64> {
-    id.strip_prefix(prefix)?.parse().ok()
-}
+// Ids are typed (`super::ids`): N increases and is never reused; cursors
+// are the N of the last item of a page (listings are newest first).
 
 /// The store could not do what was asked (disk full, file locked or
 /// corrupt, a record it cannot read).
@@ -147,15 +143,15 @@ pub trait Store: Send + Sync {
     /// new id), so a crash cannot keep one without the other.
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(String) -> Job,
+        build: &mut dyn FnMut(JobId) -> Job,
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job>;
-    fn job(&self, id: &str) -> StoreResult<Option<Job>>;
+    fn job(&self, id: JobId) -> StoreResult<Option<Job>>;
     /// Forgets a job (one the queue refused).
-    fn remove_job(&self, id: &str) -> StoreResult<()>;
+    fn remove_job(&self, id: JobId) -> StoreResult<()>;
     /// Applies `change` to a job atomically and returns the result.
-    fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>>;
+    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>>;
     /// Jobs newest first (without results), optionally with one status, after `cursor`.
     fn list_jobs(
         &self,
@@ -167,16 +163,16 @@ pub trait Store: Send + Sync {
     fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>>;
     /// What a job was made from (its scenario), for drawing it after it
     /// was read back without one.
-    fn job_recipe(&self, id: &str) -> StoreResult<Option<JobRecipe>>;
+    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>>;
 
     /// [`Store::insert_job`] for a study.
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(String) -> Study,
+        build: &mut dyn FnMut(StudyId) -> Study,
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study>;
-    fn study(&self, id: &str) -> StoreResult<Option<Study>>;
+    fn study(&self, id: StudyId) -> StoreResult<Option<Study>>;
     /// Studies newest first (without results), optionally with one status, after `cursor`.
     fn list_studies(
         &self,
@@ -184,28 +180,38 @@ pub trait Store: Send + Sync {
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Study>>;
-    fn remove_study(&self, id: &str) -> StoreResult<()>;
+    fn remove_study(&self, id: StudyId) -> StoreResult<()>;
     fn update_study(
         &self,
-        id: &str,
+        id: StudyId,
         change: &mut dyn FnMut(&mut Study),
     ) -> StoreResult<Option<Study>>;
     /// Queued and running studies with their recipes, oldest first.
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;
 
-    /// Stores an uploaded terrain under a new `terrain-N` id.
+    /// Stores an uploaded terrain under a new `terrain-N` id, unless the
+    /// uploaded terrains would then exceed `quota` (checked and stored in
+    /// one step, so concurrent uploads cannot overshoot it).
     fn insert_terrain(
         &self,
-        build: &mut dyn FnMut(String) -> TerrainRecord,
-    ) -> StoreResult<TerrainRecord>;
+        new: &NewTerrain,
+        quota: &TerrainQuota,
+    ) -> Result<TerrainRecord, InsertTerrainError>;
     /// Stores a built-in terrain under its own id (`builtin:NAME`), in the
     /// place of an earlier one of that id. Built-ins come from the code at
     /// every start, so a persistent store need not keep their heights.
-    fn put_builtin_terrain(&self, record: &TerrainRecord) -> StoreResult<()>;
-    fn terrain(&self, id: &str) -> StoreResult<Option<TerrainRecord>>;
+    fn put_builtin_terrain(&self, record: &TerrainRecord, grid: Arc<Terrain>) -> StoreResult<()>;
+    /// A terrain's metadata; never reads its heights.
+    fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>>;
+    /// A terrain's grid: a persistent store decodes it from its heights on
+    /// every call (the service caches it), others share what they hold.
+    fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>>;
+    /// Metadata only, newest first.
     fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>>;
+    /// How many uploaded terrains are stored, and their heights' bytes.
+    fn terrain_usage(&self) -> StoreResult<TerrainUsage>;
     /// Removes a terrain unless a queued or running job or study uses it.
-    fn delete_terrain(&self, id: &str) -> Result<(), DeleteError>;
+    fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError>;
 
     /// The record of an `Idempotency-Key` on `scope`, if it was used.
     fn idempotency_key(&self, scope: KeyScope, key: &str) -> StoreResult<Option<KeyRecord>>;
@@ -225,6 +231,75 @@ pub trait Store: Send + Sync {
     fn pending_webhook_count(&self) -> StoreResult<usize>;
     /// Whether the store answers (readiness).
     fn is_ready(&self) -> bool;
+}
+
+/// An uploaded terrain to store.
+#[derive(Clone, Debug)]
+pub struct NewTerrain {
+    pub grid: Arc<Terrain>,
+    /// Its CRS and WGS 84 footprint; `None` for local-only terrains.
+    pub geo: Option<GeoFrame>,
+    pub created_at: String,
+}
+
+/// Most uploaded terrains a store keeps (built-ins are not counted).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TerrainQuota {
+    pub max_terrains: usize,
+    /// Of heights, 4 bytes a cell (`TerrainRecord::stored_bytes`).
+    pub max_bytes: u64,
+}
+
+impl TerrainQuota {
+    /// No limit (tests).
+    pub const NONE: TerrainQuota = TerrainQuota {
+        max_terrains: usize::MAX,
+        max_bytes: u64::MAX,
+    };
+
+    /// The limit `usage` plus a terrain of `bytes` would exceed, if any.
+    pub fn refuses(&self, usage: TerrainUsage, bytes: u64) -> Option<InsertTerrainError> {
+        if usage.count >= self.max_terrains {
+            Some(InsertTerrainError::Full {
+                limit: "max_terrains",
+                value: self.max_terrains as u64,
+                used: usage.count as u64,
+            })
+        } else if usage.bytes.saturating_add(bytes) > self.max_bytes {
+            Some(InsertTerrainError::Full {
+                limit: "max_terrain_bytes",
+                value: self.max_bytes,
+                used: usage.bytes,
+            })
+        } else {
+            None
+        }
+    }
+}
+
+/// What the uploaded terrains take.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TerrainUsage {
+    pub count: usize,
+    pub bytes: u64,
+}
+
+/// Why a terrain was not stored.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum InsertTerrainError {
+    /// The quota's `limit` (of `value`) is reached; `used` is what is stored.
+    Full {
+        limit: &'static str,
+        value: u64,
+        used: u64,
+    },
+    Store(StoreError),
+}
+
+impl From<StoreError> for InsertTerrainError {
+    fn from(e: StoreError) -> Self {
+        InsertTerrainError::Store(e)
+    }
 }
 
 /// Why a terrain could not be deleted.

@@ -2,11 +2,13 @@
 //!
 //! Jobs and studies are JSON text columns (so new fields round-trip without
 //! schema changes) beside indexed `status` / `finished_at` / `terrain`
-//! columns; a job's result is a column of its own so listings never read
-//! it. Uploaded terrains keep their heights as a little-endian `f32` blob
-//! and are also held in memory (they are immutable and every submission
-//! reads one). Built-in terrains keep only their id and place in the
-//! listing: their heights come from the code at every start.
+//! columns and their `attempts`; a job's result is a column of its own so
+//! listings never read it. Uploaded terrains keep their heights as a
+//! little-endian `f32` blob beside their metadata (size, statistics, CRS);
+//! only the metadata is held in memory, and a grid is decoded when asked
+//! for ([`Store::terrain_grid`]; the job service caches decoded grids).
+//! Built-in terrains keep only their id and place in the listing: their
+//! heights come from the code at every start.
 //!
 //! Durability: `journal_mode=WAL` with `synchronous=FULL`, so a commit
 //! (a job accepted before its 202, every state change) survives a killed
@@ -15,75 +17,61 @@
 //! fsync per commit costs little. One writer connection (behind a mutex)
 //! and one reader connection: WAL lets reads proceed while a write commits.
 
+pub(super) mod schema;
+
 use super::collection::Collection;
 use super::{
-    parse_id, DeleteError, JobRecipe, KeyRecord, KeyScope, PendingWebhook, Retention, Store,
-    StoreError, StoreResult, StudyRecipe, JOB_PREFIX, STUDY_PREFIX, TERRAIN_PREFIX,
+    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, PendingWebhook,
+    Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
 };
+use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Page, RunInfo, Study, TerrainRecord};
 use crate::planning::plan::PlanResult;
 use crate::terrain::Terrain;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Transaction};
-use serde::{de::DeserializeOwned, Deserialize, Serialize};
+use schema::{migrate, TerrainMeta};
+use serde::{de::DeserializeOwned, Serialize};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
 use std::time::Duration;
 
-/// The schema this code writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 2;
+/// Uploaded terrains' metadata and the built-ins' grids, by sequence
+/// number: what the store holds in memory.
+#[derive(Default)]
+struct Terrains {
+    records: Collection<TerrainRecord>,
+    builtin_grids: HashMap<TerrainId, Arc<Terrain>>,
+}
 
-/// Each step takes the schema from version `i` to `i + 1`.
-const MIGRATIONS: &[&str] = &[
-    // 0 → 1: the first schema.
-    "CREATE TABLE sequences (name TEXT PRIMARY KEY, next INTEGER NOT NULL);
-     INSERT INTO sequences VALUES ('jobs', 1), ('studies', 1), ('terrains', 1);
-     CREATE TABLE jobs (
-         seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, status TEXT NOT NULL,
-         terrain TEXT NOT NULL, finished_at TEXT,
-         record TEXT NOT NULL, result TEXT, recipe TEXT NOT NULL);
-     CREATE INDEX jobs_by_status ON jobs (status, seq);
-     CREATE INDEX jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
-     CREATE TABLE studies (
-         seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, status TEXT NOT NULL,
-         terrain TEXT NOT NULL, finished_at TEXT,
-         record TEXT NOT NULL, recipe TEXT NOT NULL);
-     CREATE INDEX studies_by_status ON studies (status, seq);
-     CREATE TABLE terrains (
-         seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, builtin INTEGER NOT NULL,
-         created_at TEXT NOT NULL, meta TEXT NOT NULL, heights BLOB);
-     CREATE TABLE idempotency_keys (
-         scope TEXT NOT NULL, key TEXT NOT NULL, fingerprint TEXT NOT NULL,
-         resource TEXT NOT NULL, created_at TEXT NOT NULL,
-         PRIMARY KEY (scope, key));
-     CREATE INDEX keys_by_age ON idempotency_keys (created_at);",
-    // 1 → 2: the webhook outbox (deliveries survive a restart).
-    "CREATE TABLE webhooks (
-         seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT NOT NULL UNIQUE,
-         url TEXT NOT NULL, event TEXT NOT NULL, body BLOB NOT NULL,
-         created_at TEXT NOT NULL);",
-];
+impl Terrains {
+    fn seq(&self, id: &TerrainId) -> Option<u64> {
+        match id.user_seq() {
+            Some(seq) => self.records.items.contains_key(&seq).then_some(seq),
+            None => self
+                .records
+                .items
+                .iter()
+                .find(|(_, t)| t.id == *id)
+                .map(|(seq, _)| *seq),
+        }
+    }
 
-/// A terrain's grid parameters (the heights are a blob beside them).
-#[derive(Serialize, Deserialize)]
-struct TerrainMeta {
-    name: String,
-    cols: usize,
-    rows: usize,
-    cell_size: f64,
-    origin: (f64, f64),
-    filled_cells: usize,
-    /// Its coordinate reference system, if it has one (absent in rows
-    /// written before geo-referencing existed).
-    #[serde(default)]
-    geo: Option<crate::geo::GeoFrame>,
+    fn usage(&self) -> TerrainUsage {
+        let mut usage = TerrainUsage::default();
+        for t in self.records.items.values().filter(|t| !t.builtin) {
+            usage.count += 1;
+            usage.bytes += t.stored_bytes();
+        }
+        usage
+    }
 }
 
 pub struct SqliteStore {
     path: PathBuf,
     writer: Mutex<Connection>,
     reader: Mutex<Connection>,
-    /// Every terrain, by sequence number (built-ins once registered).
-    terrains: RwLock<Collection<TerrainRecord>>,
+    terrains: RwLock<Terrains>,
 }
 
 impl std::fmt::Debug for SqliteStore {
@@ -133,6 +121,12 @@ fn finished_at(run: &RunInfo) -> Option<&str> {
 
 fn status_name(status: JobStatus) -> &'static str {
     status.as_str()
+}
+
+/// A sequence number as SQLite's INTEGER (ids beyond i64 are never made,
+/// so such a number matches no row).
+fn seq_param(seq: u64) -> i64 {
+    i64::try_from(seq).unwrap_or(-1)
 }
 
 fn heights_blob(heights: &[f32]) -> Vec<u8> {
@@ -208,8 +202,8 @@ fn open_connection(path: &Path, flags: OpenFlags) -> StoreResult<Connection> {
 
 impl SqliteStore {
     /// Opens (creating it and its directory if needed) the database at
-    /// `path`, brings its schema up to [`SCHEMA_VERSION`] and loads the
-    /// terrains.
+    /// `path`, brings its schema up to [`schema::SCHEMA_VERSION`] and loads the
+    /// terrains' metadata (not their heights).
     pub fn open(path: impl AsRef<Path>) -> StoreResult<SqliteStore> {
         let path = path.as_ref().to_path_buf();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -266,11 +260,11 @@ impl SqliteStore {
         Ok(value)
     }
 
-    fn read_job(conn: &Connection, seq: u64, id: &str) -> StoreResult<Option<Job>> {
+    fn read_job(conn: &Connection, id: JobId) -> StoreResult<Option<Job>> {
         let row = conn
             .query_row(
-                "SELECT record, result FROM jobs WHERE seq = ?1 AND id = ?2",
-                params![seq as i64, id],
+                "SELECT json_set(record, '$.attempts', attempts), result FROM jobs WHERE seq = ?1",
+                params![seq_param(id.0)],
                 |row| Ok((row.get::<_, String>(0)?, row.get::<_, Option<String>>(1)?)),
             )
             .optional()
@@ -285,28 +279,30 @@ impl SqliteStore {
         Ok(Some(job))
     }
 
-    fn write_job(tx: &Transaction<'_>, seq: u64, job: &Job) -> StoreResult<()> {
+    fn write_job(tx: &Transaction<'_>, job: &Job) -> StoreResult<()> {
         let record = to_json(&job.summary())?;
         let result = job.result.as_ref().map(to_json).transpose()?;
         tx.execute(
-            "UPDATE jobs SET status = ?2, finished_at = ?3, record = ?4, result = ?5 WHERE seq = ?1",
+            "UPDATE jobs SET status = ?2, finished_at = ?3, record = ?4, result = ?5, attempts = ?6
+             WHERE seq = ?1",
             params![
-                seq as i64,
+                seq_param(job.id.0),
                 status_name(job.run.status),
                 finished_at(&job.run),
                 record,
-                result
+                result,
+                job.run.attempts
             ],
         )
         .map_err(db_error)?;
         Ok(())
     }
 
-    fn read_study(conn: &Connection, seq: u64, id: &str) -> StoreResult<Option<Study>> {
+    fn read_study(conn: &Connection, id: StudyId) -> StoreResult<Option<Study>> {
         let record = conn
             .query_row(
-                "SELECT record FROM studies WHERE seq = ?1 AND id = ?2",
-                params![seq as i64, id],
+                "SELECT json_set(record, '$.attempts', attempts) FROM studies WHERE seq = ?1",
+                params![seq_param(id.0)],
                 |row| row.get::<_, String>(0),
             )
             .optional()
@@ -314,19 +310,42 @@ impl SqliteStore {
         record.map(|r| from_json("a study", &r)).transpose()
     }
 
-    fn terrains(&self) -> std::sync::RwLockReadGuard<'_, Collection<TerrainRecord>> {
+    fn terrains(&self) -> std::sync::RwLockReadGuard<'_, Terrains> {
         self.terrains.read().unwrap_or_else(PoisonError::into_inner)
     }
 
-    fn terrain_seq(terrains: &Collection<TerrainRecord>, id: &str) -> Option<u64> {
-        match parse_id(TERRAIN_PREFIX, id) {
-            Some(seq) => terrains.items.contains_key(&seq).then_some(seq),
-            None => terrains
-                .items
-                .iter()
-                .find(|(_, t)| t.id == id)
-                .map(|(seq, _)| *seq),
-        }
+    fn terrains_mut(&self) -> std::sync::RwLockWriteGuard<'_, Terrains> {
+        self.terrains
+            .write()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Decodes an uploaded terrain's heights from the file.
+    fn decode_terrain(&self, seq: u64, record: &TerrainRecord) -> StoreResult<Option<Terrain>> {
+        let heights: Option<Option<Vec<u8>>> = self
+            .reader()
+            .query_row(
+                "SELECT heights FROM terrains WHERE seq = ?1 AND builtin = 0",
+                [seq_param(seq)],
+                |row| row.get(0),
+            )
+            .optional()
+            .map_err(db_error)?;
+        let Some(heights) = heights else {
+            return Ok(None);
+        };
+        let info = &record.info;
+        let grid = Terrain::new(
+            info.name.clone(),
+            info.cols,
+            info.rows,
+            info.cell_size,
+            info.origin,
+            heights_of(&heights.unwrap_or_default()),
+        )
+        .map_err(|e| StoreError::permanent(format!("terrain {} in the store: {e}", record.id)))?
+        .with_filled_cells(info.filled_cells);
+        Ok(Some(grid))
     }
 
     fn unfinished<T: DeserializeOwned, R: DeserializeOwned>(
@@ -336,7 +355,8 @@ impl SqliteStore {
     ) -> StoreResult<Vec<(T, R)>> {
         let conn = self.reader();
         let sql = format!(
-            "SELECT record, recipe FROM {table} WHERE status IN ('queued', 'running') ORDER BY seq"
+            "SELECT json_set(record, '$.attempts', attempts), recipe FROM {table}
+             WHERE status IN ('queued', 'running') ORDER BY seq"
         );
         let mut stmt = conn.prepare(&sql).map_err(db_error)?;
         let rows = stmt
@@ -370,33 +390,10 @@ fn keep_key(tx: &Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreResul
     Ok(())
 }
 
-fn migrate(conn: &Connection) -> StoreResult<()> {
-    let version: i64 = conn
-        .query_row("PRAGMA user_version", [], |row| row.get(0))
-        .map_err(db_error)?;
-    if version > SCHEMA_VERSION {
-        return Err(StoreError::permanent(format!(
-            "the database has schema version {version}, newer than this build's \
-             {SCHEMA_VERSION}: upgrade ridgeline or restore a backup"
-        )));
-    }
-    for (from, step) in MIGRATIONS.iter().enumerate().skip(version as usize) {
-        let to = from as i64 + 1;
-        conn.execute_batch(&format!(
-            "BEGIN IMMEDIATE; {step}; PRAGMA user_version = {to}; COMMIT;"
-        ))
-        .map_err(|e| {
-            let _ = conn.execute_batch("ROLLBACK");
-            StoreError::permanent(format!("migrating the schema to version {to}: {e}"))
-        })?;
-        tracing::info!(version = to, "store schema migrated");
-    }
-    Ok(())
-}
-
-fn load_terrains(conn: &Connection) -> StoreResult<Collection<TerrainRecord>> {
-    let mut terrains = Collection::new();
-    terrains.next = conn
+/// The uploaded terrains' metadata, without their heights.
+fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
+    let mut terrains = Terrains::default();
+    terrains.records.next = conn
         .query_row(
             "SELECT next FROM sequences WHERE name = 'terrains'",
             [],
@@ -404,7 +401,7 @@ fn load_terrains(conn: &Connection) -> StoreResult<Collection<TerrainRecord>> {
         )
         .map_err(db_error)? as u64;
     let mut stmt = conn
-        .prepare("SELECT seq, id, created_at, meta, heights FROM terrains WHERE builtin = 0")
+        .prepare("SELECT seq, created_at, meta FROM terrains WHERE builtin = 0")
         .map_err(db_error)?;
     let rows = stmt
         .query_map([], |row| {
@@ -412,32 +409,19 @@ fn load_terrains(conn: &Connection) -> StoreResult<Collection<TerrainRecord>> {
                 row.get::<_, i64>(0)?,
                 row.get::<_, String>(1)?,
                 row.get::<_, String>(2)?,
-                row.get::<_, String>(3)?,
-                row.get::<_, Option<Vec<u8>>>(4)?,
             ))
         })
         .map_err(db_error)?;
     for row in rows {
-        let (seq, id, created_at, meta, heights) = row.map_err(db_error)?;
+        let (seq, created_at, meta) = row.map_err(db_error)?;
         let meta: TerrainMeta = from_json("a terrain", &meta)?;
-        let heights = heights_of(&heights.unwrap_or_default());
-        let grid = Terrain::new(
-            meta.name,
-            meta.cols,
-            meta.rows,
-            meta.cell_size,
-            meta.origin,
-            heights,
-        )
-        .map_err(|e| StoreError::permanent(format!("terrain {id} in the store: {e}")))?
-        .with_filled_cells(meta.filled_cells);
-        terrains.items.insert(
+        terrains.records.items.insert(
             seq as u64,
             TerrainRecord {
-                id,
+                id: TerrainId::User(seq as u64),
                 builtin: false,
                 created_at,
-                terrain: Arc::new(grid),
+                info: meta.info,
                 geo: meta.geo,
             },
         );
@@ -448,70 +432,67 @@ fn load_terrains(conn: &Connection) -> StoreResult<Collection<TerrainRecord>> {
 impl Store for SqliteStore {
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(String) -> Job,
+        build: &mut dyn FnMut(JobId) -> Job,
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job> {
         let recipe = to_json(recipe)?;
         self.write(|tx| {
             let seq = next_seq(tx, "jobs")?;
-            let job = build(format!("{JOB_PREFIX}{seq}"));
+            let job = build(JobId(seq));
+            let id = job.id.to_string();
             tx.execute(
                 "INSERT INTO jobs (seq, id, status, terrain, finished_at, record, result, recipe)
                  VALUES (?1, ?2, ?3, ?4, NULL, '{}', NULL, ?5)",
                 params![
-                    seq as i64,
-                    job.run.id,
+                    seq_param(seq),
+                    id,
                     status_name(job.run.status),
-                    job.run.terrain,
+                    job.run.terrain.to_string(),
                     recipe
                 ],
             )
             .map_err(db_error)?;
-            Self::write_job(tx, seq, &job)?;
+            Self::write_job(tx, &job)?;
             if let Some(key) = key {
-                keep_key(tx, key, &job.run.id)?;
+                keep_key(tx, key, &id)?;
             }
             Ok(job)
         })
     }
 
-    fn job(&self, id: &str) -> StoreResult<Option<Job>> {
-        let Some(seq) = parse_id(JOB_PREFIX, id) else {
-            return Ok(None);
-        };
-        Self::read_job(&self.reader(), seq, id)
+    fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
+        Self::read_job(&self.reader(), id)
     }
 
-    fn job_recipe(&self, id: &str) -> StoreResult<Option<JobRecipe>> {
+    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
         let conn = self.reader();
         let recipe: Option<String> = conn
-            .query_row("SELECT recipe FROM jobs WHERE id = ?1", [id], |row| {
-                row.get(0)
-            })
+            .query_row(
+                "SELECT recipe FROM jobs WHERE seq = ?1",
+                [seq_param(id.0)],
+                |row| row.get(0),
+            )
             .optional()
             .map_err(db_error)?;
         recipe.map(|r| from_json("a job's recipe", &r)).transpose()
     }
 
-    fn remove_job(&self, id: &str) -> StoreResult<()> {
+    fn remove_job(&self, id: JobId) -> StoreResult<()> {
         self.write(|tx| {
-            tx.execute("DELETE FROM jobs WHERE id = ?1", [id])
+            tx.execute("DELETE FROM jobs WHERE seq = ?1", [seq_param(id.0)])
                 .map_err(db_error)?;
             Ok(())
         })
     }
 
-    fn update_job(&self, id: &str, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>> {
-        let Some(seq) = parse_id(JOB_PREFIX, id) else {
-            return Ok(None);
-        };
+    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>> {
         self.write(|tx| {
-            let Some(mut job) = Self::read_job(tx, seq, id)? else {
+            let Some(mut job) = Self::read_job(tx, id)? else {
                 return Ok(None);
             };
             change(&mut job);
-            Self::write_job(tx, seq, &job)?;
+            Self::write_job(tx, &job)?;
             Ok(Some(job))
         })
     }
@@ -524,7 +505,8 @@ impl Store for SqliteStore {
     ) -> StoreResult<Page<Job>> {
         read_page(
             &self.reader(),
-            "SELECT seq, record FROM jobs WHERE seq < ?1 AND (?2 IS NULL OR status = ?2)
+            "SELECT seq, json_set(record, '$.attempts', attempts) FROM jobs
+             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2)
              ORDER BY seq DESC LIMIT ?3",
             "a job",
             status,
@@ -539,40 +521,40 @@ impl Store for SqliteStore {
 
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(String) -> Study,
+        build: &mut dyn FnMut(StudyId) -> Study,
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study> {
         let recipe = to_json(recipe)?;
         self.write(|tx| {
             let seq = next_seq(tx, "studies")?;
-            let study = build(format!("{STUDY_PREFIX}{seq}"));
+            let study = build(StudyId(seq));
+            let id = study.id.to_string();
             tx.execute(
-                "INSERT INTO studies (seq, id, status, terrain, finished_at, record, recipe)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                "INSERT INTO studies
+                 (seq, id, status, terrain, finished_at, record, recipe, attempts)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
                 params![
-                    seq as i64,
-                    study.run.id,
+                    seq_param(seq),
+                    id,
                     status_name(study.run.status),
-                    study.run.terrain,
+                    study.run.terrain.to_string(),
                     finished_at(&study.run),
                     to_json(&study)?,
-                    recipe
+                    recipe,
+                    study.run.attempts
                 ],
             )
             .map_err(db_error)?;
             if let Some(key) = key {
-                keep_key(tx, key, &study.run.id)?;
+                keep_key(tx, key, &id)?;
             }
             Ok(study)
         })
     }
 
-    fn study(&self, id: &str) -> StoreResult<Option<Study>> {
-        let Some(seq) = parse_id(STUDY_PREFIX, id) else {
-            return Ok(None);
-        };
-        Self::read_study(&self.reader(), seq, id)
+    fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
+        Self::read_study(&self.reader(), id)
     }
 
     fn list_studies(
@@ -584,7 +566,7 @@ impl Store for SqliteStore {
         // The table stays in the file: json_remove drops it before decoding.
         read_page(
             &self.reader(),
-            "SELECT seq, json_remove(record, '$.result') FROM studies
+            "SELECT seq, json_set(json_remove(record, '$.result'), '$.attempts', attempts) FROM studies
              WHERE seq < ?1 AND (?2 IS NULL OR status = ?2)
              ORDER BY seq DESC LIMIT ?3",
             "a study",
@@ -594,9 +576,9 @@ impl Store for SqliteStore {
         )
     }
 
-    fn remove_study(&self, id: &str) -> StoreResult<()> {
+    fn remove_study(&self, id: StudyId) -> StoreResult<()> {
         self.write(|tx| {
-            tx.execute("DELETE FROM studies WHERE id = ?1", [id])
+            tx.execute("DELETE FROM studies WHERE seq = ?1", [seq_param(id.0)])
                 .map_err(db_error)?;
             Ok(())
         })
@@ -604,24 +586,23 @@ impl Store for SqliteStore {
 
     fn update_study(
         &self,
-        id: &str,
+        id: StudyId,
         change: &mut dyn FnMut(&mut Study),
     ) -> StoreResult<Option<Study>> {
-        let Some(seq) = parse_id(STUDY_PREFIX, id) else {
-            return Ok(None);
-        };
         self.write(|tx| {
-            let Some(mut study) = Self::read_study(tx, seq, id)? else {
+            let Some(mut study) = Self::read_study(tx, id)? else {
                 return Ok(None);
             };
             change(&mut study);
             tx.execute(
-                "UPDATE studies SET status = ?2, finished_at = ?3, record = ?4 WHERE seq = ?1",
+                "UPDATE studies SET status = ?2, finished_at = ?3, record = ?4, attempts = ?5
+                 WHERE seq = ?1",
                 params![
-                    seq as i64,
+                    seq_param(id.0),
                     status_name(study.run.status),
                     finished_at(&study.run),
-                    to_json(&study)?
+                    to_json(&study)?,
+                    study.run.attempts
                 ],
             )
             .map_err(db_error)?;
@@ -635,56 +616,70 @@ impl Store for SqliteStore {
 
     fn insert_terrain(
         &self,
-        build: &mut dyn FnMut(String) -> TerrainRecord,
-    ) -> StoreResult<TerrainRecord> {
-        // The cache lock is held across the write so listings never see a
-        // terrain the file does not have.
-        let mut terrains = self
-            .terrains
-            .write()
-            .unwrap_or_else(PoisonError::into_inner);
+        new: &NewTerrain,
+        quota: &TerrainQuota,
+    ) -> Result<TerrainRecord, InsertTerrainError> {
+        // The lock is held across the write so listings never see a
+        // terrain the file does not have, and the quota is checked against
+        // what the file holds.
+        let mut terrains = self.terrains_mut();
+        let info = new.grid.info();
+        let meta = to_json(&TerrainMeta {
+            info: info.clone(),
+            geo: new.geo.clone(),
+        })?;
+        let heights = heights_blob(new.grid.heights());
         let record = self.write(|tx| {
+            let (count, bytes): (i64, i64) = tx
+                .query_row(
+                    "SELECT count(*), coalesce(sum(bytes), 0) FROM terrains WHERE builtin = 0",
+                    [],
+                    |row| Ok((row.get(0)?, row.get(1)?)),
+                )
+                .map_err(db_error)?;
+            let usage = TerrainUsage {
+                count: count as usize,
+                bytes: bytes as u64,
+            };
+            if let Some(full) = quota.refuses(usage, heights.len() as u64) {
+                return Ok(Err(full));
+            }
             let seq = next_seq(tx, "terrains")?;
-            let record = build(format!("{TERRAIN_PREFIX}{seq}"));
-            let grid = &record.terrain;
-            let meta = TerrainMeta {
-                name: grid.name().to_string(),
-                cols: grid.cols(),
-                rows: grid.rows(),
-                cell_size: grid.cell_size(),
-                origin: grid.origin(),
-                filled_cells: grid.filled_cells(),
-                geo: record.geo.clone(),
+            let record = TerrainRecord {
+                id: TerrainId::User(seq),
+                builtin: false,
+                created_at: new.created_at.clone(),
+                info,
+                geo: new.geo.clone(),
             };
             tx.execute(
-                "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights)
-                 VALUES (?1, ?2, 0, ?3, ?4, ?5)",
+                "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights, bytes)
+                 VALUES (?1, ?2, 0, ?3, ?4, ?5, ?6)",
                 params![
-                    seq as i64,
-                    record.id,
+                    seq_param(seq),
+                    record.id.to_string(),
                     record.created_at,
-                    to_json(&meta)?,
-                    heights_blob(grid.heights())
+                    meta,
+                    heights,
+                    heights.len() as i64
                 ],
             )
             .map_err(db_error)?;
-            Ok((seq, record))
-        })?;
-        terrains.items.insert(record.0, record.1.clone());
-        terrains.next = terrains.next.max(record.0 + 1);
-        Ok(record.1)
+            Ok(Ok((seq, record)))
+        })??;
+        let (seq, record) = record;
+        terrains.records.items.insert(seq, record.clone());
+        terrains.records.next = terrains.records.next.max(seq + 1);
+        Ok(record)
     }
 
-    fn put_builtin_terrain(&self, record: &TerrainRecord) -> StoreResult<()> {
-        let mut terrains = self
-            .terrains
-            .write()
-            .unwrap_or_else(PoisonError::into_inner);
+    fn put_builtin_terrain(&self, record: &TerrainRecord, grid: Arc<Terrain>) -> StoreResult<()> {
+        let mut terrains = self.terrains_mut();
         let seq = self.write(|tx| {
             let known = tx
                 .query_row(
                     "SELECT seq FROM terrains WHERE id = ?1",
-                    [&record.id],
+                    [record.id.to_string()],
                     |row| row.get::<_, i64>(0),
                 )
                 .optional()
@@ -696,36 +691,58 @@ impl Store for SqliteStore {
             tx.execute(
                 "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights)
                  VALUES (?1, ?2, 1, ?3, '{}', NULL)",
-                params![seq as i64, record.id, record.created_at],
+                params![seq_param(seq), record.id.to_string(), record.created_at],
             )
             .map_err(db_error)?;
             Ok(seq)
         })?;
-        terrains.items.insert(seq, record.clone());
-        terrains.next = terrains.next.max(seq + 1);
+        terrains.records.items.insert(seq, record.clone());
+        terrains.records.next = terrains.records.next.max(seq + 1);
+        terrains.builtin_grids.insert(record.id.clone(), grid);
         Ok(())
     }
 
-    fn terrain(&self, id: &str) -> StoreResult<Option<TerrainRecord>> {
+    fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>> {
         let terrains = self.terrains();
-        Ok(Self::terrain_seq(&terrains, id).and_then(|seq| terrains.items.get(&seq).cloned()))
+        Ok(terrains.seq(id).and_then(|seq| terrains.records.get(seq)))
+    }
+
+    fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
+        let (seq, record) = {
+            let terrains = self.terrains();
+            if let Some(grid) = terrains.builtin_grids.get(id) {
+                return Ok(Some(Arc::clone(grid)));
+            }
+            let Some(seq) = terrains.seq(id) else {
+                return Ok(None);
+            };
+            match terrains.records.get(seq) {
+                Some(record) => (seq, record),
+                None => return Ok(None),
+            }
+        };
+        Ok(self.decode_terrain(seq, &record)?.map(Arc::new))
     }
 
     fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>> {
         Ok(self
             .terrains()
+            .records
             .page(|_| true, TerrainRecord::clone, cursor, limit))
     }
 
-    fn delete_terrain(&self, id: &str) -> Result<(), DeleteError> {
-        let mut terrains = self
-            .terrains
-            .write()
-            .unwrap_or_else(PoisonError::into_inner);
-        let seq = Self::terrain_seq(&terrains, id).ok_or(DeleteError::NotFound)?;
-        if terrains.items.get(&seq).is_some_and(|t| t.builtin) {
+    fn terrain_usage(&self) -> StoreResult<TerrainUsage> {
+        Ok(self.terrains().usage())
+    }
+
+    fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {
+        let mut terrains = self.terrains_mut();
+        let seq = terrains.seq(id).ok_or(DeleteError::NotFound)?;
+        if terrains.records.items.get(&seq).is_some_and(|t| t.builtin) {
             return Err(DeleteError::Builtin);
         }
+        // The terrain columns hold ids in their one spelling (schema
+        // version 3 rewrote older aliases), so equal text is the equal id.
         let user = self.write(|tx| {
             let user = tx
                 .query_row(
@@ -736,13 +753,13 @@ impl Store for SqliteStore {
                          SELECT id, seq, 1 AS kind FROM studies
                          WHERE terrain = ?1 AND status IN ('queued', 'running'))
                      ORDER BY kind, seq LIMIT 1",
-                    [id],
+                    [id.to_string()],
                     |row| row.get::<_, String>(0),
                 )
                 .optional()
                 .map_err(db_error)?;
             if user.is_none() {
-                tx.execute("DELETE FROM terrains WHERE seq = ?1", [seq as i64])
+                tx.execute("DELETE FROM terrains WHERE seq = ?1", [seq_param(seq)])
                     .map_err(db_error)?;
             }
             Ok(user)
@@ -750,7 +767,7 @@ impl Store for SqliteStore {
         if let Some(user) = user {
             return Err(DeleteError::InUse(user));
         }
-        terrains.items.remove(&seq);
+        terrains.records.items.remove(&seq);
         Ok(())
     }
 

@@ -2,12 +2,14 @@
 //! [`SqliteStore`] does the same (and keeps it across a reopen).
 
 use super::*;
+use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{RunInfo, StudyProgress};
 use crate::optim::{AlgorithmSpec, Budget, NoObserver};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::presets::preset;
 use crate::planning::study::{run_study, StudySpec};
 use crate::planning::{Scenario, UavProblem};
+use crate::terrain::Terrain;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -63,15 +65,16 @@ fn study_recipe() -> StudyRecipe {
     }
 }
 
-fn job(id: String, status: JobStatus) -> Job {
+fn job(id: JobId, status: JobStatus) -> Job {
     let mut run = RunInfo {
         status,
-        ..RunInfo::queued(id, None, "paper-s1".into(), "terrain-1".into())
+        ..RunInfo::queued(None, "paper-s1".into(), TerrainId::User(1))
     };
     if status.is_finished() {
         run.finish(status);
     }
     Job {
+        id,
         run,
         algorithm: AlgorithmSpec::default(),
         progress: None,
@@ -79,21 +82,20 @@ fn job(id: String, status: JobStatus) -> Job {
         stop_reason: None,
         error: None,
         result: None,
-        scenario: None,
     }
 }
 
-fn study(id: String, status: JobStatus) -> Study {
+fn study(id: StudyId, status: JobStatus) -> Study {
     let mut run = RunInfo::queued(
-        id,
         Some("cmp".into()),
         "paper-s2".into(),
-        "builtin:paper".into(),
+        TerrainId::builtin("paper"),
     );
     if status.is_finished() {
         run.finish(status);
     }
     Study {
+        id,
         run,
         algorithms: vec!["nqsma".into(), "gwo".into()],
         runs: 2,
@@ -129,8 +131,8 @@ fn result() -> PlanResult {
     r
 }
 
-fn ids(page: &Page<Job>) -> Vec<&str> {
-    page.items.iter().map(|j| j.run.id.as_str()).collect()
+fn ids(page: &Page<Job>) -> Vec<String> {
+    page.items.iter().map(|j| j.id.to_string()).collect()
 }
 
 fn cursor(page: &Page<Job>) -> Option<u64> {
@@ -166,8 +168,7 @@ fn pages_newest_first_with_a_cursor_and_a_filter() {
             .expect("list");
         assert_eq!(ids(&exact), ["job-4", "job-2"]);
         assert!(exact.next_cursor.is_none());
-        assert!(store.job("job-9").expect("read").is_none());
-        assert!(store.job("jobs-1").expect("read").is_none());
+        assert!(store.job(JobId(9)).expect("read").is_none());
     });
 }
 
@@ -191,7 +192,7 @@ fn studies_page_newest_first_without_their_tables() {
                 .expect("insert");
             if i != 1 {
                 store
-                    .update_study(&s.run.id, &mut |st| {
+                    .update_study(s.id, &mut |st| {
                         st.run.finish(JobStatus::Succeeded);
                         st.result = Some(report.clone());
                     })
@@ -199,7 +200,7 @@ fn studies_page_newest_first_without_their_tables() {
             }
         }
         let study_ids = |page: &Page<Study>| -> Vec<String> {
-            page.items.iter().map(|s| s.run.id.clone()).collect()
+            page.items.iter().map(|s| s.id.to_string()).collect()
         };
         let first = store.list_studies(None, None, 2).expect("list");
         assert_eq!(study_ids(&first), ["study-3", "study-2"]);
@@ -215,7 +216,7 @@ fn studies_page_newest_first_without_their_tables() {
             .expect("list");
         assert_eq!(study_ids(&done), ["study-3", "study-1"]);
         assert!(done.items.iter().all(|s| s.result.is_none()), "no tables");
-        let kept = store.study("study-3").expect("read").expect("exists");
+        let kept = store.study(StudyId(3)).expect("read").expect("exists");
         assert!(kept.result.is_some(), "the table is still stored");
         assert_eq!(done.items[0], kept.summary());
     });
@@ -229,7 +230,7 @@ fn every_record_round_trips() {
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("insert");
         let finished = store
-            .update_job(&made.run.id, &mut |j| {
+            .update_job(made.id, &mut |j| {
                 j.run.start();
                 j.run.finish(JobStatus::Succeeded);
                 j.stop_reason = Some(result.stop_reason);
@@ -238,10 +239,7 @@ fn every_record_round_trips() {
             })
             .expect("update")
             .expect("exists");
-        assert_eq!(
-            store.job(&made.run.id).expect("read"),
-            Some(finished.clone())
-        );
+        assert_eq!(store.job(made.id).expect("read"), Some(finished.clone()));
         let listed = store.list_jobs(None, None, 10).expect("list");
         assert_eq!(listed.items, vec![finished.summary()]);
 
@@ -260,14 +258,14 @@ fn every_record_round_trips() {
         };
         let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
         let done = store
-            .update_study(&s.run.id, &mut |st| {
+            .update_study(s.id, &mut |st| {
                 st.run.finish(JobStatus::Succeeded);
                 st.progress.completed_runs = 2;
                 st.result = Some(report.clone());
             })
             .expect("update")
             .expect("exists");
-        assert_eq!(store.study(&s.run.id).expect("read"), Some(done));
+        assert_eq!(store.study(s.id).expect("read"), Some(done));
 
         let grid = Arc::new(
             crate::terrain::flat(3, 2, 5.0, 1.5)
@@ -275,23 +273,19 @@ fn every_record_round_trips() {
                 .rename("plain"),
         );
         let t = store
-            .insert_terrain(&mut |id| TerrainRecord {
-                id,
-                builtin: false,
-                created_at: "2026-01-01T00:00:00.000Z".into(),
-                terrain: Arc::clone(&grid),
-                geo: None,
-            })
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
             .expect("insert");
         let back = store.terrain(&t.id).expect("read").expect("exists");
-        assert_eq!(back.view(), t.view());
-        assert_eq!(back.terrain.heights(), grid.heights());
+        assert_eq!(back, t);
+        assert_eq!(back.info, grid.info());
+        let heights = store.terrain_grid(&t.id).expect("read").expect("exists");
+        assert_eq!(heights.heights(), grid.heights());
 
         let key = KeyRecord {
             scope: KeyScope::Studies,
             key: "k-1".into(),
             fingerprint: "ab".repeat(32),
-            resource: s.run.id.clone(),
+            resource: s.id.to_string(),
             created_at: "2026-01-01T00:00:00.000Z".into(),
         };
         store.set_idempotency_key(&key).expect("key");
@@ -326,7 +320,7 @@ fn a_submission_key_is_stored_with_what_it_made() {
             .idempotency_key(KeyScope::Jobs, "retry-me")
             .expect("read")
             .expect("kept");
-        assert_eq!(kept.resource, made.run.id);
+        assert_eq!(kept.resource, made.id.to_string());
         assert_eq!(kept.fingerprint, key.fingerprint);
         let s = store
             .insert_study(
@@ -342,7 +336,7 @@ fn a_submission_key_is_stored_with_what_it_made() {
             .idempotency_key(KeyScope::Studies, "retry-me")
             .expect("read")
             .expect("kept");
-        assert_eq!(kept.resource, s.run.id);
+        assert_eq!(kept.resource, s.id.to_string());
     });
 }
 
@@ -362,7 +356,7 @@ fn unfinished_work_comes_back_oldest_first_with_its_recipe() {
             )
             .expect("insert");
         let jobs = store.unfinished_jobs().expect("jobs");
-        let ids: Vec<&str> = jobs.iter().map(|(j, _)| j.run.id.as_str()).collect();
+        let ids: Vec<String> = jobs.iter().map(|(j, _)| j.id.to_string()).collect();
         assert_eq!(ids, ["job-1", "job-3"]);
         assert_eq!(jobs[0].1, recipe());
         let studies = store.unfinished_studies().expect("studies");
@@ -387,7 +381,7 @@ fn prunes_the_oldest_finished_and_the_expired() {
         }
         // job-5 finished long ago: time retention takes it, count keeps job-4.
         store
-            .update_job("job-5", &mut |j| {
+            .update_job(JobId(5), &mut |j| {
                 j.run.timestamps.finished_at = Some("2000-01-01T00:00:00.000Z".into())
             })
             .expect("update");
@@ -418,7 +412,7 @@ fn prunes_the_oldest_finished_and_the_expired() {
         assert_eq!(forgotten, 3);
         let left = store.list_jobs(None, None, 10).expect("list");
         assert_eq!(ids(&left), ["job-4", "job-2"]);
-        assert!(store.job("job-1").expect("read").is_none());
+        assert!(store.job(JobId(1)).expect("read").is_none());
         assert_eq!(
             store.idempotency_key(KeyScope::Jobs, "a").expect("read"),
             None
@@ -435,66 +429,231 @@ fn prunes_the_oldest_finished_and_the_expired() {
         let next = store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("insert");
-        assert_eq!(next.run.id, "job-6");
+        assert_eq!(next.id, JobId(6));
     });
+}
+
+fn new_terrain(grid: &Arc<Terrain>) -> NewTerrain {
+    NewTerrain {
+        grid: Arc::clone(grid),
+        geo: None,
+        created_at: "2026-01-01T00:00:00.000Z".into(),
+    }
+}
+
+fn builtin_record(name: &str, grid: &Terrain) -> TerrainRecord {
+    TerrainRecord {
+        id: TerrainId::builtin(name),
+        builtin: true,
+        created_at: String::new(),
+        info: grid.info(),
+        geo: None,
+    }
+}
+
+/// Stores an unfinished job flying over `terrain`.
+fn job_over(store: &dyn Store, terrain: &TerrainId, status: JobStatus) -> Job {
+    let mut template = job(JobId(0), status);
+    template.run.terrain = terrain.clone();
+    store
+        .insert_job(
+            &mut |id| Job {
+                id,
+                ..template.clone()
+            },
+            &recipe(),
+            None,
+        )
+        .expect("insert")
 }
 
 #[test]
 fn terrains_in_use_or_built_in_stay() {
     each_store(|store| {
         let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
-        let record = |id: String, builtin: bool| TerrainRecord {
-            id,
-            builtin,
-            created_at: String::new(),
-            terrain: Arc::clone(&grid),
-            geo: None,
-        };
         store
-            .put_builtin_terrain(&record("builtin:flat".into(), true))
+            .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
         let t = store
-            .insert_terrain(&mut |id| record(id, false))
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
             .expect("insert");
-        assert_eq!(t.id, "terrain-2");
-        let mut running = job("x".into(), JobStatus::Running);
-        running.run.terrain = t.id.clone();
-        store
-            .insert_job(
-                &mut |id| Job {
-                    run: RunInfo {
-                        id,
-                        ..running.run.clone()
-                    },
-                    ..running.clone()
-                },
-                &recipe(),
-                None,
-            )
-            .expect("insert");
+        assert_eq!(t.id, TerrainId::User(2));
+        job_over(store, &t.id, JobStatus::Running);
         assert_eq!(
-            store.delete_terrain("builtin:flat"),
+            store.delete_terrain(&TerrainId::builtin("flat")),
             Err(DeleteError::Builtin)
         );
         assert_eq!(
-            store.delete_terrain("terrain-2"),
+            store.delete_terrain(&TerrainId::User(2)),
             Err(DeleteError::InUse("job-1".into()))
         );
         store
-            .update_job("job-1", &mut |j| j.run.finish(JobStatus::Succeeded))
+            .update_job(JobId(1), &mut |j| j.run.finish(JobStatus::Succeeded))
             .expect("update");
-        assert_eq!(store.delete_terrain("terrain-2"), Ok(()));
+        assert_eq!(store.delete_terrain(&TerrainId::User(2)), Ok(()));
         assert_eq!(
-            store.delete_terrain("terrain-2"),
+            store.delete_terrain(&TerrainId::User(2)),
             Err(DeleteError::NotFound)
         );
-        // A built-in registered again keeps its place.
+        assert!(store
+            .terrain_grid(&TerrainId::User(2))
+            .expect("read")
+            .is_none());
+        // A built-in registered again keeps its place, and its grid.
         store
-            .put_builtin_terrain(&record("builtin:flat".into(), true))
+            .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
         let page = store.list_terrains(None, 10).expect("list");
-        let listed: Vec<&str> = page.items.iter().map(|t| t.id.as_str()).collect();
+        let listed: Vec<String> = page.items.iter().map(|t| t.id.to_string()).collect();
         assert_eq!(listed, ["builtin:flat"]);
+        let builtin = store
+            .terrain_grid(&TerrainId::builtin("flat"))
+            .expect("read");
+        assert!(builtin.is_some_and(|g| Arc::ptr_eq(&g, &grid)));
+    });
+}
+
+#[test]
+fn ids_have_one_spelling_in_every_store() {
+    each_store(|store| {
+        let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
+        for _ in 0..3 {
+            store
+                .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+                .expect("insert");
+        }
+        // A queued job flies over terrain-3; `terrain-03` names nothing,
+        // so nothing can delete terrain-3 under that name either.
+        let queued = job_over(store, &TerrainId::User(3), JobStatus::Queued);
+        assert!("terrain-03".parse::<TerrainId>().is_err());
+        assert_eq!(
+            store.delete_terrain(&TerrainId::User(3)),
+            Err(DeleteError::InUse(queued.id.to_string()))
+        );
+        assert!(store.terrain(&TerrainId::User(3)).expect("read").is_some());
+        assert_eq!(store.delete_terrain(&TerrainId::User(2)), Ok(()));
+        // `job-01` is no id, and the job is found by its own.
+        for alias in ["job-01", "job-+1", "job-1.0"] {
+            assert!(alias.parse::<JobId>().is_err(), "{alias}");
+        }
+        let id: JobId = "job-1".parse().expect("id");
+        assert_eq!(store.job(id).expect("read").map(|j| j.id), Some(queued.id));
+        assert!(store.job(JobId(u64::MAX)).expect("read").is_none());
+        assert!(store
+            .update_job(JobId(u64::MAX), &mut |_| panic!("no such job"))
+            .expect("update")
+            .is_none());
+    });
+}
+
+#[test]
+fn uploaded_terrains_stay_within_their_quota() {
+    each_store(|store| {
+        let grid = Arc::new(crate::terrain::flat(10, 10, 1.0, 0.0).expect("flat"));
+        let bytes = 10 * 10 * 4;
+        // Built-ins are not counted.
+        store
+            .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
+            .expect("builtin");
+        let quota = TerrainQuota {
+            max_terrains: 2,
+            max_bytes: 3 * bytes,
+        };
+        for _ in 0..2 {
+            store
+                .insert_terrain(&new_terrain(&grid), &quota)
+                .expect("within the quota");
+        }
+        assert_eq!(
+            store.terrain_usage().expect("usage"),
+            TerrainUsage {
+                count: 2,
+                bytes: 2 * bytes
+            }
+        );
+        assert_eq!(
+            store.insert_terrain(&new_terrain(&grid), &quota),
+            Err(InsertTerrainError::Full {
+                limit: "max_terrains",
+                value: 2,
+                used: 2
+            })
+        );
+        let roomy = TerrainQuota {
+            max_terrains: 10,
+            ..quota
+        };
+        store
+            .insert_terrain(&new_terrain(&grid), &roomy)
+            .expect("a third fits the bytes");
+        assert_eq!(
+            store.insert_terrain(&new_terrain(&grid), &roomy),
+            Err(InsertTerrainError::Full {
+                limit: "max_terrain_bytes",
+                value: 3 * bytes,
+                used: 3 * bytes
+            })
+        );
+        // Deleting one makes room again.
+        assert_eq!(store.delete_terrain(&TerrainId::User(2)), Ok(()));
+        store
+            .insert_terrain(&new_terrain(&grid), &roomy)
+            .expect("room again");
+        assert_eq!(store.terrain_usage().expect("usage").count, 3);
+    });
+}
+
+#[test]
+fn attempts_are_kept_with_the_run() {
+    each_store(|store| {
+        let made = store
+            .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
+            .expect("insert");
+        assert_eq!(made.run.attempts, 0);
+        let started = store
+            .update_job(made.id, &mut |j| {
+                assert!(j.run.start());
+            })
+            .expect("update")
+            .expect("exists");
+        assert_eq!(started.run.attempts, 1);
+        let (back, _) = store.unfinished_jobs().expect("unfinished").remove(0);
+        assert_eq!(back.run.attempts, 1);
+        assert_eq!(
+            store.list_jobs(None, None, 1).expect("list").items[0]
+                .run
+                .attempts,
+            1
+        );
+        let s = store
+            .insert_study(
+                &mut |id| study(id, JobStatus::Queued),
+                &study_recipe(),
+                None,
+            )
+            .expect("insert");
+        store
+            .update_study(s.id, &mut |st| {
+                st.run.start();
+            })
+            .expect("update");
+        store
+            .update_study(s.id, &mut |st| {
+                st.run.status = JobStatus::Queued;
+                st.run.start();
+            })
+            .expect("update");
+        assert_eq!(
+            store
+                .study(s.id)
+                .expect("read")
+                .expect("exists")
+                .run
+                .attempts,
+            2
+        );
+        let listed = store.list_studies(None, None, 1).expect("list");
+        assert_eq!(listed.items[0].run.attempts, 2);
     });
 }
 
@@ -538,10 +697,15 @@ fn sqlite_migrates_a_version_1_file_to_the_outbox() {
     let path = dir.path().join("r.db");
     drop(SqliteStore::open(&path).expect("open"));
     {
-        // What the first schema looked like: no outbox.
+        // What the first schema looked like: no outbox (nor what version
+        // 3 added).
         let conn = rusqlite::Connection::open(&path).expect("conn");
-        conn.execute_batch("DROP TABLE webhooks; PRAGMA user_version = 1;")
-            .expect("downgrade");
+        conn.execute_batch(
+            "DROP TABLE webhooks; ALTER TABLE jobs DROP COLUMN attempts;
+             ALTER TABLE studies DROP COLUMN attempts; ALTER TABLE terrains DROP COLUMN bytes;
+             PRAGMA user_version = 1;",
+        )
+        .expect("downgrade");
     }
     let store = SqliteStore::open(&path).expect("migrate");
     store.insert_webhook(&webhook("dlv_1")).expect("outbox");
@@ -550,7 +714,92 @@ fn sqlite_migrates_a_version_1_file_to_the_outbox() {
     let version: i64 = conn
         .query_row("PRAGMA user_version", [], |row| row.get(0))
         .expect("version");
-    assert_eq!(version, sqlite::SCHEMA_VERSION);
+    assert_eq!(version, sqlite::schema::SCHEMA_VERSION);
+}
+
+#[test]
+fn sqlite_migrates_a_version_2_file() {
+    let dir = TempDir::new("migrate-2");
+    let path = dir.path().join("r.db");
+    let grid = Arc::new(crate::terrain::flat(5, 4, 2.0, 3.0).expect("flat"));
+    {
+        let store = SqliteStore::open(&path).expect("open");
+        store
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+            .expect("terrain");
+        for status in [JobStatus::Running, JobStatus::Queued] {
+            job_over(&store, &TerrainId::User(1), status);
+        }
+    }
+    {
+        // What version 2 wrote: no attempts, no terrain sizes or
+        // statistics, and scenarios could name terrain-1 as `terrain-01`.
+        let conn = rusqlite::Connection::open(&path).expect("conn");
+        conn.execute_batch(
+            r#"ALTER TABLE jobs DROP COLUMN attempts;
+               ALTER TABLE studies DROP COLUMN attempts;
+               ALTER TABLE terrains DROP COLUMN bytes;
+               UPDATE terrains SET meta = '{"name":"flat","cols":5,"rows":4,"cell_size":2.0,"origin":[0.0,0.0],"filled_cells":0}';
+               UPDATE jobs SET terrain = 'terrain-01',
+                   record = json_set(json_remove(record, '$.attempts'), '$.terrain', 'terrain-01'),
+                   recipe = json_set(recipe, '$.scenario.terrain', 'terrain-01');
+               PRAGMA user_version = 2;"#,
+        )
+        .expect("downgrade");
+    }
+    let store = SqliteStore::open(&path).expect("migrate");
+    let unfinished = store.unfinished_jobs().expect("jobs");
+    let attempts: Vec<u32> = unfinished.iter().map(|(j, _)| j.run.attempts).collect();
+    assert_eq!(attempts, [1, 0], "the running job was stopped once");
+    for (job, recipe) in &unfinished {
+        assert_eq!(job.run.terrain, TerrainId::User(1));
+        assert_eq!(recipe.scenario.terrain, "terrain-1");
+    }
+    assert_eq!(
+        store.delete_terrain(&TerrainId::User(1)),
+        Err(DeleteError::InUse("job-1".into()))
+    );
+    let record = store
+        .terrain(&TerrainId::User(1))
+        .expect("read")
+        .expect("kept");
+    assert_eq!(
+        record.info,
+        grid.info(),
+        "statistics computed from the heights"
+    );
+    assert_eq!(store.terrain_usage().expect("usage").bytes, 5 * 4 * 4);
+}
+
+#[test]
+fn sqlite_opens_without_reading_any_heights() {
+    let dir = TempDir::new("lazy");
+    let path = dir.path().join("r.db");
+    let grid = Arc::new(crate::terrain::flat(4, 4, 1.0, 0.0).expect("flat"));
+    {
+        let store = SqliteStore::open(&path).expect("open");
+        for _ in 0..2 {
+            store
+                .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+                .expect("terrain");
+        }
+        let conn = rusqlite::Connection::open(&path).expect("conn");
+        // Heights no grid can be made of: reading them would fail.
+        conn.execute("UPDATE terrains SET heights = x'00' WHERE seq = 1", [])
+            .expect("damage");
+    }
+    let store = SqliteStore::open(&path).expect("open without decoding");
+    assert_eq!(store.list_terrains(None, 10).expect("list").items.len(), 2);
+    let damaged = TerrainId::User(1);
+    assert_eq!(
+        store.terrain(&damaged).expect("metadata").map(|t| t.info),
+        Some(grid.info())
+    );
+    assert!(store.terrain_grid(&damaged).is_err(), "decoded on demand");
+    assert!(store
+        .terrain_grid(&TerrainId::User(2))
+        .expect("read")
+        .is_some());
 }
 
 #[test]
@@ -561,26 +810,19 @@ fn sqlite_keeps_everything_across_a_reopen() {
     {
         let store = SqliteStore::open(&path).expect("open");
         store
-            .put_builtin_terrain(&TerrainRecord {
-                id: "builtin:flat".into(),
-                builtin: true,
-                created_at: String::new(),
-                terrain: Arc::clone(&grid),
-                geo: None,
-            })
+            .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
         store
-            .insert_terrain(&mut |id| TerrainRecord {
-                id,
-                builtin: false,
-                created_at: "t".into(),
-                terrain: Arc::clone(&grid),
-                geo: None,
-            })
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
             .expect("terrain");
         store
-            .insert_job(&mut |id| job(id, JobStatus::Running), &recipe(), None)
+            .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("job");
+        store
+            .update_job(JobId(1), &mut |j| {
+                j.run.start();
+            })
+            .expect("start");
         store.insert_webhook(&webhook("dlv_kept")).expect("webhook");
     }
     let store = SqliteStore::open(&path).expect("reopen");
@@ -588,15 +830,25 @@ fn sqlite_keeps_everything_across_a_reopen() {
         store.pending_webhooks(10).expect("outbox"),
         vec![webhook("dlv_kept")]
     );
-    assert_eq!(store.unfinished_jobs().expect("jobs").len(), 1);
-    let t = store.terrain("terrain-2").expect("read").expect("kept");
-    assert_eq!(t.terrain.heights(), grid.heights());
+    let unfinished = store.unfinished_jobs().expect("jobs");
+    assert_eq!(unfinished.len(), 1);
+    assert_eq!(unfinished[0].0.run.attempts, 1);
+    let t = store
+        .terrain(&TerrainId::User(2))
+        .expect("read")
+        .expect("kept");
+    assert_eq!(t.info, grid.info());
+    let heights = store.terrain_grid(&t.id).expect("read").expect("kept");
+    assert_eq!(heights.heights(), grid.heights());
     // Built-ins are not kept (they come from the code) until registered again.
-    assert!(store.terrain("builtin:flat").expect("read").is_none());
+    assert!(store
+        .terrain(&TerrainId::builtin("flat"))
+        .expect("read")
+        .is_none());
     let next = store
         .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
         .expect("job");
-    assert_eq!(next.run.id, "job-2");
+    assert_eq!(next.id, JobId(2));
 }
 
 #[test]
@@ -606,7 +858,7 @@ fn sqlite_refuses_a_newer_schema_and_a_file_that_is_not_a_database() {
     drop(SqliteStore::open(&path).expect("open"));
     {
         let conn = rusqlite::Connection::open(&path).expect("conn");
-        conn.pragma_update(None, "user_version", sqlite::SCHEMA_VERSION + 1)
+        conn.pragma_update(None, "user_version", sqlite::schema::SCHEMA_VERSION + 1)
             .expect("version");
     }
     let e = SqliteStore::open(&path).expect_err("newer schema");

@@ -1,0 +1,232 @@
+//! The SQLite schema and the steps that bring an older file up to it.
+
+use super::{db_error, from_json, heights_of, to_json};
+use crate::jobs::ids::{TerrainId, TERRAIN_PREFIX};
+use crate::jobs::store::{StoreError, StoreResult};
+use crate::terrain::{Terrain, TerrainInfo};
+use rusqlite::{params, Connection, Transaction, TransactionBehavior};
+use serde::{Deserialize, Serialize};
+
+/// The schema this code writes (`PRAGMA user_version`).
+pub const SCHEMA_VERSION: i64 = 3;
+
+/// Takes the schema from one version to the next.
+enum Step {
+    Sql(&'static str),
+    Code(fn(&Transaction<'_>) -> StoreResult<()>),
+}
+
+/// Step `i` takes the schema from version `i` to `i + 1`.
+const MIGRATIONS: &[Step] = &[
+    // 0 → 1: the first schema.
+    Step::Sql(
+        "CREATE TABLE sequences (name TEXT PRIMARY KEY, next INTEGER NOT NULL);
+         INSERT INTO sequences VALUES ('jobs', 1), ('studies', 1), ('terrains', 1);
+         CREATE TABLE jobs (
+             seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, status TEXT NOT NULL,
+             terrain TEXT NOT NULL, finished_at TEXT,
+             record TEXT NOT NULL, result TEXT, recipe TEXT NOT NULL);
+         CREATE INDEX jobs_by_status ON jobs (status, seq);
+         CREATE INDEX jobs_by_finish ON jobs (finished_at) WHERE finished_at IS NOT NULL;
+         CREATE TABLE studies (
+             seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, status TEXT NOT NULL,
+             terrain TEXT NOT NULL, finished_at TEXT,
+             record TEXT NOT NULL, recipe TEXT NOT NULL);
+         CREATE INDEX studies_by_status ON studies (status, seq);
+         CREATE TABLE terrains (
+             seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, builtin INTEGER NOT NULL,
+             created_at TEXT NOT NULL, meta TEXT NOT NULL, heights BLOB);
+         CREATE TABLE idempotency_keys (
+             scope TEXT NOT NULL, key TEXT NOT NULL, fingerprint TEXT NOT NULL,
+             resource TEXT NOT NULL, created_at TEXT NOT NULL,
+             PRIMARY KEY (scope, key));
+         CREATE INDEX keys_by_age ON idempotency_keys (created_at);",
+    ),
+    // 1 → 2: the webhook outbox (deliveries survive a restart).
+    Step::Sql(
+        "CREATE TABLE webhooks (
+             seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT NOT NULL UNIQUE,
+             url TEXT NOT NULL, event TEXT NOT NULL, body BLOB NOT NULL,
+             created_at TEXT NOT NULL);",
+    ),
+    // 2 → 3: attempts of runs, terrain metadata read without the heights,
+    // canonical terrain references.
+    Step::Code(to_version_3),
+];
+
+/// A terrain's metadata as stored beside its heights: everything a listing
+/// shows, so start-up and listings never read the heights.
+#[derive(Serialize, Deserialize)]
+pub struct TerrainMeta {
+    pub info: TerrainInfo,
+    /// Its coordinate reference system, if it has one.
+    #[serde(default)]
+    pub geo: Option<crate::geo::GeoFrame>,
+}
+
+/// `meta` as versions 1 and 2 wrote it: no statistics.
+#[derive(Deserialize)]
+struct MetaV2 {
+    name: String,
+    cols: usize,
+    rows: usize,
+    cell_size: f64,
+    origin: (f64, f64),
+    filled_cells: usize,
+    #[serde(default)]
+    geo: Option<crate::geo::GeoFrame>,
+}
+
+/// Brings the file at `conn` to [`SCHEMA_VERSION`], each step in one
+/// transaction; refuses a file written by a newer build.
+pub fn migrate(conn: &Connection) -> StoreResult<()> {
+    let version: i64 = conn
+        .query_row("PRAGMA user_version", [], |row| row.get(0))
+        .map_err(db_error)?;
+    if version > SCHEMA_VERSION {
+        return Err(StoreError::permanent(format!(
+            "the database has schema version {version}, newer than this build's \
+             {SCHEMA_VERSION}: upgrade ridgeline or restore a backup"
+        )));
+    }
+    for (from, step) in MIGRATIONS.iter().enumerate().skip(version as usize) {
+        let to = from as i64 + 1;
+        let failed = |e: StoreError| {
+            StoreError::permanent(format!(
+                "migrating the schema to version {to}: {}",
+                e.message
+            ))
+        };
+        // Dropped without a commit, the transaction rolls back.
+        let tx = Transaction::new_unchecked(conn, TransactionBehavior::Immediate)
+            .map_err(db_error)
+            .map_err(failed)?;
+        match step {
+            Step::Sql(sql) => tx.execute_batch(sql).map_err(db_error),
+            Step::Code(code) => code(&tx),
+        }
+        .and_then(|()| tx.pragma_update(None, "user_version", to).map_err(db_error))
+        .map_err(failed)?;
+        tx.commit().map_err(db_error).map_err(failed)?;
+        tracing::info!(version = to, "store schema migrated");
+    }
+    Ok(())
+}
+
+fn to_version_3(tx: &Transaction<'_>) -> StoreResult<()> {
+    // A run found running was started once and has not ended: the
+    // service stopped once while it ran.
+    tx.execute_batch(
+        "ALTER TABLE jobs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
+         ALTER TABLE studies ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
+         UPDATE jobs SET attempts = 1 WHERE status = 'running';
+         UPDATE studies SET attempts = 1 WHERE status = 'running';
+         ALTER TABLE terrains ADD COLUMN bytes INTEGER NOT NULL DEFAULT 0;",
+    )
+    .map_err(db_error)?;
+    add_terrain_statistics(tx)?;
+    for table in ["jobs", "studies"] {
+        canonical_terrain_references(tx, table)?;
+    }
+    Ok(())
+}
+
+/// Rewrites every uploaded terrain's metadata with its statistics and
+/// size, reading one terrain's heights at a time.
+fn add_terrain_statistics(tx: &Transaction<'_>) -> StoreResult<()> {
+    let seqs: Vec<i64> = {
+        let mut stmt = tx
+            .prepare("SELECT seq FROM terrains WHERE builtin = 0 ORDER BY seq")
+            .map_err(db_error)?;
+        let rows = stmt.query_map([], |row| row.get(0)).map_err(db_error)?;
+        rows.collect::<Result<_, _>>().map_err(db_error)?
+    };
+    for seq in seqs {
+        let (meta, heights): (String, Option<Vec<u8>>) = tx
+            .query_row(
+                "SELECT meta, heights FROM terrains WHERE seq = ?1",
+                [seq],
+                |row| Ok((row.get(0)?, row.get(1)?)),
+            )
+            .map_err(db_error)?;
+        let old: MetaV2 = from_json("a terrain", &meta)?;
+        let heights = heights.unwrap_or_default();
+        let bytes = heights.len() as i64;
+        let grid = Terrain::new(
+            old.name,
+            old.cols,
+            old.rows,
+            old.cell_size,
+            old.origin,
+            heights_of(&heights),
+        )
+        .map_err(|e| StoreError::permanent(format!("terrain-{seq} in the store: {e}")))?
+        .with_filled_cells(old.filled_cells);
+        let meta = TerrainMeta {
+            info: grid.info(),
+            geo: old.geo,
+        };
+        tx.execute(
+            "UPDATE terrains SET meta = ?2, bytes = ?3 WHERE seq = ?1",
+            params![seq, to_json(&meta)?, bytes],
+        )
+        .map_err(db_error)?;
+    }
+    Ok(())
+}
+
+/// `terrain-03` (or `terrain-+3`) as the terrain it stood for, `terrain-3`:
+/// earlier builds accepted such aliases in scenarios.
+fn canonical(reference: &str) -> Option<String> {
+    if reference.parse::<TerrainId>().is_ok() {
+        return None;
+    }
+    let n: u64 = reference.strip_prefix(TERRAIN_PREFIX)?.parse().ok()?;
+    Some(TerrainId::User(n).to_string())
+}
+
+/// Writes every alias among `table`'s terrain references in its one
+/// spelling (column, record and recipe), so the "in use" check sees it.
+fn canonical_terrain_references(tx: &Transaction<'_>, table: &str) -> StoreResult<()> {
+    let aliases: Vec<(i64, String)> = {
+        let mut stmt = tx
+            .prepare(&format!("SELECT seq, terrain FROM {table}"))
+            .map_err(db_error)?;
+        let rows = stmt
+            .query_map([], |row| Ok((row.get(0)?, row.get::<_, String>(1)?)))
+            .map_err(db_error)?;
+        let mut aliases = Vec::new();
+        for row in rows {
+            let (seq, terrain) = row.map_err(db_error)?;
+            if let Some(id) = canonical(&terrain) {
+                aliases.push((seq, id));
+            }
+        }
+        aliases
+    };
+    for (seq, id) in aliases {
+        tx.execute(
+            &format!(
+                "UPDATE {table} SET terrain = ?2, record = json_set(record, '$.terrain', ?2),
+                 recipe = json_set(recipe, '$.scenario.terrain', ?2) WHERE seq = ?1"
+            ),
+            params![seq, id],
+        )
+        .map_err(db_error)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::canonical;
+
+    #[test]
+    fn aliases_of_uploaded_terrains_become_their_one_spelling() {
+        assert_eq!(canonical("terrain-03").as_deref(), Some("terrain-3"));
+        assert_eq!(canonical("terrain-+3").as_deref(), Some("terrain-3"));
+        assert_eq!(canonical("terrain-3"), None);
+        assert_eq!(canonical("builtin:paper"), None);
+        assert_eq!(canonical("terrain-x"), None);
+    }
+}
