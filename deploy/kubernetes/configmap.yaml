@@ -23,3 +23,13 @@ data:
   RIDGELINE_WEBHOOK_ALLOWED_HOSTS: ""
   RIDGELINE_WEBHOOK_MAX_ATTEMPTS: "5"
   RIDGELINE_WEBHOOK_INITIAL_BACKOFF_MS: "1000"
+  # Memory: two solver threads x 256 MiB, the 128 MiB terrain cache and the
+  # process fit the container's 1Gi limit (README, "Memory, quotas and
+  # crash loops"); change them together with deployment.yaml's limit.
+  RIDGELINE_MAX_JOB_MEMORY_MB: "256"
+  RIDGELINE_TERRAIN_CACHE_MB: "128"
+  # Uploaded terrains' heights: half of the 1Gi volume (pvc.yaml).
+  RIDGELINE_MAX_TERRAINS: "100"
+  RIDGELINE_MAX_TERRAIN_BYTES: "536870912"
+  # A job the service dies under twice while it runs fails instead.
+  RIDGELINE_MAX_ATTEMPTS: "2"
