@@ -126,14 +126,16 @@ pub fn check(shape: &RunShape<'_>, limits: &Limits, solver_threads: usize) -> Se
     if estimate > max_memory {
         let max_mb = max_memory / MIB;
         exceeded.push(("max_job_memory_mb", max_mb));
+        let plural = if iterations == 1 { "" } else { "s" };
         let what = if shape.runs > 1 {
             format!(
-                "{} runs of population {population} × {} variables, {iterations} iterations each",
+                "{} runs of population {population} × {} variables, {iterations} iteration{plural} \
+                 each",
                 shape.runs, shape.dimension
             )
         } else {
             format!(
-                "population {population} × {} variables, {iterations} iterations",
+                "population {population} × {} variables, {iterations} iteration{plural}",
                 shape.dimension
             )
         };
