@@ -5,7 +5,10 @@
 //! Live progress (iteration, best cost) stays in memory and is laid over
 //! the stored record when read; the store is written on state changes only.
 //! After a restart, [`JobService::recover`] queues again whatever was queued
-//! or running (runs are deterministic, so they end as they would have). On
+//! or running (runs are deterministic, so they end as they would have),
+//! except runs the service kept dying under (`max_attempts`). Queued work
+//! holds its scenario's description; its problem, and the terrain grid
+//! under it, are built when it starts (through the terrain cache). On
 //! shutdown, [`JobService::begin_shutdown`] refuses new work and starts no
 //! queued run; runs still going when the process exits stay `queued` or
 //! `running` in the store and run again on the next start.

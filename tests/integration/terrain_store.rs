@@ -148,6 +148,16 @@ async fn start_up_decodes_no_terrain_and_recovery_only_the_one_its_job_flies() {
     assert!(cached >= 2.0 * 4_004_004.0, "{cached}");
     assert!(rss(service.child.id()) < baseline + heights / 4);
     service.kill();
+
+    // With no work to recover, a start decodes nothing at all.
+    let service = Service::start(&db, free_port(), &[]).await;
+    assert_eq!(
+        metric(&service, "ridgeline_terrains_decoded_total").await,
+        0.0
+    );
+    assert_eq!(metric(&service, "ridgeline_terrain_cache_bytes").await, 0.0);
+    assert!(rss(service.child.id()) < baseline + heights / 4);
+    service.kill();
 }
 
 /// A JSON grid of `cols` × 2 cells.

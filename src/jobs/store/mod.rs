@@ -6,7 +6,9 @@
 //! would be a third implementation of the same trait.
 //!
 //! Every method is short and never blocks on computation, so HTTP reads
-//! stay fast while the solver pool works. Live progress (iteration, best
+//! stay fast while the solver pool works; the one exception,
+//! [`Store::terrain_grid`], decodes a terrain's heights, and the job
+//! service caches what it decodes. Live progress (iteration, best
 //! cost) is not written here on every iteration: the job service keeps it
 //! in memory and writes state changes only.
 

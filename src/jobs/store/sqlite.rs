@@ -619,16 +619,16 @@ impl Store for SqliteStore {
         new: &NewTerrain,
         quota: &TerrainQuota,
     ) -> Result<TerrainRecord, InsertTerrainError> {
-        // The lock is held across the write so listings never see a
-        // terrain the file does not have, and the quota is checked against
-        // what the file holds.
-        let mut terrains = self.terrains_mut();
         let info = new.grid.info();
         let meta = to_json(&TerrainMeta {
             info: info.clone(),
             geo: new.geo.clone(),
         })?;
         let heights = heights_blob(new.grid.heights());
+        // The lock is held across the write so listings never see a
+        // terrain the file does not have, and the quota is checked against
+        // what the file holds.
+        let mut terrains = self.terrains_mut();
         let record = self.write(|tx| {
             let (count, bytes): (i64, i64) = tx
                 .query_row(
