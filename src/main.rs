@@ -54,6 +54,12 @@ fn main() -> ExitCode {
             command,
         }),
     };
+    // What the memory estimates are checked against (README, "Memory, quotas and crash loops").
+    if std::env::var_os("RIDGELINE_REPORT_PEAK_RSS").is_some() {
+        if let Some(bytes) = ridgeline::optim::memory::peak_rss_bytes() {
+            eprintln!("peak RSS: {bytes} bytes");
+        }
+    }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -88,5 +94,9 @@ fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
         tracing::info!(jobs, studies, "queued again after a restart");
     }
     service.apply_retention();
-    startup::run(&config, service, app)
+    let stopping = Arc::clone(&service);
+    let served = startup::run(&config, service, app);
+    // A deliberate stop: runs still going did not crash the service.
+    stopping.release_running();
+    served
 }

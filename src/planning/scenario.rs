@@ -211,6 +211,17 @@ impl Scenario {
         self.waypoints
     }
 
+    /// The optimizers' decision-vector length: 3 per free waypoint, with
+    /// the most an `"auto"` count may choose while it is unresolved (for
+    /// memory estimates made before the count is known).
+    pub fn largest_dimension(&self) -> usize {
+        3 * if self.needs_waypoint_count() {
+            MAX_WAYPOINTS
+        } else {
+            self.waypoints
+        }
+    }
+
     /// Whether the count is `"auto"` and not chosen yet.
     pub fn needs_waypoint_count(&self) -> bool {
         self.waypoints == 0

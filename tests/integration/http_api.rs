@@ -38,12 +38,14 @@ impl Server {
     }
 }
 
-/// `config` on one solver thread with no evaluation limit to speak of, so
-/// one long job holds the whole pool.
+/// `config` on one solver thread with no evaluation or memory limit to
+/// speak of, so one long job holds the whole pool (its convergence record
+/// would outgrow the memory limit, but the tests stop it long before).
 fn one_thread(config: Config) -> Config {
     Config {
         solver_threads: Some(1),
         max_evaluations: u64::MAX / 4,
+        max_job_memory_mb: 1 << 30,
         ..config
     }
 }
@@ -229,7 +231,7 @@ async fn json_terrains_and_paginated_listing() {
     assert_eq!(page["items"][1]["id"], hills["id"]);
     let cursor = page["next_cursor"].as_str().expect("cursor");
     let rest = s
-        .get_json(&format!("/v1/terrains?limit=2&cursor={cursor}"))
+        .get_json(&format!("/v1/terrains?limit=20&cursor={cursor}"))
         .await;
     let paper = rest["items"]
         .as_array()

@@ -225,8 +225,8 @@ fn invalid_scenarios_name_the_field() {
     assert_eq!(first(&|s| s.start[0] = f64::NAN), "/start/0");
     assert_eq!(first(&|s| s.goal = [1500.0, 500.0, 100.0]), "/goal");
     assert_eq!(first(&|s| s.start[2] = 25.0), "/start/2");
-    assert_eq!(first(&|s| s.waypoints = 0), "/waypoints");
-    assert_eq!(first(&|s| s.waypoints = 65), "/waypoints");
+    assert_eq!(first(&|s| s.waypoints = 0.into()), "/waypoints");
+    assert_eq!(first(&|s| s.waypoints = 65.into()), "/waypoints");
     assert_eq!(
         first(&|s| s.obstacles[0] = Obstacle::Sphere {
             center: [0.0; 3],
@@ -249,7 +249,7 @@ fn invalid_scenarios_name_the_field() {
     // Several problems are all reported.
     assert_eq!(
         bad(&|s| {
-            s.waypoints = 0;
+            s.waypoints = 0.into();
             s.min_clearance = -1.0
         })
         .len(),
