@@ -54,23 +54,63 @@ pub fn climb_angle_deg(d: &Vector) -> f64 {
     d.z.abs().atan2((d.x * d.x + d.y * d.y).sqrt()).to_degrees()
 }
 
-/// The constraint measures for `points` (hot path: no allocation).
-pub fn violations(points: &[Point], limits: &VehicleLimits) -> DynamicsViolations {
-    let mut v = DynamicsViolations::default();
+/// One pass over a path's segments and corners (the hot path: no
+/// allocation): the dynamic constraints' measures, and the total turning,
+/// which needs the same corner angles (each `atan2` once).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CornerPass {
+    pub violations: DynamicsViolations,
+    /// Σ of the turning angles (radians), as [`crate::planning::terms::total_turning`].
+    pub turning: f64,
+}
+
+/// The [`CornerPass`] of `points`.
+///
+/// A corner's speed limit needs tan(θ/2); where the vehicle clearly makes
+/// the corner at `v_min`, it is not computed (the corner adds exactly 0 to
+/// the violation either way). tan(θ/2) = |a × b| / (|a||b| + a · b) decides
+/// that without trigonometry, with a margin far above rounding, except near
+/// a reversal, where the exact formula is used.
+pub fn corner_pass(points: &[Point], limits: &VehicleLimits) -> CornerPass {
+    corner_pass_with::<true>(points, limits)
+}
+
+/// [`corner_pass`], with the trigonometry-free shortcut on or off (off only
+/// in the test that checks the shortcut changes no bit).
+pub(crate) fn corner_pass_with<const SHORTCUT: bool>(
+    points: &[Point],
+    limits: &VehicleLimits,
+) -> CornerPass {
+    let mut pass = CornerPass::default();
     let max_climb = limits.max_climb_deg;
+    // Corners sharper than this tangent of the half-angle, per metre of the
+    // shorter leg, may be too tight at v_min.
+    let tan_per_metre = limits.lateral_accel() / (2.0 * limits.speed_min * limits.speed_min);
     for_each_segment_and_corner(
         points,
         |d| {
             if let Some(max) = max_climb {
-                v.climb += (climb_angle_deg(d) - max).max(0.0);
+                pass.violations.climb += (climb_angle_deg(d) - max).max(0.0);
             }
         },
         |a, b| {
-            let limit = corner_speed_limit(a.norm(), b.norm(), angle_between(a, b), limits);
-            v.turn_speed += (limits.speed_min - limit).max(0.0);
+            let theta = angle_between(a, b);
+            pass.turning += theta;
+            let (la, lb) = (a.norm(), b.norm());
+            // |a||b|(1 + cos θ): near a reversal (θ → π) it cancels to
+            // rounding, so the shortcut is taken only well away from one.
+            let denominator = la * lb + a.dot(b);
+            if SHORTCUT && denominator > 1e-6 * la * lb {
+                let half_tan = a.cross(b).norm() / denominator;
+                if half_tan <= tan_per_metre * la.min(lb) * (1.0 - 1e-9) {
+                    return;
+                }
+            }
+            let limit = corner_speed_limit(la, lb, theta, limits);
+            pass.violations.turn_speed += (limits.speed_min - limit).max(0.0);
         },
     );
-    v
+    pass
 }
 
 /// The speed profile along a path and its flight time.
@@ -172,7 +212,7 @@ mod tests {
             Point::new(200.0, 50.0, 0.0),
         ];
         assert_eq!(
-            violations(&gentle, &limits()),
+            corner_pass(&gentle, &limits()).violations,
             DynamicsViolations::default()
         );
         let hairpin = [
@@ -180,7 +220,7 @@ mod tests {
             Point::new(100.0, 0.0, 0.0),
             Point::new(0.0, 1.0, 0.0),
         ];
-        let v = violations(&hairpin, &limits());
+        let v = corner_pass(&hairpin, &limits()).violations;
         // θ = π − atan(1/100): R = 50·tan(atan(0.01)/2) ≈ 0.25 m, v ≈ 1.118 m/s.
         let expected = 5.0 - (5.0 * 50.0 * (0.01f64.atan() / 2.0).tan()).sqrt();
         assert!((v.turn_speed - expected).abs() < 1e-9, "{v:?}");
@@ -199,7 +239,7 @@ mod tests {
             Point::new(0.0, 0.0, 0.0),
             Point::new(100.0, 0.0, 100.0),
         ];
-        let v = violations(&pts, &l);
+        let v = corner_pass(&pts, &l).violations;
         assert!((v.climb - 15.0).abs() < 1e-9);
         assert_eq!(v.turn_speed, 0.0);
     }

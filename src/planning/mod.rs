@@ -21,6 +21,8 @@ pub mod profile;
 pub mod report;
 pub mod sampling;
 pub mod scenario;
+#[cfg(test)]
+mod shortcut_tests;
 pub mod statistics;
 pub mod terms;
 pub mod waypoint_count;

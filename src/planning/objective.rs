@@ -3,7 +3,7 @@
 //! is a list of terms and weights over the same decoded path.
 
 use super::constraint_handling::ConstraintHandling;
-use super::dynamics::{self, DynamicsViolations};
+use super::dynamics::{self, CornerPass, DynamicsViolations};
 use super::geometry::Point;
 use super::profile::{ObjectiveSpec, SpsoCostParams};
 use super::sampling::{sampled_violations, SampledViolations};
@@ -22,12 +22,13 @@ pub enum TermKind {
 }
 
 /// What a term sees: the scenario and the decoded path, with the shared
-/// measurements (one sampling pass, one dynamics pass) computed at most once.
+/// measurements (one sampling pass, one pass over the corners) computed at
+/// most once.
 pub struct EvalContext<'a> {
     pub scenario: &'a Scenario,
     pub points: &'a [Point],
     sampled: OnceCell<SampledViolations>,
-    dynamics: OnceCell<DynamicsViolations>,
+    corners: OnceCell<CornerPass>,
 }
 
 impl<'a> EvalContext<'a> {
@@ -36,7 +37,7 @@ impl<'a> EvalContext<'a> {
             scenario,
             points,
             sampled: OnceCell::new(),
-            dynamics: OnceCell::new(),
+            corners: OnceCell::new(),
         }
     }
 
@@ -46,8 +47,13 @@ impl<'a> EvalContext<'a> {
     }
 
     pub fn dynamics(&self) -> &DynamicsViolations {
-        self.dynamics
-            .get_or_init(|| dynamics::violations(self.points, self.scenario.vehicle()))
+        &self.corners().violations
+    }
+
+    /// The pass over the corners: dynamics and total turning together.
+    pub fn corners(&self) -> &CornerPass {
+        self.corners
+            .get_or_init(|| dynamics::corner_pass(self.points, self.scenario.vehicle()))
     }
 }
 

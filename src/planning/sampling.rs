@@ -239,8 +239,24 @@ fn inside_interval(obstacle: &Obstacle, a: &Point, b: &Point) -> Option<(f64, f6
     (t1 > t0).then_some((t0, t1))
 }
 
+/// Whether the horizontal box around a → b clears `obstacle`'s footprint:
+/// then the segment cannot enter it (a cheap test before the exact chord).
+fn footprint_clear(obstacle: &Obstacle, a: &Point, b: &Point) -> bool {
+    let (center, radius) = match obstacle {
+        Obstacle::Cylinder { center, radius, .. } => ((center[0], center[1]), *radius),
+        Obstacle::Sphere { center, radius } => ((center[0], center[1]), *radius),
+    };
+    center.0 + radius < a.x.min(b.x)
+        || center.0 - radius > a.x.max(b.x)
+        || center.1 + radius < a.y.min(b.y)
+        || center.1 - radius > a.y.max(b.y)
+}
+
 /// ∫ intrusion ds of segment a → b through `obstacle`.
 fn obstacle_intrusion(obstacle: &Obstacle, a: &Point, b: &Point, step: f64) -> f64 {
+    if footprint_clear(obstacle, a, b) {
+        return 0.0;
+    }
     let Some((t0, t1)) = inside_interval(obstacle, a, b) else {
         return 0.0;
     };
@@ -259,6 +275,15 @@ fn obstacle_intrusion(obstacle: &Obstacle, a: &Point, b: &Point, step: f64) -> f
 /// where the block's height range proves every ground-relative constraint
 /// holds, the DEM pieces are skipped, since they would all measure 0.
 pub fn sampled_violations(scenario: &Scenario, points: &[Point]) -> SampledViolations {
+    walk::<true>(scenario, points)
+}
+
+/// [`sampled_violations`], with the whole-segment shortcut on or off (off
+/// only in the test that checks the shortcut changes no bit).
+pub(crate) fn walk<const WHOLE_SEGMENTS: bool>(
+    scenario: &Scenario,
+    points: &[Point],
+) -> SampledViolations {
     let terrain = scenario.terrain();
     let clearance = scenario.min_clearance();
     let limits = scenario.altitude();
@@ -279,33 +304,41 @@ pub fn sampled_violations(scenario: &Scenario, points: &[Point]) -> SampledViola
                 + linear_excess(-a.z, -b.z, -limits.min, length);
         }
         let z_at = |t: f64| a.z + (b.z - a.z) * t;
-        for_each_stretch(
-            a,
-            b,
-            (0.0, 1.0),
-            terrain.origin(),
-            terrain.block_size(),
-            |t0, t1| {
-                let mid = a + (b - a) * (0.5 * (t0 + t1));
-                let (g_lo, g_hi) = terrain.block_range_at(mid.x, mid.y);
-                let (z_lo, z_hi) = (z_at(t0).min(z_at(t1)), z_at(t0).max(z_at(t1)));
-                let high_enough = z_lo - g_hi >= floor;
-                let low_enough = !above_ground || z_hi - g_lo <= limits.max;
-                if high_enough && low_enough {
-                    return;
-                }
-                for_each_piece(terrain, a, b, (t0, t1), |p| {
-                    // Worst shortfall below ground + clearance: max(ground − z) + clearance.
-                    v.terrain += (p.highest + clearance).max(0.0) * p.length;
-                    if above_ground {
-                        // Height above ground = −(ground − z).
-                        let outside =
-                            (limits.min + p.highest).max(0.0) + (-p.lowest - limits.max).max(0.0);
-                        v.altitude += outside * p.length;
+        // The whole segment at once first: where the pyramid proves every
+        // ground-relative constraint holds over its bounding box, every
+        // piece would measure 0 (adding nothing), so none is walked.
+        let (g_lo, g_hi) = terrain.range_in_rect(a.x, a.y, b.x, b.y);
+        let clear_above = WHOLE_SEGMENTS && a.z.min(b.z) - g_hi >= floor;
+        let clear_below = !above_ground || a.z.max(b.z) - g_lo <= limits.max;
+        if !(clear_above && clear_below) {
+            for_each_stretch(
+                a,
+                b,
+                (0.0, 1.0),
+                terrain.origin(),
+                terrain.block_size(),
+                |t0, t1| {
+                    let mid = a + (b - a) * (0.5 * (t0 + t1));
+                    let (g_lo, g_hi) = terrain.block_range_at(mid.x, mid.y);
+                    let (z_lo, z_hi) = (z_at(t0).min(z_at(t1)), z_at(t0).max(z_at(t1)));
+                    let high_enough = z_lo - g_hi >= floor;
+                    let low_enough = !above_ground || z_hi - g_lo <= limits.max;
+                    if high_enough && low_enough {
+                        return;
                     }
-                });
-            },
-        );
+                    for_each_piece(terrain, a, b, (t0, t1), |p| {
+                        // Worst shortfall below ground + clearance: max(ground − z) + clearance.
+                        v.terrain += (p.highest + clearance).max(0.0) * p.length;
+                        if above_ground {
+                            // Height above ground = −(ground − z).
+                            let outside = (limits.min + p.highest).max(0.0)
+                                + (-p.lowest - limits.max).max(0.0);
+                            v.altitude += outside * p.length;
+                        }
+                    });
+                },
+            );
+        }
         for o in scenario.obstacles() {
             v.obstacles += obstacle_intrusion(o, a, b, step);
         }

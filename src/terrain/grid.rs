@@ -220,6 +220,19 @@ impl Terrain {
         self.heights.capacity() * std::mem::size_of::<f32>() + self.blocks.heap_bytes()
     }
 
+    /// (min, max) ground height anywhere in the rectangle spanned by
+    /// (x0, y0) and (x1, y1) (corners in any order, clamped to the grid):
+    /// a bound on [`Terrain::height_at`] there, from the block pyramid.
+    pub fn range_in_rect(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> (f64, f64) {
+        let (ax, ay) = self.frac(x0, y0);
+        let (bx, by) = self.frac(x1, y1);
+        let per = BLOCK_CELLS as f64;
+        self.blocks.range_over(
+            ((ax / per) as i64, (bx / per) as i64),
+            ((ay / per) as i64, (by / per) as i64),
+        )
+    }
+
     /// Records how many NODATA cells were filled (used by the readers).
     pub fn with_filled_cells(mut self, filled_cells: usize) -> Self {
         self.filled_cells = filled_cells;

@@ -22,6 +22,7 @@ impl CostTerm for Turning {
         "rad"
     }
     fn value(&self, ctx: &EvalContext<'_>) -> f64 {
-        total_turning(ctx.points)
+        // The same angles, in the same order, as `total_turning`.
+        ctx.corners().turning
     }
 }
