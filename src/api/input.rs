@@ -7,14 +7,11 @@ use super::AppState;
 use crate::geo;
 use crate::jobs::{LoadedTerrain, NewRun, ServiceError, TerrainId};
 use crate::optim::{AlgorithmSpec, OptimError};
-use crate::planning::presets::{preset, PRESET_NAMES};
+use crate::planning::presets::{preset, DEFAULT_ITERATIONS, DEFAULT_POPULATION, PRESET_NAMES};
 use crate::planning::{Scenario, ScenarioSpec, ValidationErrors};
 use serde_json::Value;
 use std::sync::Arc;
 
-/// Default population and iterations of an inline scenario (the paper's).
-pub const DEFAULT_POPULATION: usize = 50;
-pub const DEFAULT_ITERATIONS: usize = 200;
 /// Longest accepted label or terrain name.
 pub const MAX_LABEL_CHARS: usize = 200;
 /// Page size bounds.
@@ -73,6 +70,28 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
         population,
         iterations,
     })
+}
+
+/// [`scenario`] for a plan (a job or a study), which must also be possible
+/// on its face: a goal no route can reach inside the band and around the
+/// no-fly zones is a 422 here, not a job that runs and fails. Runs off the
+/// async runtime: it reads the terrain and searches its grid.
+pub async fn plan_scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
+    let state = state.clone();
+    let resolved = tokio::task::spawn_blocking(move || {
+        let resolved = scenario(&state, value)?;
+        if crate::planning::guided::reachable(&resolved.scenario) == Some(false) {
+            return Err(ApiError::invalid(
+                "/scenario/goal",
+                "cannot be reached from the start: no route stays inside the altitude band \
+                 (and min_clearance above the ground) and outside the no-fly zones",
+            ));
+        }
+        Ok(resolved)
+    })
+    .await
+    .map_err(|e| ApiError::internal(format!("scenario validation stopped: {e}")))??;
+    Ok(resolved)
 }
 
 /// A scenario object with `coordinates: "wgs84"` or `point_altitudes`

@@ -63,7 +63,7 @@ pub async fn create_job(
     body: KeyedJson<JobRequest>,
 ) -> ApiResult<Response> {
     let req = body.value;
-    let resolved = input::scenario(&state, req.scenario)?;
+    let resolved = input::plan_scenario(&state, req.scenario).await?;
     let algorithm = input::algorithm(req.algorithm, "/algorithm")?;
     let callback_url = input::callback_url(&state, req.callback_url)?;
     let mut new = NewJob {

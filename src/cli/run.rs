@@ -4,12 +4,13 @@ use super::plot;
 use crate::export::{ExportFormat, Mission};
 use crate::geo::{self, GeoFrame};
 use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
+use crate::planning::budget::{self, BudgetLimits, RunShape};
 use crate::planning::given_path::evaluate_given_path;
 use crate::planning::plan::{plan, PlanSettings};
 use crate::planning::presets::{self, preset, PRESET_NAMES};
 use crate::planning::real_terrain;
 use crate::planning::study::{run_study, StudySpec};
-use crate::planning::Planner;
+use crate::planning::{guided, Planner};
 use crate::planning::{Scenario, ScenarioSpec};
 use crate::terrain::{self, Terrain};
 use std::error::Error;
@@ -83,7 +84,12 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
             let spec: ScenarioSpec = serde_json::from_value(value)
                 .map_err(|e| format!("{}: invalid scenario: {e}", path.display()))?;
             terrain = Some((grid, frame));
-            (path.display().to_string(), spec, 50, 200)
+            (
+                path.display().to_string(),
+                spec,
+                presets::DEFAULT_POPULATION,
+                presets::DEFAULT_ITERATIONS,
+            )
         }
         (None, None) => return Err("give --scenario or --scenario-file".into()),
     };
@@ -97,6 +103,14 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     }
     let scenario =
         Scenario::new(spec, Arc::clone(&terrain)).map_err(|e| format!("invalid scenario: {e}"))?;
+    if guided::reachable(&scenario) == Some(false) {
+        return Err(
+            "invalid scenario: /goal cannot be reached from the start: no route stays \
+                    inside the altitude band (and min_clearance above the ground) and outside \
+                    the no-fly zones"
+                .into(),
+        );
+    }
     let mut budget = Budget::new(
         args.population.unwrap_or(population),
         args.iterations.unwrap_or(iterations),
@@ -116,6 +130,28 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
         budget,
         terrain,
         frame,
+    })
+}
+
+/// The same budget check as the service's, without its limits: each
+/// algorithm's minimum population, the population cap, at least one
+/// iteration (errors name the flag).
+fn check_budget(loaded: &Loaded, algorithms: &[AlgorithmSpec], runs: usize) -> CliResult<()> {
+    let shape = RunShape {
+        algorithms,
+        population: loaded.budget.population,
+        iterations: loaded.budget.iterations,
+        dimension: loaded.planner.scenario().largest_dimension(),
+        runs,
+    };
+    budget::check(&shape, &BudgetLimits::NONE).map_err(|refusal| {
+        let list: Vec<String> = refusal
+            .errors
+            .errors
+            .iter()
+            .map(|e| format!("--{}: {}", e.pointer.trim_start_matches('/'), e.message))
+            .collect();
+        list.join("; ").into()
     })
 }
 
@@ -182,8 +218,10 @@ fn algorithm(name: &str, params: Option<&str>) -> CliResult<AlgorithmSpec> {
 
 fn plan_command(args: PlanArgs) -> CliResult<()> {
     let loaded = load(&args.scenario)?;
+    let algorithm = algorithm(&args.algorithm, args.params.as_deref())?;
+    check_budget(&loaded, std::slice::from_ref(&algorithm), 1)?;
     let settings = PlanSettings {
-        algorithm: algorithm(&args.algorithm, args.params.as_deref())?,
+        algorithm,
         budget: loaded.budget.clone(),
         seed: args.seed,
         initialization: args.scenario.initialization.into(),
@@ -249,6 +287,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         .iter()
         .map(|a| algorithm_variant(a))
         .collect::<CliResult<Vec<_>>>()?;
+    check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
     let spec = StudySpec {
         algorithms,
         runs: args.runs,
@@ -308,6 +347,7 @@ fn suite_command(mut args: StudyArgs) -> CliResult<()> {
         let loaded = load(&args.scenario).map_err(|e| {
             format!("{case}: {e} (the suite reads its DEMs from RIDGELINE_DATA_DIR, default ../shared/data)")
         })?;
+        check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
         let spec = StudySpec {
             algorithms: algorithms.clone(),
             runs: args.runs,

@@ -3,7 +3,6 @@
 //! Dependencies: `jobs → planning → {terrain, optim}`; nothing here knows
 //! about HTTP.
 
-pub mod budget;
 pub mod events;
 pub mod ids;
 pub mod model;
@@ -13,7 +12,6 @@ pub mod store;
 pub mod terrain_cache;
 pub mod time;
 
-pub use budget::RunShape;
 pub use events::{EventFanout, JobEvents};
 pub use ids::{BadId, JobId, StudyId, TerrainId};
 pub use model::{

@@ -13,7 +13,6 @@
 //! queued run; runs still going when the process exits stay `queued` or
 //! `running` in the store and run again on the next start.
 
-use super::budget::{self, RunShape};
 use super::events::JobEvents;
 use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{
@@ -29,6 +28,7 @@ use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{now_rfc3339, rfc3339_ago};
 use crate::geo::GeoFrame;
 use crate::optim::{AlgorithmSpec, Budget, Control, Progress, StopReason};
+use crate::planning::budget::{self, BudgetLimits, BudgetRefusal, RunShape};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::study::{run_study_with, StudySpec};
 use crate::planning::{Initialization, Planner, Scenario, ScenarioSpec, ValidationErrors};
@@ -68,6 +68,19 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         crate::config::Config::default().limits()
+    }
+}
+
+impl From<BudgetRefusal> for ServiceError {
+    fn from(r: BudgetRefusal) -> Self {
+        match r.limit {
+            Some((limit, value)) => ServiceError::Limit {
+                limit,
+                value,
+                errors: r.errors,
+            },
+            None => ServiceError::Invalid(r.errors),
+        }
     }
 }
 
@@ -482,9 +495,18 @@ impl JobService {
     // ---- budgets --------------------------------------------------------
 
     /// Checks what a job or study asks for against the limits
-    /// ([`super::budget::check`]: population, evaluations, memory).
+    /// ([`crate::planning::budget::check`]: population, evaluations, memory).
     pub fn check_budget(&self, shape: &RunShape<'_>) -> ServiceResult<()> {
-        budget::check(shape, &self.limits, self.pool.stats().solver_threads)
+        budget::check(shape, &self.budget_limits()).map_err(ServiceError::from)
+    }
+
+    /// What the service's limits allow one request.
+    pub fn budget_limits(&self) -> BudgetLimits {
+        BudgetLimits {
+            max_evaluations: self.limits.max_evaluations,
+            max_memory_bytes: self.limits.max_job_memory_bytes,
+            runs_at_once: self.pool.stats().solver_threads,
+        }
     }
 
     /// The work a run may do is bounded up front by [`Self::check_budget`]

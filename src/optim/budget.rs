@@ -1,5 +1,7 @@
 //! How much work a run may do.
 
+use super::error::OptimError;
+use super::spec::AlgorithmSpec;
 use std::time::Instant;
 
 /// Population size, iteration count and optional evaluation / wall-clock
@@ -44,5 +46,54 @@ impl Budget {
     pub fn with_deadline(mut self, deadline: Instant) -> Budget {
         self.deadline = Some(deadline);
         self
+    }
+
+    /// The rules every run keeps, whoever asks for it: a population within
+    /// [the algorithm's minimum, [`Budget::MAX_POPULATION`]], at least one
+    /// iteration, an evaluation limit (if any) of at least one. The
+    /// executor checks them for every run, and a request's budget check
+    /// (`planning::budget`) reports them in the same words, so no solver
+    /// checks its population itself. The error names the field:
+    /// `population`, `iterations` or `max_evaluations`.
+    pub fn check(&self, algorithm: &AlgorithmSpec) -> Result<(), OptimError> {
+        let min = algorithm.min_population();
+        if self.population < min {
+            return Err(OptimError::budget(
+                "population",
+                format!(
+                    "must be at least {min} for {}, got {}",
+                    algorithm.name(),
+                    self.population
+                ),
+            ));
+        }
+        self.check_shape()
+    }
+
+    /// [`Budget::check`] without an algorithm (a custom solver's run).
+    pub fn check_shape(&self) -> Result<(), OptimError> {
+        if self.population > Budget::MAX_POPULATION {
+            return Err(OptimError::budget(
+                "population",
+                format!(
+                    "must be at most {} (the limit max_population), got {}",
+                    Budget::MAX_POPULATION,
+                    self.population
+                ),
+            ));
+        }
+        if self.iterations < 1 {
+            return Err(OptimError::budget(
+                "iterations",
+                "must be at least 1, got 0",
+            ));
+        }
+        if self.max_evaluations == Some(0) {
+            return Err(OptimError::budget(
+                "max_evaluations",
+                "must be at least 1, got 0",
+            ));
+        }
+        Ok(())
     }
 }

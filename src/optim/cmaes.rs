@@ -164,12 +164,6 @@ impl Cmaes {
 
 impl Solver for Cmaes {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
-        if self.lambda < 4 {
-            return Err(OptimError::budget(
-                "budget.population",
-                format!("must be >= 4 for cmaes, got {}", self.lambda),
-            ));
-        }
         let bounds = ctx.bounds();
         let n = bounds.dimension();
         let widest = bounds

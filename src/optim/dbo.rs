@@ -182,8 +182,8 @@ impl DboParams {
     pub fn group_sizes(&self, n: usize) -> Result<[usize; 4], OptimError> {
         if n < 4 {
             return Err(OptimError::budget(
-                "budget.population",
-                format!("must be >= 4 for dbo (four non-empty groups), got {n}"),
+                "population",
+                format!("must be at least 4 for dbo (four non-empty groups), got {n}"),
             ));
         }
         let mut g = [

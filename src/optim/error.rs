@@ -21,7 +21,7 @@ pub enum OptimError {
     /// The budget is unusable, e.g. population below the algorithm's minimum.
     #[error("{field} {message}")]
     InvalidBudget {
-        /// Qualified budget field, e.g. `budget.population`.
+        /// The budget field: `population`, `iterations` or `max_evaluations`.
         field: String,
         /// What is wrong, including the allowed range and the given value.
         message: String,

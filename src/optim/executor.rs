@@ -53,25 +53,15 @@ pub fn run_seeded(
     observer: &mut dyn Observer,
 ) -> Result<Outcome, OptimError> {
     algorithm.validate()?;
-    let min = algorithm.min_population();
-    if budget.population < min {
-        return Err(OptimError::budget(
-            "budget.population",
-            format!(
-                "must be >= {min} for {}, got {}",
-                algorithm.name(),
-                budget.population
-            ),
-        ));
-    }
+    budget.check(algorithm)?;
     let mut solver = algorithm.build_solver(budget.population)?;
     run_solver(problem, solver.as_mut(), budget, seed, seeds, observer)
 }
 
 /// The driver loop for any [`Solver`] (used by [`run`]; also lets a custom
-/// solver be run with the same bookkeeping). Validates everything except
-/// the algorithm-specific minimum population, which the solver's `init`
-/// must check.
+/// solver be run with the same bookkeeping). Checks the budget's shape
+/// ([`Budget::check_shape`]); the algorithm's minimum population is
+/// [`run`]'s to check ([`Budget::check`]), or a custom solver's own.
 pub fn run_solver(
     problem: &dyn Problem,
     solver: &mut dyn Solver,
@@ -149,29 +139,7 @@ fn validate(problem: &dyn Problem, budget: &Budget) -> Result<(), OptimError> {
             found: bounds_dim,
         });
     }
-    if budget.population > Budget::MAX_POPULATION {
-        return Err(OptimError::budget(
-            "budget.population",
-            format!(
-                "must be <= {}, got {}",
-                Budget::MAX_POPULATION,
-                budget.population
-            ),
-        ));
-    }
-    if budget.iterations < 1 {
-        return Err(OptimError::budget(
-            "budget.iterations",
-            format!("must be >= 1, got {}", budget.iterations),
-        ));
-    }
-    if budget.max_evaluations == Some(0) {
-        return Err(OptimError::budget(
-            "budget.max_evaluations",
-            "must be >= 1, got 0",
-        ));
-    }
-    Ok(())
+    budget.check_shape()
 }
 
 fn limit_reached(budget: &Budget, evaluations: u64) -> Option<StopReason> {

@@ -66,12 +66,6 @@ impl Gwo {
 impl Solver for Gwo {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
         let n = self.population_size;
-        if n < 3 {
-            return Err(OptimError::budget(
-                "budget.population",
-                format!("must be >= 3 for gwo, got {n}"),
-            ));
-        }
         self.positions = uniform_population(ctx.bounds(), n, ctx.rng());
         ctx.seed_population(&mut self.positions);
         let costs = ctx.evaluate_batch(&self.positions);

@@ -197,16 +197,6 @@ impl Lshade {
 
 impl Solver for Lshade {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
-        let min = self.params.min_population.round() as usize;
-        if self.initial_size < min.max(4) {
-            return Err(OptimError::budget(
-                "budget.population",
-                format!(
-                    "must be >= lshade.min_population ({}) and >= 4, got {}",
-                    min, self.initial_size
-                ),
-            ));
-        }
         self.positions = uniform_population(ctx.bounds(), self.initial_size, ctx.rng());
         ctx.seed_population(&mut self.positions);
         self.costs = ctx.evaluate_batch(&self.positions);

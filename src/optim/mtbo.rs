@@ -220,12 +220,6 @@ impl MtboEngine {
 impl Solver for MtboEngine {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
         let n = self.population_size;
-        if n < 2 {
-            return Err(OptimError::budget(
-                "budget.population",
-                format!("must be >= 2 for mtbo/nqsma, got {n}"),
-            ));
-        }
         let bounds = ctx.bounds();
         let mut positions = match self.strategies.initialisation {
             Initialisation::Uniform => uniform_population(bounds, n, ctx.rng()),

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::budget::Budget;
 use super::cmaes::{Cmaes, CmaesParams};
 use super::dbo::{Dbo, DboParams};
 use super::error::OptimError;
@@ -154,6 +155,8 @@ impl AlgorithmSpec {
     /// Builds the solver for a population of `population` (validates first).
     pub fn build_solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
         self.validate()?;
+        // A solver is never built too small, so none checks its own size.
+        Budget::new(population, 1).check(self)?;
         Ok(match self {
             AlgorithmSpec::Nqsma(p) => Box::new(MtboEngine::new(p.strategies(), population)),
             AlgorithmSpec::Mtbo(p) => Box::new(MtboEngine::new(p.strategies(), population)),

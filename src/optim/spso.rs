@@ -184,12 +184,6 @@ impl Spso {
 impl Solver for Spso {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
         let n = self.population_size;
-        if n < 2 {
-            return Err(OptimError::budget(
-                "budget.population",
-                format!("must be >= 2 for spso, got {n}"),
-            ));
-        }
         self.positions = uniform_population(ctx.bounds(), n, ctx.rng());
         ctx.seed_population(&mut self.positions);
         self.velocities = vec![vec![0.0; ctx.dimension()]; n];

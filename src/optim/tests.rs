@@ -460,7 +460,7 @@ fn invalid_inputs_are_errors_not_panics() {
             )
             .unwrap_err();
             assert!(
-                matches!(err, OptimError::InvalidBudget { ref field, .. } if field == "budget.population"),
+                matches!(err, OptimError::InvalidBudget { ref field, .. } if field == "population"),
                 "{name} n={n}: {err}"
             );
         }
@@ -475,10 +475,7 @@ fn invalid_inputs_are_errors_not_panics() {
             &mut NoObserver,
         )
         .unwrap_err();
-        assert!(
-            err.to_string().starts_with("budget.iterations"),
-            "{name}: {err}"
-        );
+        assert!(err.to_string().starts_with("iterations"), "{name}: {err}");
         let zero = Budget::new(20, 5).with_max_evaluations(0);
         assert!(run(&problem, &algorithm, &zero, 0, &mut NoObserver).is_err());
         let huge = Budget::new(Budget::MAX_POPULATION + 1, 5);

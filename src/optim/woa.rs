@@ -82,12 +82,6 @@ impl Woa {
 impl Solver for Woa {
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<(), OptimError> {
         let n = self.population_size;
-        if n < 2 {
-            return Err(OptimError::budget(
-                "budget.population",
-                format!("must be >= 2 for woa, got {n}"),
-            ));
-        }
         self.positions = uniform_population(ctx.bounds(), n, ctx.rng());
         ctx.seed_population(&mut self.positions);
         let costs = ctx.evaluate_batch(&self.positions);

@@ -34,6 +34,12 @@ pub struct ScenarioPreset {
     pub iterations: usize,
 }
 
+/// The paper's budget (population 50, 200 iterations): its presets', and
+/// the default of every scenario that names none (inline scenarios,
+/// scenario files, the real-terrain suite).
+pub const DEFAULT_POPULATION: usize = 50;
+pub const DEFAULT_ITERATIONS: usize = 200;
+
 pub const PRESET_NAMES: &[&str] = &[
     "paper-s1",
     "paper-s2",
@@ -104,8 +110,8 @@ pub fn preset(name: &str) -> Option<ScenarioPreset> {
             name: "paper-s1",
             description: "The paper's scenario 1: 1000 × 1000 × 500 m, 5 obstacles",
             scenario: paper_scenario(scenario1_obstacles()),
-            population: 50,
-            iterations: 200,
+            population: DEFAULT_POPULATION,
+            iterations: DEFAULT_ITERATIONS,
         }),
         "paper-s2" => {
             let mut obstacles = scenario1_obstacles();
@@ -120,8 +126,8 @@ pub fn preset(name: &str) -> Option<ScenarioPreset> {
                 name: "paper-s2",
                 description: "The paper's scenario 2: 1000 × 1000 × 500 m, 10 obstacles",
                 scenario: paper_scenario(obstacles),
-                population: 50,
-                iterations: 200,
+                population: DEFAULT_POPULATION,
+                iterations: DEFAULT_ITERATIONS,
             })
         }
         "spso-christmas" => spso_christmas(),

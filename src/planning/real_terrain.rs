@@ -10,7 +10,7 @@
 use super::constraint_handling::ConstraintHandling;
 use super::limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 use super::obstacle::Obstacle;
-use super::presets::ScenarioPreset;
+use super::presets::{ScenarioPreset, DEFAULT_ITERATIONS, DEFAULT_POPULATION};
 use super::scenario::ScenarioSpec;
 use super::waypoint_count::WaypointCount;
 use crate::terrain::{builtin::real_dem, Terrain};
@@ -184,7 +184,7 @@ pub fn preset(name: &str) -> Option<ScenarioPreset> {
             objective: Default::default(),
             encoding: Default::default(),
         },
-        population: 50,
-        iterations: 200,
+        population: DEFAULT_POPULATION,
+        iterations: DEFAULT_ITERATIONS,
     })
 }

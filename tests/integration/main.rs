@@ -19,6 +19,7 @@ mod metrics;
 mod objective;
 mod paper_scenarios;
 mod pictures;
+mod real_terrain;
 mod restart;
 mod shutdown;
 mod spso_profile;

@@ -7,8 +7,9 @@ use crate::support::server::{small_config, start};
 use crate::support::{pointers, problem};
 use reqwest::StatusCode;
 use ridgeline::config::Config;
-use ridgeline::jobs::{budget, Limits, RunShape};
+use ridgeline::jobs::Limits;
 use ridgeline::optim::{memory, AlgorithmSpec};
+use ridgeline::planning::budget::{self, BudgetLimits, RunShape};
 use ridgeline::planning::presets::preset;
 use serde_json::json;
 use std::path::Path;
@@ -109,7 +110,12 @@ fn peak_rss(args: &[&str]) -> u64 {
 /// The largest population the default limits accept for `algorithm` at
 /// `dimension` variables and `iterations` iterations.
 fn largest_accepted(algorithm: &AlgorithmSpec, dimension: usize, iterations: usize) -> usize {
-    let limits = Limits::default();
+    let defaults = Limits::default();
+    let limits = BudgetLimits {
+        max_evaluations: defaults.max_evaluations,
+        max_memory_bytes: defaults.max_job_memory_bytes,
+        runs_at_once: 2,
+    };
     let accepts = |population| {
         let shape = RunShape {
             algorithms: std::slice::from_ref(algorithm),
@@ -118,7 +124,7 @@ fn largest_accepted(algorithm: &AlgorithmSpec, dimension: usize, iterations: usi
             dimension,
             runs: 1,
         };
-        budget::check(&shape, &limits, 2).is_ok()
+        budget::check(&shape, &limits).is_ok()
     };
     let (mut lo, mut hi) = (algorithm.min_population(), 1_000_000);
     assert!(accepts(lo));

@@ -25,6 +25,47 @@ fn algorithms(names: &[&str]) -> Vec<AlgorithmSpec> {
         .collect()
 }
 
+/// The README's paper tables, as the binary before the guided start
+/// printed them (tests/fixtures/paper-random-final-costs.json).
+fn recorded_final_costs(scenario: &str, algorithm: &str) -> Vec<f64> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/paper-random-final-costs.json"
+    );
+    let text = std::fs::read_to_string(path).expect("fixture");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    serde_json::from_value(v[scenario][algorithm].clone()).expect("20 costs")
+}
+
+/// The paper's study with `--initialization random` (the paper's own
+/// setting) still reproduces the README's numbers bit for bit: all eight
+/// algorithms, 20 runs each, on both presets. (The paper's five also run in
+/// the feasibility tests below; the other three run here.)
+#[test]
+fn random_initialization_reproduces_the_recorded_paper_studies_bit_for_bit() {
+    for name in ["paper-s1", "paper-s2"] {
+        let spec = StudySpec {
+            algorithms: algorithms(&["spso", "cmaes", "lshade"]),
+            runs: 20,
+            seed: 1,
+            budget: Budget::new(50, 200),
+            initialization: Initialization::Random,
+            polish: false,
+        };
+        let report = run_study(&problem(name), name, &spec).expect("study");
+        for a in &report.algorithms {
+            let recorded = recorded_final_costs(name, &a.algorithm);
+            let bits = |v: &[f64]| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                bits(&a.final_costs),
+                bits(&recorded),
+                "{name} {}",
+                a.algorithm
+            );
+        }
+    }
+}
+
 fn assert_all_feasible(name: &str) {
     let spec = StudySpec {
         algorithms: algorithms(AlgorithmSpec::PAPER_NAMES),
@@ -48,6 +89,14 @@ fn assert_all_feasible(name: &str) {
             a.worst
         );
         assert_eq!(a.mean_convergence.len(), 201);
+        let recorded = recorded_final_costs(name, &a.algorithm);
+        let bits = |v: &[f64]| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&a.final_costs),
+            bits(&recorded),
+            "{name} {}: the paper study no longer reproduces",
+            a.algorithm
+        );
     }
 }
 

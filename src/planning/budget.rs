@@ -1,9 +1,47 @@
-//! The budget a job or study asks for, checked against the limits before it
-//! is accepted: population, evaluations and estimated peak memory.
+//! The budget a plan request asks for, checked once against the limits
+//! before it is accepted, the same way for the HTTP API and the command
+//! line: each algorithm's minimum population, at least one iteration, the
+//! population cap, population × (iterations + 1) within the evaluation
+//! limit, and the estimated peak memory within the memory limit.
 
-use super::service::{Limits, ServiceError, ServiceResult};
+use super::error::ValidationErrors;
 use crate::optim::{memory, AlgorithmSpec, Budget};
-use crate::planning::ValidationErrors;
+
+/// The limits one request must keep: a service's, or none (the CLI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BudgetLimits {
+    /// Most evaluations of one run, counted as population × (iterations + 1).
+    pub max_evaluations: u64,
+    /// Most estimated peak memory of one job or study (bytes).
+    pub max_memory_bytes: u64,
+    /// Runs a study has going at once (the solver threads).
+    pub runs_at_once: usize,
+}
+
+impl BudgetLimits {
+    /// No limit but the population cap and the algorithms' minimums.
+    pub const NONE: BudgetLimits = BudgetLimits {
+        max_evaluations: u64::MAX,
+        max_memory_bytes: u64::MAX,
+        runs_at_once: 1,
+    };
+}
+
+/// Why a budget was refused: the first limit exceeded (none for a plain
+/// invalid value) and every problem, with pointers from the request root.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BudgetRefusal {
+    pub limit: Option<(&'static str, u64)>,
+    pub errors: ValidationErrors,
+}
+
+impl std::fmt::Display for BudgetRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.errors)
+    }
+}
+
+impl std::error::Error for BudgetRefusal {}
 
 /// What a job or study asks for.
 #[derive(Clone, Copy, Debug)]
@@ -70,7 +108,8 @@ impl RunShape<'_> {
 /// cap, population × (iterations + 1) within `max_evaluations`, and the
 /// estimated peak memory within `max_job_memory_mb`. Pointers are
 /// relative to the request root.
-pub fn check(shape: &RunShape<'_>, limits: &Limits, solver_threads: usize) -> ServiceResult<()> {
+pub fn check(shape: &RunShape<'_>, limits: &BudgetLimits) -> Result<(), BudgetRefusal> {
+    let solver_threads = limits.runs_at_once;
     let RunShape {
         population,
         iterations,
@@ -94,7 +133,10 @@ pub fn check(shape: &RunShape<'_>, limits: &Limits, solver_threads: usize) -> Se
         errors.push("/iterations", "must be at least 1, got 0");
     }
     if !errors.is_empty() {
-        return Err(ServiceError::Invalid(errors));
+        return Err(BudgetRefusal {
+            limit: None,
+            errors,
+        });
     }
 
     let mut exceeded: Vec<(&'static str, u64)> = Vec::new();
@@ -110,7 +152,7 @@ pub fn check(shape: &RunShape<'_>, limits: &Limits, solver_threads: usize) -> Se
     }
     let evaluations = (population as u128) * (iterations as u128 + 1);
     let max_evaluations = limits.max_evaluations;
-    if evaluations > max_evaluations as u128 {
+    if evaluations > u128::from(max_evaluations) {
         exceeded.push(("max_evaluations", max_evaluations));
         errors.push(
             "/population",
@@ -122,7 +164,7 @@ pub fn check(shape: &RunShape<'_>, limits: &Limits, solver_threads: usize) -> Se
         );
     }
     let estimate = shape.peak_bytes(solver_threads);
-    let max_memory = limits.max_job_memory_bytes;
+    let max_memory = limits.max_memory_bytes;
     if estimate > max_memory {
         let max_mb = max_memory / MIB;
         exceeded.push(("max_job_memory_mb", max_mb));
@@ -155,9 +197,8 @@ pub fn check(shape: &RunShape<'_>, limits: &Limits, solver_threads: usize) -> Se
     }
     match exceeded.first() {
         None => Ok(()),
-        Some(&(limit, value)) => Err(ServiceError::Limit {
-            limit,
-            value,
+        Some(&limit) => Err(BudgetRefusal {
+            limit: Some(limit),
             errors,
         }),
     }
@@ -177,15 +218,20 @@ mod tests {
         }
     }
 
+    /// The shipped service's limits: 2 M evaluations, 256 MiB, two threads.
+    const SERVICE: BudgetLimits = BudgetLimits {
+        max_evaluations: 2_000_000,
+        max_memory_bytes: 256 * MIB,
+        runs_at_once: 2,
+    };
+
     #[test]
     fn a_huge_population_breaks_the_population_and_memory_limits() {
         let nqsma = [AlgorithmSpec::default()];
-        let limits = Limits::default();
-        let Err(ServiceError::Limit {
-            limit,
-            value,
+        let Err(BudgetRefusal {
+            limit: Some((limit, value)),
             errors,
-        }) = check(&shape(&nqsma, 999_999, 1), &limits, 2)
+        }) = check(&shape(&nqsma, 999_999, 1), &SERVICE)
         else {
             panic!("accepted")
         };
@@ -193,7 +239,12 @@ mod tests {
         let text = errors.to_string();
         assert!(text.contains("max_job_memory_mb = 256"), "{text}");
         assert!(!text.contains("max_evaluations"), "{text}");
-        assert!(check(&shape(&nqsma, 10_000, 199), &limits, 2).is_ok());
+        assert!(check(&shape(&nqsma, 10_000, 199), &SERVICE).is_ok());
+        // Without limits only the cap and the minimums hold.
+        assert!(check(&shape(&nqsma, 10_000, 100_000), &BudgetLimits::NONE).is_ok());
+        let small = check(&shape(&nqsma, 1, 10), &BudgetLimits::NONE).unwrap_err();
+        assert_eq!(small.limit, None);
+        assert_eq!(small.errors.errors[0].pointer, "/population");
     }
 
     #[test]
@@ -202,9 +253,12 @@ mod tests {
         let one = shape(&algorithms, 2, 999_999);
         let study = RunShape { runs: 200, ..one };
         assert!(study.peak_bytes(2) > 2 * one.peak_bytes(2) + 199 * 48_000_000);
-        let limits = Limits::default();
-        assert!(check(&one, &limits, 2).is_ok());
-        let Err(ServiceError::Limit { limit, errors, .. }) = check(&study, &limits, 2) else {
+        assert!(check(&one, &SERVICE).is_ok());
+        let Err(BudgetRefusal {
+            limit: Some((limit, _)),
+            errors,
+        }) = check(&study, &SERVICE)
+        else {
             panic!("accepted")
         };
         assert_eq!(limit, "max_job_memory_mb");
