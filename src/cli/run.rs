@@ -51,6 +51,13 @@ struct Loaded {
 }
 
 fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
+    if !(args.guided_share > 0.0 && args.guided_share <= 1.0) {
+        return Err(format!(
+            "--guided-share must be in (0, 1], got {}",
+            args.guided_share
+        )
+        .into());
+    }
     let mut terrain = None;
     let (name, spec, population, iterations) = match (&args.scenario, &args.scenario_file) {
         (Some(name), _) => {
@@ -225,6 +232,7 @@ fn plan_command(args: PlanArgs) -> CliResult<()> {
         budget: loaded.budget.clone(),
         seed: args.seed,
         initialization: args.scenario.initialization.into(),
+        guided_share: args.scenario.guided_share,
         polish: !args.no_polish,
     };
     let format = args.scenario.format;
@@ -295,6 +303,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         budget: loaded.budget.clone(),
         initialization: args.scenario.initialization.into(),
         polish: args.polish,
+        guided_share: args.scenario.guided_share,
     };
     if spec.runs == 0 {
         return Err("--runs must be at least 1".into());
@@ -355,6 +364,7 @@ fn suite_command(mut args: StudyArgs) -> CliResult<()> {
             budget: loaded.budget.clone(),
             initialization: args.scenario.initialization.into(),
             polish: args.polish,
+            guided_share: args.scenario.guided_share,
         };
         let mut report = run_study(&loaded.planner, case, &spec)?;
         for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {

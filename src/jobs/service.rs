@@ -291,6 +291,7 @@ impl JobService {
                 budget: Budget::new(job.run.population, job.run.iterations),
                 seed: job.run.seed,
                 initialization: job.run.initialization,
+                guided_share: crate::planning::initialization::GUIDED_SHARE,
                 polish: job.run.polish,
             };
             self.queue_job(id, recipe.scenario, settings, true)
@@ -330,6 +331,7 @@ impl JobService {
                 budget,
                 initialization: study.run.initialization,
                 polish: study.run.polish,
+                guided_share: crate::planning::initialization::GUIDED_SHARE,
             };
             self.queue_study(
                 id,
@@ -643,6 +645,7 @@ impl JobService {
             budget: Budget::new(new.run.population, new.run.iterations),
             seed: new.run.seed,
             initialization: new.run.initialization,
+            guided_share: crate::planning::initialization::GUIDED_SHARE,
             polish: new.run.polish,
         };
         if let Err(full) = self.queue_job(job.id, recipe.scenario, settings, false) {
@@ -1018,6 +1021,7 @@ impl JobService {
             budget,
             initialization: new.run.initialization,
             polish: new.run.polish,
+            guided_share: crate::planning::initialization::GUIDED_SHARE,
         };
         let queued = self.queue_study(
             study.id,

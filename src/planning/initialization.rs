@@ -47,9 +47,10 @@ impl Initialization {
 /// real terrain" gives the measurements behind the choice.
 pub const GUIDED_SHARE: f64 = 0.2;
 
-/// How many members of a population of `population` are seeded.
-pub fn seeded_members(population: usize) -> usize {
-    ((population as f64 * GUIDED_SHARE).round() as usize).clamp(1, population.max(1))
+/// How many members of a population of `population` a `share` seeds (at
+/// least one, at most all).
+pub fn seeded_members(population: usize, share: f64) -> usize {
+    ((population as f64 * share).round() as usize).clamp(1, population.max(1))
 }
 
 /// Salt of the perturbations' random stream, so that they never share
@@ -114,10 +115,12 @@ mod tests {
 
     #[test]
     fn a_fifth_is_seeded_and_never_none() {
-        assert_eq!(seeded_members(50), 10);
-        assert_eq!(seeded_members(500), 100);
-        assert_eq!(seeded_members(4), 1);
-        assert_eq!(seeded_members(2), 1);
+        assert_eq!(seeded_members(50, GUIDED_SHARE), 10);
+        assert_eq!(seeded_members(500, GUIDED_SHARE), 100);
+        assert_eq!(seeded_members(4, GUIDED_SHARE), 1);
+        assert_eq!(seeded_members(2, GUIDED_SHARE), 1);
+        assert_eq!(seeded_members(50, 1.0), 50);
+        assert_eq!(seeded_members(50, 0.0), 1);
     }
 
     #[test]

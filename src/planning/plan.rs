@@ -1,7 +1,7 @@
 //! One planning run, as a pipeline: guided start → optimizer → polishing.
 
 use super::hints::hints;
-use super::initialization::{guided_seeds, seeded_members, Initialization};
+use super::initialization::{guided_seeds, seeded_members, Initialization, GUIDED_SHARE};
 use super::planner::Planner;
 use super::polish::{evaluation_allowance, polish};
 use super::report::{evaluate_path, PathReport};
@@ -18,6 +18,9 @@ pub struct PlanSettings {
     pub budget: Budget,
     pub seed: u64,
     pub initialization: Initialization,
+    /// Share of the population the guided path seeds ([`GUIDED_SHARE`];
+    /// the command line's `--guided-share` changes it for experiments).
+    pub guided_share: f64,
     pub polish: bool,
 }
 
@@ -29,6 +32,7 @@ impl PlanSettings {
             budget,
             seed,
             initialization: Initialization::Guided,
+            guided_share: GUIDED_SHARE,
             polish: true,
         }
     }
@@ -112,7 +116,7 @@ pub fn plan(
         guided_seeds(
             problem,
             g,
-            seeded_members(settings.budget.population),
+            seeded_members(settings.budget.population, settings.guided_share),
             settings.seed,
         )
     });

@@ -19,6 +19,8 @@ pub struct StudySpec {
     pub budget: Budget,
     /// Where every run's initial population comes from (default: guided).
     pub initialization: Initialization,
+    /// Share of each population the guided path seeds.
+    pub guided_share: f64,
     /// Polish every run's path (default: off, so that a study compares the
     /// algorithms and nothing else).
     pub polish: bool,
@@ -169,6 +171,7 @@ pub fn run_study_with(
                 budget: spec.budget.clone(),
                 seed: run_seed(spec.seed, r),
                 initialization: spec.initialization,
+                guided_share: spec.guided_share,
                 polish: spec.polish,
             };
             let mut observer = |_: &Progress| {

@@ -577,6 +577,7 @@ async fn study_reports_the_cli_table() {
         budget: Budget::new(10, 8),
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
+        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
     };
     let expected =
         ridgeline::planning::study::run_study(&paper_s1(), "paper-s1", &spec).expect("study");

@@ -51,6 +51,7 @@ fn random_initialization_reproduces_the_recorded_paper_studies_bit_for_bit() {
             budget: Budget::new(50, 200),
             initialization: Initialization::Random,
             polish: false,
+            guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
         };
         let report = run_study(&problem(name), name, &spec).expect("study");
         for a in &report.algorithms {
@@ -74,6 +75,7 @@ fn assert_all_feasible(name: &str) {
         budget: Budget::new(50, 200),
         initialization: Initialization::Random,
         polish: false,
+        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
     };
     let report = run_study(&problem(name), name, &spec).expect("study");
     for a in &report.algorithms {
@@ -169,6 +171,7 @@ fn a_stopped_study_ends_early_without_a_table() {
         budget: Budget::new(30, 1_000_000),
         initialization: Initialization::Guided,
         polish: false,
+        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
     };
     let finished = AtomicUsize::new(0);
     let on_run = |_: &ridgeline::planning::plan::PlanResult| {

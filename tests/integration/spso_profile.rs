@@ -183,6 +183,7 @@ fn spso_christmas_study_in_ci_size() {
         budget: Budget::new(60, 40),
         initialization: ridgeline::planning::Initialization::Random,
         polish: false,
+        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
     };
     let mut report = run_study(&problem, "spso-christmas", &spec).expect("study");
     report.compare_with("spso").expect("reference");

@@ -177,6 +177,7 @@ fn studies_page_newest_first_without_their_tables() {
         budget: Budget::new(5, 2),
         initialization: Initialization::Guided,
         polish: false,
+        guided_share: crate::planning::initialization::GUIDED_SHARE,
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     each_store(|store| {
@@ -255,6 +256,7 @@ fn every_record_round_trips() {
             budget: Budget::new(5, 2),
             initialization: Initialization::Guided,
             polish: false,
+            guided_share: crate::planning::initialization::GUIDED_SHARE,
         };
         let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
         let done = store
