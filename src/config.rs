@@ -27,6 +27,15 @@ pub const DEFAULT_MAX_STUDY_RUNS: usize = 200;
 /// Most elevation samples one request may ask for.
 pub const DEFAULT_MAX_ELEVATION_SAMPLES: usize = 10_000;
 
+// ---- edge: connection timeouts and the connection cap ----
+/// Time a client has to send a whole request head (s), from the connection's
+/// accept or the first byte of a keep-alive request: slow senders are cut.
+pub const DEFAULT_HEADER_READ_TIMEOUT_SECONDS: u64 = 10;
+/// Time a keep-alive connection may wait for its next request (s).
+pub const DEFAULT_IDLE_TIMEOUT_SECONDS: u64 = 60;
+/// Open connections served at once; further clients wait in the listen backlog.
+pub const DEFAULT_MAX_CONNECTIONS: u32 = 1024;
+
 // ops: webhook delivery defaults.
 /// Attempts per webhook delivery (the first and its retries).
 pub const DEFAULT_WEBHOOK_MAX_ATTEMPTS: u32 = 5;
@@ -90,6 +99,21 @@ pub struct Config {
     /// Most samples one elevation request may ask for.
     #[arg(long, env = "RIDGELINE_MAX_ELEVATION_SAMPLES", default_value_t = DEFAULT_MAX_ELEVATION_SAMPLES)]
     pub max_elevation_samples: usize,
+
+    // ---- edge: connection timeouts and the connection cap ----
+    /// Seconds a client has to send a request head (from the accept, or
+    /// from the first byte of a keep-alive request); then it is cut off.
+    #[arg(long, env = "RIDGELINE_HEADER_READ_TIMEOUT_SECONDS", default_value_t = DEFAULT_HEADER_READ_TIMEOUT_SECONDS,
+          value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub header_read_timeout_seconds: u64,
+    /// Seconds a keep-alive connection may wait for its next request.
+    #[arg(long, env = "RIDGELINE_IDLE_TIMEOUT_SECONDS", default_value_t = DEFAULT_IDLE_TIMEOUT_SECONDS,
+          value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    pub idle_timeout_seconds: u64,
+    /// Connections served at once; more wait in the listen backlog.
+    #[arg(long, env = "RIDGELINE_MAX_CONNECTIONS", default_value_t = DEFAULT_MAX_CONNECTIONS,
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub max_connections: u32,
 
     // ---- ops: authentication, webhooks, metrics, logs ------------------
     /// API keys (bearer tokens), comma-separated; when any key is set
@@ -176,6 +200,9 @@ impl Default for Config {
             retained_jobs: DEFAULT_RETAINED_JOBS,
             max_study_runs: DEFAULT_MAX_STUDY_RUNS,
             max_elevation_samples: DEFAULT_MAX_ELEVATION_SAMPLES,
+            header_read_timeout_seconds: DEFAULT_HEADER_READ_TIMEOUT_SECONDS,
+            idle_timeout_seconds: DEFAULT_IDLE_TIMEOUT_SECONDS,
+            max_connections: DEFAULT_MAX_CONNECTIONS,
 
             // ops
             api_keys: Vec::new(),

@@ -48,11 +48,7 @@ impl FromRequest<AppState> for ApiBytes {
 fn body_rejection(r: BytesRejection, state: &AppState) -> ApiError {
     let limit = state.service.limits().max_body_bytes;
     if r.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
-        ApiError::payload_too_large(
-            "max_body_bytes",
-            limit as u64,
-            format!("the request body is larger than the limit max_body_bytes = {limit} bytes"),
-        )
+        super::body_limit::too_large(limit)
     } else {
         ApiError::bad_request(format!(
             "could not read the request body: {}",

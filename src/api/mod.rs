@@ -3,6 +3,7 @@
 //! queues work on the solver pool.
 
 pub mod auth;
+pub mod body_limit;
 pub mod error;
 pub mod evaluations;
 pub mod examples;
@@ -13,6 +14,7 @@ pub mod jobs;
 pub mod metrics;
 pub mod ops;
 pub mod pictures;
+pub mod server;
 pub mod startup;
 pub mod studies;
 pub mod terrains;

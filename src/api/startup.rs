@@ -2,6 +2,7 @@
 
 use super::auth::{require_key, AuthPolicy};
 use super::error::ApiError;
+use super::server::ConnectionLimits;
 use super::AppState;
 use crate::config::{Config, LogFormat};
 use crate::jobs::{EventFanout, JobEvents, JobService};
@@ -25,8 +26,9 @@ use tracing::Level;
 
 /// The routes behind the middleware: request ids (set when absent, echoed
 /// on every response, recorded in the request's tracing span), tracing,
-/// a last-resort panic catcher answering a 500 problem, metrics, API keys
-/// and the body limit. Also starts webhook delivery when configured.
+/// a last-resort panic catcher answering a 500 problem, metrics, the body
+/// limit (a declared length over it is refused before the body is read)
+/// and API keys. Also starts webhook delivery when configured.
 pub fn app(service: Arc<JobService>, config: &Config) -> Router {
     let state = operations(service, config);
     let metrics = Arc::clone(&state.metrics);
@@ -56,6 +58,10 @@ pub fn app(service: Arc<JobService>, config: &Config) -> Router {
         .route_layer(from_fn_with_state(auth, require_key))
         .route_layer(from_fn(crate::metrics::http::tag_route))
         .layer(DefaultBodyLimit::max(config.max_body_bytes))
+        .layer(from_fn_with_state(
+            config.max_body_bytes,
+            super::body_limit::refuse_declared_oversize,
+        ))
         .layer(from_fn_with_state(metrics, crate::metrics::http::track))
         .layer(middleware)
 }
@@ -128,16 +134,15 @@ pub fn init_tracing(format: LogFormat) {
     };
 }
 
-/// Serves `app` on `listener` until `shutdown` completes, then lets
-/// in-flight requests finish.
+/// Serves `app` on `listener` within `limits` until `shutdown` completes,
+/// then lets in-flight requests finish (see [`super::server`]).
 pub async fn serve(
     listener: TcpListener,
     app: Router,
+    limits: ConnectionLimits,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown)
-        .await
+    super::server::serve(listener, app, limits, shutdown).await
 }
 
 /// Completes on SIGINT (Ctrl-C) or SIGTERM.
@@ -194,6 +199,9 @@ pub fn run(
             address = %listener.local_addr()?,
             solver_threads = config.solver_threads(),
             queue_length = config.queue_length,
+            max_connections = config.max_connections,
+            header_read_timeout_seconds = config.header_read_timeout_seconds,
+            idle_timeout_seconds = config.idle_timeout_seconds,
             "ridgeline listening"
         );
         let sweeper = tokio::spawn(retention_sweep(Arc::clone(&service)));
@@ -225,7 +233,7 @@ pub fn run(
             }
         };
         tokio::spawn(drain);
-        let server = serve(listener, app, async move {
+        let server = serve(listener, app, ConnectionLimits::from_config(config), async move {
             let _ = closed.await;
         });
         tokio::pin!(server);

@@ -6,6 +6,7 @@ mod support;
 
 mod auth;
 mod cli;
+mod connections;
 mod export_http;
 mod geo_cli;
 mod geo_projection;

@@ -36,7 +36,8 @@ pub async fn start(config: Config) -> Server {
     let service = JobService::new(Arc::new(MemoryStore::default()), pool, config.limits());
     let app = startup::app(service, &config);
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    tokio::spawn(startup::serve(listener, app, async {
+    let limits = ridgeline::api::server::ConnectionLimits::from_config(&config);
+    tokio::spawn(startup::serve(listener, app, limits, async {
         let _ = stopped.await;
     }));
     Server {
