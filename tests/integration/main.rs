@@ -19,6 +19,7 @@ mod paper_scenarios;
 mod pictures;
 mod restart;
 mod shutdown;
+mod single_writer;
 mod spso_profile;
 mod store_errors;
 mod webhooks;

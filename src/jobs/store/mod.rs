@@ -11,6 +11,7 @@
 //! in memory and writes state changes only.
 
 mod collection;
+mod lock;
 mod memory;
 mod sqlite;
 #[cfg(test)]

@@ -84,6 +84,8 @@ pub struct SqliteStore {
     reader: Mutex<Connection>,
     /// Every terrain, by sequence number (built-ins once registered).
     terrains: RwLock<Collection<TerrainRecord>>,
+    /// Held while the store is open: one server per file.
+    _lock: super::lock::WriterLock,
 }
 
 impl std::fmt::Debug for SqliteStore {
@@ -217,6 +219,8 @@ impl SqliteStore {
                 StoreError::permanent(format!("cannot create {}: {e}", dir.display()))
             })?;
         }
+        // Before anything touches the file: a second server stops here.
+        let lock = super::lock::WriterLock::acquire(&path)?;
         let writer = open_connection(&path, OpenFlags::default())?;
         let mode: String = writer
             .query_row("PRAGMA journal_mode = WAL", [], |row| row.get(0))
@@ -238,6 +242,7 @@ impl SqliteStore {
             writer: Mutex::new(writer),
             reader: Mutex::new(reader),
             terrains: RwLock::new(terrains),
+            _lock: lock,
         })
     }
 
