@@ -222,6 +222,15 @@ fn classify(e: serde_json::Error, pointer: &str) -> ApiError {
             if pointer.is_empty() { "" } else { pointer },
             e.to_string(),
         )),
+        // `1e999` is valid JSON but no f64: a bad value of its field, not
+        // bad syntax (serde_json files it under Syntax, and has no code to
+        // test, only its message).
+        Category::Syntax if e.to_string().starts_with("number out of range") => {
+            ApiError::validation(ValidationErrors::single(
+                pointer,
+                format!("must be a finite number (at most about ±1.8e308): {e}"),
+            ))
+        }
         Category::Syntax | Category::Eof | Category::Io => {
             ApiError::malformed_json(format!("the body is not valid JSON: {e}"))
         }

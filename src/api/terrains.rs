@@ -12,7 +12,9 @@ use super::types::{
 use super::AppState;
 use crate::geo::{self, GeoTerrain};
 use crate::jobs::{Page, TerrainView};
-use crate::terrain::{self, DemFormat, DemSource, ReadLimits, Terrain, MAX_CELLS_HARD};
+use crate::terrain::{
+    self, DemFormat, DemSource, ReadLimits, Terrain, TerrainError, MAX_CELLS_HARD,
+};
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::Response;
@@ -94,24 +96,29 @@ pub async fn create_terrain(
         let name = input::label(req.name, "/name")?;
         match (req.synthetic, req.grid) {
             (Some(spec), None) => {
-                let cells = approx_cells(spec.width, spec.height, spec.cell_size);
-                check_cells(cells, max_cells)?;
+                // Bounds first, so the cell estimate below is finite.
+                let (cols, rows) = spec.validate().map_err(|e| at_field(e, "/synthetic"))?;
+                check_cells(cols as f64 * rows as f64, max_cells)?;
                 let name = name.unwrap_or_else(|| "synthetic".into());
-                Box::new(move || Ok(local(terrain::hills(&spec)?.rename(name))))
+                Box::new(move || {
+                    let hills = terrain::hills(&spec).map_err(|e| at_field(e, "/synthetic"))?;
+                    Ok(local(hills.rename(name)))
+                })
             }
             (None, Some(grid)) => {
                 check_cells(grid.cols as f64 * grid.rows as f64, max_cells)?;
                 let heights = grid_heights(&grid.heights)?;
                 let name = name.unwrap_or_else(|| "grid".into());
                 Box::new(move || {
-                    Ok(local(Terrain::new(
+                    let built = Terrain::new(
                         name,
                         grid.cols,
                         grid.rows,
                         grid.cell_size,
                         (grid.origin[0], grid.origin[1]),
                         heights,
-                    )?))
+                    );
+                    Ok(local(built.map_err(grid_error)?))
                 })
             }
             _ => {
@@ -167,27 +174,43 @@ pub async fn create_terrain(
     ))
 }
 
-/// Largest height magnitude an inline grid may carry (m): far beyond any
-/// real terrain, well inside f32.
-const MAX_ABS_HEIGHT: f64 = 100_000.0;
-
-/// The inline grid's heights as stored (f32), each checked against
-/// [`MAX_ABS_HEIGHT`].
+/// The inline grid's heights as stored (f32), each checked against the
+/// physical range ([`terrain::bounds::HEIGHTS`]) and named by its pointer.
 fn grid_heights(heights: &[f64]) -> ApiResult<Vec<f32>> {
     let mut errors = crate::planning::ValidationErrors::default();
     // Name the first few offenders, not a million of them.
     let offenders = heights
         .iter()
         .enumerate()
-        .filter(|(_, h)| h.abs() > MAX_ABS_HEIGHT);
-    for (i, h) in offenders.take(10) {
-        errors.push(
-            format!("/grid/heights/{i}"),
-            format!("must be within ±{MAX_ABS_HEIGHT} m, got {h}"),
-        );
+        .filter_map(|(i, &h)| terrain::bounds::height(h).err().map(|m| (i, m)));
+    for (i, message) in offenders.take(10) {
+        errors.push(format!("/grid/heights/{i}"), message);
     }
     let heights = heights.iter().map(|&h| h as f32).collect();
     errors.into_result(heights).map_err(ApiError::validation)
+}
+
+/// A terrain error of a JSON request as a 422 naming its field under
+/// `prefix` (`/synthetic`, `/grid`), when it has one.
+fn at_field(e: TerrainError, prefix: &str) -> ApiError {
+    match e {
+        TerrainError::Field { field, message } => {
+            ApiError::invalid(format!("{prefix}/{field}"), message)
+        }
+        other => other.into(),
+    }
+}
+
+/// [`at_field`] for an inline grid, whose width and height are
+/// (`cols`/`rows` − 1) × `cell_size`: named by `cell_size`.
+fn grid_error(e: TerrainError) -> ApiError {
+    match e {
+        TerrainError::Field {
+            field: "width" | "height",
+            message,
+        } => ApiError::invalid("/grid/cell_size", message),
+        other => at_field(other, "/grid"),
+    }
 }
 
 /// `?epsg=` is an EPSG code (checked for every body, so a JSON one with a
@@ -242,14 +265,6 @@ fn upload_options(q: TerrainUploadQuery) -> ApiResult<UploadOptions> {
         prj: q.prj,
         origin,
     })
-}
-
-fn approx_cells(width: f64, height: f64, cell: f64) -> f64 {
-    if width.is_finite() && height.is_finite() && cell.is_finite() && cell > 0.0 {
-        (width / cell + 1.0).max(0.0) * (height / cell + 1.0).max(0.0)
-    } else {
-        0.0 // invalid: hills() names the field
-    }
 }
 
 fn check_cells(cells: f64, max_cells: usize) -> ApiResult<()> {

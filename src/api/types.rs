@@ -34,10 +34,11 @@ pub struct JobRequest {
     #[schema(value_type = Option<AlgorithmInput>)]
     pub algorithm: Option<serde_json::Value>,
     /// Population size (default: the preset's, or 50).
-    #[schema(minimum = 2, example = 50)]
+    #[schema(schema_with = population_schema)]
     pub population: Option<usize>,
     /// Iterations (default: the preset's, or 200).
-    #[schema(minimum = 1, example = 200)]
+    #[serde(default, deserialize_with = "bounded_iterations")]
+    #[schema(schema_with = iterations_schema)]
     pub iterations: Option<usize>,
     /// RNG seed (default 1); the same request and seed give the same path.
     pub seed: Option<u64>,
@@ -49,6 +50,55 @@ pub struct JobRequest {
     /// allow-list (`webhook_allowed_hosts`).
     #[schema(example = "https://hooks.example.com/ridgeline")]
     pub callback_url: Option<String>,
+}
+
+/// Most iterations of a job or study run, whatever `max_evaluations`
+/// would allow: a bound of its own, so the schema can state one.
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
+/// The smallest population any algorithm accepts (NQSMA, MTBO, WOA,
+/// SPSO; others need 3 or 4, a 422 the schema cannot express).
+pub const MIN_POPULATION: usize = 2;
+
+/// `population`: [`MIN_POPULATION`] to [`Budget::MAX_POPULATION`](crate::optim::Budget::MAX_POPULATION).
+pub fn population_schema() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
+    ObjectBuilder::new()
+        .schema_type(SchemaType::from_iter([Type::Integer, Type::Null]))
+        .minimum(Some(MIN_POPULATION))
+        .maximum(Some(crate::optim::Budget::MAX_POPULATION))
+        .description(Some(
+            "Population size (default: the preset's, or 50); at least the algorithm's minimum \
+             (2; DBO, CMA-ES and L-SHADE 4, GWO 3), and population × (iterations + 1) within \
+             the server's max_evaluations.",
+        ))
+        .examples([serde_json::json!(50)])
+        .build()
+}
+
+/// `iterations`: 1 to [`MAX_ITERATIONS`].
+pub fn iterations_schema() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
+    ObjectBuilder::new()
+        .schema_type(SchemaType::from_iter([Type::Integer, Type::Null]))
+        .minimum(Some(1))
+        .maximum(Some(MAX_ITERATIONS))
+        .description(Some(
+            "Iterations (default: the preset's, or 200); population × (iterations + 1) within \
+             the server's max_evaluations.",
+        ))
+        .examples([serde_json::json!(200)])
+        .build()
+}
+
+/// Refuses `iterations` over [`MAX_ITERATIONS`] while parsing (a 422 at `/iterations`).
+fn bounded_iterations<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+    match Option::<usize>::deserialize(d)? {
+        Some(n) if n > MAX_ITERATIONS => Err(serde::de::Error::custom(format!(
+            "must be at most {MAX_ITERATIONS}, got {n}"
+        ))),
+        n => Ok(n),
+    }
 }
 
 /// `[[x, y, z], …]` from start to goal, 2 to 66 points: the schema of a
@@ -115,7 +165,10 @@ pub struct StudyRequest {
     /// Seeded runs per algorithm (default 10).
     #[schema(minimum = 1, example = 10)]
     pub runs: Option<usize>,
+    #[schema(schema_with = population_schema)]
     pub population: Option<usize>,
+    #[serde(default, deserialize_with = "bounded_iterations")]
+    #[schema(schema_with = iterations_schema)]
     pub iterations: Option<usize>,
     /// Study seed; run r of every algorithm uses the same derived seed (default 1).
     pub seed: Option<u64>,
@@ -153,18 +206,40 @@ pub struct TerrainRequest {
 #[serde(deny_unknown_fields)]
 pub struct GridInput {
     /// Samples per row (≥ 2).
+    #[schema(minimum = 2)]
     pub cols: usize,
     /// Rows (≥ 2).
+    #[schema(minimum = 2)]
     pub rows: usize,
     /// Spacing of samples (m).
+    #[schema(schema_with = grid_cell_size_schema)]
     pub cell_size: f64,
     /// Coordinates [x, y] of sample (0, 0) (default [0, 0]).
     #[serde(default)]
-    #[schema(min_items = 2, max_items = 2)]
+    #[schema(schema_with = grid_origin_schema)]
     pub origin: [f64; 2],
-    /// `cols × rows` heights (m), row 0 first, each within ±100 000 m
+    /// `cols × rows` heights (m), row 0 first, each within −12,000 to 9,000 m
     /// (read as f64 so an out-of-range value is named, not a JSON error).
+    #[schema(schema_with = grid_heights_schema)]
     pub heights: Vec<f64>,
+}
+
+// The grid's schemas state the bounds `Terrain::new` checks (terrain::bounds).
+fn grid_cell_size_schema() -> utoipa::openapi::schema::Object {
+    crate::terrain::bounds::number_schema(
+        crate::terrain::bounds::CELL_SIZES,
+        "Spacing of samples (m).",
+    )
+}
+
+fn grid_origin_schema() -> utoipa::openapi::schema::Array {
+    crate::terrain::bounds::origin_schema("Coordinates [x, y] of sample (0, 0) (default [0, 0]).")
+}
+
+fn grid_heights_schema() -> utoipa::openapi::schema::Array {
+    crate::terrain::bounds::heights_schema(
+        "`cols × rows` heights (m), row 0 first, each within −12,000 to 9,000 m.",
+    )
 }
 
 /// Query of `POST /v1/terrains` with a DEM file body.

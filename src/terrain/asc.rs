@@ -478,7 +478,10 @@ pub fn read_asc<R: BufRead>(
         if x_center { xll } else { xll + half },
         if y_center { yll } else { yll + half },
     );
-    Ok(Terrain::new(name, ncols, nrows, cell, origin, heights)?.with_filled_cells(filled))
+    // File rows run north first.
+    let terrain = Terrain::new(name, ncols, nrows, cell, origin, heights)
+        .map_err(|e| e.in_file(ncols, nrows, true, false))?;
+    Ok(terrain.with_filled_cells(filled))
 }
 
 /// Parses an ESRI ASCII grid held in memory; see [`read_asc`].
@@ -839,5 +842,27 @@ mod tests {
         let t =
             parse("ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n-9999 2\n4 6").unwrap();
         assert_eq!((t.filled_cells(), t.stats().min), (0, -9999.0));
+    }
+
+    #[test]
+    fn heights_outside_the_physical_range_name_the_file_cell() {
+        // File row 1 is the northernmost, so the offender is grid row 1.
+        let e = parse("ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 9001\n4 5 6")
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TerrainError::HeightOutOfRange {
+                    cell: crate::terrain::Cell::File { row: 1, column: 3 },
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("file row 1, column 3"), "{e}");
+        // A NODATA cell is filled first and never counts.
+        let t = parse("ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\nnodata_value 99999\n99999 2\n4 6")
+            .unwrap();
+        assert_eq!(t.filled_cells(), 1);
     }
 }

@@ -84,9 +84,74 @@ pub enum TerrainError {
     /// A synthetic terrain specification is invalid or too expensive.
     #[error("invalid synthetic terrain spec: {0}")]
     InvalidSpec(String),
+
+    /// One value of a grid or a spec is outside its bounds
+    /// ([`super::bounds`]); `field` is its name (`cell_size`, `origin`,
+    /// `width`, `height`, `max_height`, `peaks`).
+    #[error("{field} {message}")]
+    Field {
+        field: &'static str,
+        message: String,
+    },
+
+    /// A height is outside the physical range ([`super::bounds::HEIGHTS`]).
+    #[error(
+        "the height at {cell} is {} m, outside the physical range {} to {} m",
+        super::bounds::show(*.value),
+        super::bounds::HEIGHTS.start(),
+        super::bounds::HEIGHTS.end()
+    )]
+    HeightOutOfRange { cell: Cell, value: f64 },
+}
+
+/// Where a cell is, for messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cell {
+    /// In the grid's own order: 0-based, row 0 the southernmost.
+    Grid { column: usize, row: usize },
+    /// As the file stores it: 1-based, row 1 the first row of the file.
+    File { row: usize, column: usize },
+}
+
+impl std::fmt::Display for Cell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Cell::Grid { column, row } => write!(
+                f,
+                "column {column}, row {row} of the grid (0-based, row 0 the southernmost)"
+            ),
+            Cell::File { row, column } => write!(f, "file row {row}, column {column}"),
+        }
+    }
 }
 
 impl TerrainError {
+    /// Names a grid cell as the file stores it: a reader whose file rows
+    /// (columns) run the other way from the grid's says so.
+    pub fn in_file(self, cols: usize, rows: usize, flip_rows: bool, flip_cols: bool) -> Self {
+        match self {
+            TerrainError::HeightOutOfRange {
+                cell: Cell::Grid { column, row },
+                value,
+            } => TerrainError::HeightOutOfRange {
+                cell: Cell::File {
+                    row: 1 + if flip_rows {
+                        rows.saturating_sub(row + 1)
+                    } else {
+                        row
+                    },
+                    column: 1 + if flip_cols {
+                        cols.saturating_sub(column + 1)
+                    } else {
+                        column
+                    },
+                },
+                value,
+            },
+            other => other,
+        }
+    }
+
     /// True when the error is a size limit (cells or bytes), which an
     /// HTTP layer usually answers with 413 rather than 400/422.
     pub fn is_limit(&self) -> bool {

@@ -573,12 +573,15 @@ impl Nodata {
     }
 }
 
-fn bad_pixel(index: usize, cols: usize, v: f64) -> TerrainError {
-    invalid(format!(
-        "pixel (column {}, row {}) is not a finite height: {v}",
-        index % cols,
-        index / cols
-    ))
+/// A pixel no height can be (infinite, or beyond f32), as the file stores it.
+fn bad_pixel(index: usize, cols: usize, value: f64) -> TerrainError {
+    TerrainError::HeightOutOfRange {
+        cell: super::error::Cell::File {
+            row: index / cols + 1,
+            column: index % cols + 1,
+        },
+        value,
+    }
 }
 
 /// Heights (NaN = NODATA) in file order from the decoded samples.
@@ -896,7 +899,8 @@ pub fn read_geotiff(
     } else {
         t.f + t.e * offset
     };
-    let terrain = Terrain::new(name, cols, rows, cell, (origin_x, origin_y), heights)?
+    let terrain = Terrain::new(name, cols, rows, cell, (origin_x, origin_y), heights)
+        .map_err(|e| e.in_file(cols, rows, t.e < 0.0, t.a < 0.0))?
         .with_filled_cells(filled);
     Ok((terrain, crs))
 }
@@ -1633,7 +1637,7 @@ mod tests {
         let e = read(&strips(5, 3, Px::F32, geo_tags(), inf)).unwrap_err();
         assert!(
             e.to_string()
-                .contains("pixel (column 1, row 2) is not a finite height"),
+                .contains("the height at file row 3, column 2 is inf m"),
             "{e}"
         );
         let mut geo_inf = geo_tags();
@@ -1646,7 +1650,10 @@ mod tests {
             1
         );
         let e = read(&strips(5, 3, Px::F64, geo_tags(), |_, _| 1e300)).unwrap_err();
-        assert!(e.to_string().contains("not a finite height"), "{e}");
+        assert!(
+            e.to_string().contains("file row 1, column 1 is 1e300 m"),
+            "{e}"
+        );
         // All NODATA; a NODATA tag that is not a number.
         let e = read(&strips(5, 3, Px::F32, geo.clone(), |_, _| -9999.0)).unwrap_err();
         assert!(matches!(e, TerrainError::NoValidCells { cells: 15 }), "{e}");
@@ -1799,6 +1806,22 @@ mod tests {
             let mut noise: Vec<u8> = (0..len).map(|_| rng.random()).collect();
             noise[..4].copy_from_slice(b"II*\0");
             assert!(read(&noise).is_err());
+        }
+    }
+
+    #[test]
+    fn heights_outside_the_physical_range_name_the_file_cell() {
+        for (px, bad) in [(Px::F32, 50_000.0), (Px::F64, 1e300), (Px::I32, -20_000.0)] {
+            let tif = strips(5, 4, px, geo_tags(), |c, r| {
+                if (c, r) == (3, 1) {
+                    bad
+                } else {
+                    pattern(c, r)
+                }
+            });
+            let e = read(&tif).unwrap_err();
+            // Named as the file stores it: row 2 from the top, column 4.
+            assert!(e.to_string().contains("file row 2, column 4"), "{bad}: {e}");
         }
     }
 }

@@ -101,9 +101,10 @@ pub struct Terrain {
 impl Terrain {
     /// Builds a terrain from row-major heights (row 0 = south first).
     ///
-    /// Fails unless `cols, rows >= 2`, `cell_size` is finite and positive,
-    /// the origin is finite, `heights.len() == cols * rows`, every height is
-    /// finite and `cols * rows <= MAX_CELLS_HARD`.
+    /// Fails unless `cols, rows >= 2`, `cols * rows <= MAX_CELLS_HARD`,
+    /// `heights.len() == cols * rows`, and the cell size, origin, extent and
+    /// every height are within [`super::bounds`] (which names the offending
+    /// field or cell).
     pub fn new(
         name: impl Into<String>,
         cols: usize,
@@ -124,17 +125,7 @@ impl Terrain {
                 limit: MAX_CELLS_HARD,
             });
         }
-        if !(cell_size.is_finite() && cell_size > 0.0) {
-            return Err(TerrainError::InvalidGrid(format!(
-                "cell size must be finite and positive, got {cell_size}"
-            )));
-        }
-        if !(origin.0.is_finite() && origin.1.is_finite()) {
-            return Err(TerrainError::InvalidGrid(format!(
-                "origin must be finite, got ({}, {})",
-                origin.0, origin.1
-            )));
-        }
+        super::bounds::geometry(cols, rows, cell_size, origin)?;
         let expected = cols * rows;
         if heights.len() != expected {
             return Err(TerrainError::InvalidGrid(format!(
@@ -150,22 +141,11 @@ impl Terrain {
             y_min: origin.1,
             y_max: origin.1 + max_fy * cell_size,
         };
-        if !(extent.x_max.is_finite() && extent.y_max.is_finite()) {
-            return Err(TerrainError::InvalidGrid(
-                "grid extent overflows".to_string(),
-            ));
-        }
+        super::bounds::heights(&heights, cols)?;
         let mut min = f32::INFINITY;
         let mut max = f32::NEG_INFINITY;
         let mut sum = 0.0f64;
-        for (i, &h) in heights.iter().enumerate() {
-            if !h.is_finite() {
-                return Err(TerrainError::InvalidGrid(format!(
-                    "height at column {}, row {} is not finite ({h})",
-                    i % cols,
-                    i / cols
-                )));
-            }
+        for &h in &heights {
             min = min.min(h);
             max = max.max(h);
             sum += f64::from(h);

@@ -135,8 +135,9 @@ pub fn read_hgt(
     }
     let filled = fill_nodata(side, side, &mut heights)?;
     let cell = 1.0 / f64::from(3600 / arcsec);
-    let terrain =
-        Terrain::new(name, side, side, cell, (lon, lat), heights)?.with_filled_cells(filled);
+    let terrain = Terrain::new(name, side, side, cell, (lon, lat), heights)
+        .map_err(|e| e.in_file(side, side, true, false))?
+        .with_filled_cells(filled);
     let mut crs = GeoReference::wgs84_geographic();
     crs.description = format!("WGS 84 (EPSG:4326), SRTM {arcsec}\" tile, heights above EGM96");
     Ok((terrain, crs))
@@ -272,9 +273,9 @@ mod tests {
             read_hgt(&voids, "N10E010.hgt", None, &limits()),
             Err(TerrainError::NoValidCells { cells: 1_442_401 })
         ));
-        // Extreme but valid heights are kept.
+        // Heights at the physical bounds are kept; the i16 extremes are not.
         let (t, _) = read_hgt(
-            &tile(1201, |c, _| if c == 0 { -32767 } else { 32767 }),
+            &tile(1201, |c, _| if c == 0 { -12_000 } else { 9_000 }),
             "N10E010.hgt",
             None,
             &limits(),
@@ -282,8 +283,16 @@ mod tests {
         .unwrap();
         assert_eq!(
             (t.stats().min, t.stats().max, t.filled_cells()),
-            (-32767.0, 32767.0, 0)
+            (-12_000.0, 9_000.0, 0)
         );
+        let e = read_hgt(
+            &tile(1201, |c, _| if c == 0 { -32767 } else { 100 }),
+            "N10E010.hgt",
+            None,
+            &limits(),
+        )
+        .unwrap_err();
+        assert!(matches!(e, TerrainError::HeightOutOfRange { .. }), "{e}");
     }
 
     #[test]
@@ -365,5 +374,16 @@ mod tests {
             matches!(e, TerrainError::TooManyBytes { limit: 1000 }),
             "{e}"
         );
+    }
+
+    #[test]
+    fn heights_outside_the_physical_range_name_the_file_cell() {
+        let mut tile = vec![0u8; 1201 * 1201 * 2];
+        // File row 3, column 2 (1-based; file rows run north first).
+        let at = (2 * 1201 + 1) * 2;
+        tile[at..at + 2].copy_from_slice(&(-13_000i16).to_be_bytes());
+        let e = read_hgt(&tile, "N36W084.hgt", None, &limits()).unwrap_err();
+        assert!(e.to_string().contains("file row 3, column 2"), "{e}");
+        assert!(e.to_string().contains("-13000 m"), "{e}");
     }
 }

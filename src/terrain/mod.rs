@@ -8,6 +8,8 @@
 //!   [`read_hgt`] (`hgt`): SRTM `.hgt` tiles (WGS 84 degrees), both also
 //!   returning the file's CRS as a [`GeoReference`] (`crs`, which also parses
 //!   `.prj` WKT: [`GeoReference::from_wkt`]).
+//! - [`bounds`]: the physical and numeric ranges every grid is checked
+//!   against (heights −12,000..9,000 m, cell sizes, extents, coordinates).
 //! - `synthetic`: deterministic presets ([`paper`], [`builtin`]) and
 //!   generators ([`hills`], [`plane`], [`flat`]).
 //!
@@ -16,6 +18,7 @@
 
 pub mod asc;
 pub mod blocks;
+pub mod bounds;
 pub mod builtin;
 pub mod crs;
 pub mod dem;
@@ -30,7 +33,7 @@ pub use asc::{parse_asc, read_asc, ReadLimits};
 pub use builtin::{builtin, data_dir, spso_christmas, BUILTIN_NAMES};
 pub use crs::{CrsKind, Ellipsoid, GeoReference, LinearUnit};
 pub use dem::{read_dem, DemFormat, DemSource};
-pub use error::TerrainError;
+pub use error::{Cell, TerrainError};
 pub use fill::fill_nodata;
 pub use geotiff::read_geotiff;
 pub use grid::{Extent, HeightStats, Terrain, TerrainInfo, MAX_CELLS_HARD};

@@ -18,8 +18,9 @@ pub const MAX_HILLS_WORK: u128 = 2_000_000_000;
 /// Most peaks a [`HillsSpec`] may ask for.
 pub const MAX_PEAKS: usize = 1000;
 
-/// Highest `max_height` a [`HillsSpec`] may ask for (m).
-pub const MAX_HILL_HEIGHT: f64 = 100_000.0;
+/// Highest `max_height` a [`HillsSpec`] may ask for (m): the highest
+/// height any terrain may have ([`super::bounds::HEIGHTS`]).
+pub const MAX_HILL_HEIGHT: f64 = *super::bounds::HEIGHTS.end();
 
 /// A Gaussian bump `height * exp(-r² / (2 sigma²))` centred on (x, y).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,14 +100,19 @@ pub fn paper() -> Terrain {
 #[serde(deny_unknown_fields)]
 pub struct HillsSpec {
     /// Extent along x (m); the grid has `floor(width / cell_size) + 1` columns.
+    #[schema(schema_with = width_schema)]
     pub width: f64,
     /// Extent along y (m).
+    #[schema(schema_with = height_schema)]
     pub height: f64,
     /// Cell size (m).
+    #[schema(schema_with = cell_size_schema)]
     pub cell_size: f64,
     /// Number of Gaussian hills (at most [`MAX_PEAKS`]).
+    #[schema(maximum = 1000)]
     pub peaks: usize,
     /// Height of the highest sample (m); the lowest ground is near 0.
+    #[schema(schema_with = max_height_schema)]
     pub max_height: f64,
     /// RNG seed (ChaCha8).
     pub seed: u64,
@@ -126,26 +132,77 @@ impl Default for HillsSpec {
     }
 }
 
+// The schemas state the bounds `validate` checks, from the same constants
+// (positive sides: `validate` also refuses 0, which a maximum-only range
+// cannot say; the schema's minimum is the smallest cell size).
+fn width_schema() -> utoipa::openapi::schema::Object {
+    let range = *super::bounds::CELL_SIZES.start()..=super::bounds::MAX_EXTENT;
+    super::bounds::number_schema(
+        range,
+        "Extent along x (m); the grid has `floor(width / cell_size) + 1` columns.",
+    )
+}
+
+fn height_schema() -> utoipa::openapi::schema::Object {
+    let range = *super::bounds::CELL_SIZES.start()..=super::bounds::MAX_EXTENT;
+    super::bounds::number_schema(range, "Extent along y (m).")
+}
+
+fn cell_size_schema() -> utoipa::openapi::schema::Object {
+    super::bounds::number_schema(super::bounds::CELL_SIZES, "Cell size (m).")
+}
+
+fn max_height_schema() -> utoipa::openapi::schema::Object {
+    super::bounds::number_schema(
+        0.0..=MAX_HILL_HEIGHT,
+        "Height of the highest sample (m); the lowest ground is near 0.",
+    )
+}
+
 fn spec_err(message: impl Into<String>) -> TerrainError {
     TerrainError::InvalidSpec(message.into())
 }
 
-/// Validates a grid size and returns (cols, rows).
-fn grid_dims(width: f64, height: f64, cell: f64) -> Result<(usize, usize), TerrainError> {
-    for (what, v) in [("width", width), ("height", height), ("cell_size", cell)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(spec_err(format!(
-                "{what} must be finite and positive, got {v}"
-            )));
+fn field_err(field: &'static str, message: String) -> TerrainError {
+    TerrainError::Field { field, message }
+}
+
+impl HillsSpec {
+    /// Checks every field against its bounds ([`super::bounds`]), naming
+    /// the first offender, and returns the grid size (cols, rows). Cheap:
+    /// callers check it before estimating or generating anything.
+    pub fn validate(&self) -> Result<(usize, usize), TerrainError> {
+        for (name, v) in [("width", self.width), ("height", self.height)] {
+            if v <= 0.0 {
+                return Err(field_err(name, format!("must be positive, got {v}")));
+            }
+            super::bounds::extent(v).map_err(|m| field_err(name, m))?;
         }
+        super::bounds::within(self.cell_size, &super::bounds::CELL_SIZES, "m")
+            .map_err(|m| field_err("cell_size", m))?;
+        if self.peaks > MAX_PEAKS {
+            return Err(field_err(
+                "peaks",
+                format!("must be at most {MAX_PEAKS}, got {}", self.peaks),
+            ));
+        }
+        super::bounds::within(self.max_height, &(0.0..=MAX_HILL_HEIGHT), "m")
+            .map_err(|m| field_err("max_height", m))?;
+        grid_dims(self.width, self.height, self.cell_size)
     }
+}
+
+/// The grid size (cols, rows) of an area of bounded, positive sides.
+fn grid_dims(width: f64, height: f64, cell: f64) -> Result<(usize, usize), TerrainError> {
     // Small tolerance so that 1000 / 10 counts 101 samples despite rounding.
     let fc = (width / cell * (1.0 + 1e-12)).floor() + 1.0;
     let fr = (height / cell * (1.0 + 1e-12)).floor() + 1.0;
     if fc < 2.0 || fr < 2.0 {
-        return Err(spec_err(format!(
-            "width and height must be at least one cell_size ({cell}), got {width} x {height}"
-        )));
+        let name = if fc < 2.0 { "width" } else { "height" };
+        return Err(field_err(
+            name,
+            format!("must be at least one cell_size ({cell}), got {width} x {height}"),
+        ));
     }
     let cells = fc * fr;
     if cells > MAX_SYNTHETIC_CELLS as f64 {
@@ -166,19 +223,7 @@ fn grid_dims(width: f64, height: f64, cell: f64) -> Result<(usize, usize), Terra
 /// uniform in [0.05, 0.15) × min(width, height) (at least one cell). The
 /// result is a pure function of the spec, on any number of threads.
 pub fn hills(spec: &HillsSpec) -> Result<Terrain, TerrainError> {
-    let (cols, rows) = grid_dims(spec.width, spec.height, spec.cell_size)?;
-    if spec.peaks > MAX_PEAKS {
-        return Err(spec_err(format!(
-            "peaks is {}, more than the limit of {MAX_PEAKS}",
-            spec.peaks
-        )));
-    }
-    if !(spec.max_height.is_finite() && (0.0..=MAX_HILL_HEIGHT).contains(&spec.max_height)) {
-        return Err(spec_err(format!(
-            "max_height must be between 0 and {MAX_HILL_HEIGHT} m, got {}",
-            spec.max_height
-        )));
-    }
+    let (cols, rows) = spec.validate()?;
     let work = (cols as u128) * (rows as u128) * (spec.peaks as u128);
     if work > MAX_HILLS_WORK {
         return Err(spec_err(format!(

@@ -48,9 +48,11 @@ fn one_thread(config: Config) -> Config {
     }
 }
 
-/// A job that runs until it is cancelled (or its deadline passes).
+/// A job that runs until it is cancelled (or its deadline passes): the most
+/// iterations a job may ask for, 30 million evaluations.
 fn endless_job() -> Value {
-    json!({"scenario": "paper-s1", "population": 30, "iterations": 10_000_000})
+    let iterations = ridgeline::api::types::MAX_ITERATIONS;
+    json!({"scenario": "paper-s1", "population": 30, "iterations": iterations})
 }
 
 fn paper_s1() -> UavProblem {
@@ -280,7 +282,7 @@ async fn cancelling_a_long_job_keeps_its_best_path() {
     let done = s.wait_for(&id, 10, |st| st == "cancelled").await;
     assert_eq!(done["stop_reason"], "cancelled");
     let iterations = done["result"]["iterations"].as_u64().expect("iterations");
-    assert!((3..10_000_000).contains(&iterations), "{iterations}");
+    assert!((3..1_000_000).contains(&iterations), "{iterations}");
     let path = s.get_json(&format!("/v1/jobs/{id}/path")).await;
     assert_eq!(path["path"].as_array().map(Vec::len), Some(12));
     assert_eq!(path["stop_reason"], "cancelled");
