@@ -96,8 +96,17 @@ pub async fn create_terrain(
         let name = input::label(req.name, "/name")?;
         match (req.synthetic, req.grid) {
             (Some(spec), None) => {
-                // Bounds first, so the cell estimate below is finite.
-                let (cols, rows) = spec.validate().map_err(|e| at_field(e, "/synthetic"))?;
+                // Bounds first, so the cell count below is finite; the
+                // configured limit is the one a client hears of, even when
+                // the spec is also over the generator's own.
+                let (cols, rows) = spec.validate().map_err(|e| match e {
+                    TerrainError::TooManyCells { cells, .. } if cells > max_cells as u128 => {
+                        check_cells(cells as f64, max_cells)
+                            .err()
+                            .unwrap_or_else(|| e.into())
+                    }
+                    e => at_field(e, "/synthetic"),
+                })?;
                 check_cells(cols as f64 * rows as f64, max_cells)?;
                 let name = name.unwrap_or_else(|| "synthetic".into());
                 Box::new(move || {

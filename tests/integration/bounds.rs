@@ -103,6 +103,15 @@ async fn json_terrains_name_the_field_that_is_out_of_bounds() {
         assert_eq!(pointers(&p), [pointer], "{body}: {p}");
         assert!(!detail(&p).contains("inf"), "{p}");
     }
+    // Over the generator's own cell limit too: the configured limit is named.
+    let huge = json!({"synthetic": {"width": 1e7, "height": 1e7, "cell_size": 1, "peaks": 3, "max_height": 100, "seed": 1}});
+    let p = problem(
+        s.post_json("/v1/terrains", &huge).await,
+        StatusCode::PAYLOAD_TOO_LARGE,
+    )
+    .await;
+    assert_eq!(p["limit"], "max_dem_cells");
+    assert_eq!(p["limit_value"], ridgeline::config::DEFAULT_MAX_DEM_CELLS);
     // A grid wider than 10,000 km: named by its cell size.
     let mut wide = grid(json!(100_000), json!([0, 0]), vec![0.0; 204]);
     wide["grid"]["cols"] = json!(102);
