@@ -169,7 +169,7 @@ mod tests {
                 } => {
                     assert_eq!((column, row), (1, 1));
                     assert!(
-                        value == f64::from(bad) || value.is_nan() && bad.is_nan(),
+                        value as f32 == bad || value.is_nan() && bad.is_nan(),
                         "{value}"
                     );
                 }
@@ -206,7 +206,7 @@ mod tests {
         let e = geometry(2, 2, 1e308, (0.0, 0.0)).expect_err("huge");
         assert_eq!(
             e.to_string(),
-            "cell_size must be between 1e-6 and 100000, got 1e308"
+            "cell_size: must be between 1e-6 and 100000, got 1e308"
         );
     }
 }

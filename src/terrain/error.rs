@@ -85,10 +85,11 @@ pub enum TerrainError {
     #[error("invalid synthetic terrain spec: {0}")]
     InvalidSpec(String),
 
-    /// One value of a grid or a spec is outside its bounds
-    /// ([`super::bounds`]); `field` is its name (`cell_size`, `origin`,
-    /// `width`, `height`, `max_height`, `peaks`).
-    #[error("{field} {message}")]
+    /// One value of a grid or a spec is invalid or outside its bounds
+    /// ([`super::bounds`]); `field` is its name (`cols`, `rows`,
+    /// `heights`, `cell_size`, `origin`, `width`, `height`, `max_height`,
+    /// `peaks`).
+    #[error("{field}: {message}")]
     Field {
         field: &'static str,
         message: String,

@@ -113,10 +113,14 @@ impl Terrain {
         origin: (f64, f64),
         heights: Vec<f32>,
     ) -> Result<Terrain, TerrainError> {
-        if cols < 2 || rows < 2 {
-            return Err(TerrainError::InvalidGrid(format!(
-                "a grid needs at least 2 x 2 samples, got {cols} x {rows}"
-            )));
+        // Named fields, so a JSON grid's problem has a pointer.
+        for (field, n) in [("cols", cols), ("rows", rows)] {
+            if n < 2 {
+                return Err(TerrainError::Field {
+                    field,
+                    message: format!("must be at least 2 (a grid needs 2 x 2 samples), got {n}"),
+                });
+            }
         }
         let cells = (cols as u128) * (rows as u128);
         if cells > MAX_CELLS_HARD as u128 {
@@ -128,10 +132,13 @@ impl Terrain {
         super::bounds::geometry(cols, rows, cell_size, origin)?;
         let expected = cols * rows;
         if heights.len() != expected {
-            return Err(TerrainError::InvalidGrid(format!(
-                "{cols} x {rows} grid needs {expected} heights, got {}",
-                heights.len()
-            )));
+            return Err(TerrainError::Field {
+                field: "heights",
+                message: format!(
+                    "a {cols} x {rows} grid needs {expected} heights, got {}",
+                    heights.len()
+                ),
+            });
         }
         let max_fx = (cols - 1) as f64;
         let max_fy = (rows - 1) as f64;

@@ -77,6 +77,10 @@ async fn json_terrains_name_the_field_that_is_out_of_bounds() {
             "/grid/heights/2",
         ),
         (
+            grid(json!(10), json!([0, 0]), vec![1.0, 2.0, 3.0]),
+            "/grid/heights",
+        ),
+        (
             grid(json!(10), json!([0, 0]), vec![1.0, -1e30, 3.0, 4.0]),
             "/grid/heights/1",
         ),
@@ -103,6 +107,14 @@ async fn json_terrains_name_the_field_that_is_out_of_bounds() {
         assert_eq!(pointers(&p), [pointer], "{body}: {p}");
         assert!(!detail(&p).contains("inf"), "{p}");
     }
+    let mut thin = grid(json!(10), json!([0, 0]), vec![1.0, 2.0]);
+    thin["grid"]["cols"] = json!(1);
+    let p = problem(
+        s.post_json("/v1/terrains", &thin).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(pointers(&p), ["/grid/cols"], "{p}");
     // Over the generator's own cell limit too: the configured limit is named.
     let huge = json!({"synthetic": {"width": 1e7, "height": 1e7, "cell_size": 1, "peaks": 3, "max_height": 100, "seed": 1}});
     let p = problem(
