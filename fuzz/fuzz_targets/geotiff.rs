@@ -4,30 +4,13 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use ridgeline::terrain::{read_geotiff, ReadLimits};
-
-/// What every terrain satisfies (`ridgeline::terrain::bounds`).
-fn within_bounds(t: &ridgeline::terrain::Terrain) -> bool {
-    use ridgeline::terrain::bounds;
-    let (s, e) = (t.stats(), t.extent());
-    bounds::HEIGHTS.contains(&s.min)
-        && bounds::HEIGHTS.contains(&s.max)
-        && bounds::CELL_SIZES.contains(&t.cell_size())
-        && e.width() <= bounds::MAX_EXTENT
-        && e.height() <= bounds::MAX_EXTENT
-        && [e.x_min, e.x_max, e.y_min, e.y_max]
-            .iter()
-            .all(|v| v.abs() <= bounds::MAX_COORDINATE)
-}
+use ridgeline::terrain::read_geotiff;
+use ridgeline_fuzz::{within_bounds, LIMITS};
 
 fuzz_target!(|data: &[u8]| {
-    let limits = ReadLimits {
-        max_cells: 1 << 20,
-        max_bytes: 1 << 22,
-    };
-    if let Ok((terrain, crs)) = read_geotiff(data, "fuzz", &limits) {
+    if let Ok((terrain, crs)) = read_geotiff(data, "fuzz", &LIMITS) {
         assert!(within_bounds(&terrain));
-        if let Ok(geo) = ridgeline::geo::georeference(terrain, &crs, limits.max_cells) {
+        if let Ok(geo) = ridgeline::geo::georeference(terrain, &crs, LIMITS.max_cells) {
             assert!(geo.terrain.extent().x_max.is_finite());
         }
     }

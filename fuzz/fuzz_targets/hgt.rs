@@ -7,30 +7,13 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use ridgeline::terrain::{read_hgt, ReadLimits};
+use ridgeline::terrain::read_hgt;
+use ridgeline_fuzz::{within_bounds, LIMITS};
 
 const SIDE: usize = 1201;
 
-/// What every terrain satisfies (`ridgeline::terrain::bounds`).
-fn within_bounds(t: &ridgeline::terrain::Terrain) -> bool {
-    use ridgeline::terrain::bounds;
-    let (s, e) = (t.stats(), t.extent());
-    bounds::HEIGHTS.contains(&s.min)
-        && bounds::HEIGHTS.contains(&s.max)
-        && bounds::CELL_SIZES.contains(&t.cell_size())
-        && e.width() <= bounds::MAX_EXTENT
-        && e.height() <= bounds::MAX_EXTENT
-        && [e.x_min, e.x_max, e.y_min, e.y_max]
-            .iter()
-            .all(|v| v.abs() <= bounds::MAX_COORDINATE)
-}
-
 fuzz_target!(|data: &[u8]| {
-    let limits = ReadLimits {
-        max_cells: 4_000_000,
-        max_bytes: 32 << 20,
-    };
-    let _ = read_hgt(data, "N45E006.hgt", None, &limits);
+    let _ = read_hgt(data, "N45E006.hgt", None, &LIMITS);
     let Some((&corner, body)) = data.split_first() else {
         return;
     };
@@ -39,7 +22,7 @@ fuzz_target!(|data: &[u8]| {
     tile[..n].copy_from_slice(&body[..n]);
     let lon = f64::from(corner) - 180.0;
     let lat = f64::from(corner % 180) - 90.0;
-    if let Ok((terrain, _crs)) = read_hgt(&tile, "tile", Some((lon, lat)), &limits) {
+    if let Ok((terrain, _crs)) = read_hgt(&tile, "tile", Some((lon, lat)), &LIMITS) {
         assert!(within_bounds(&terrain));
     }
 });

@@ -2,7 +2,7 @@
 
 use super::auth::{require_key, AuthPolicy};
 use super::error::ApiError;
-use super::server::ConnectionLimits;
+use super::server::{serve, ConnectionLimits};
 use super::AppState;
 use crate::config::{Config, LogFormat};
 use crate::jobs::{EventFanout, JobEvents, JobService};
@@ -14,7 +14,6 @@ use axum::middleware::{from_fn, from_fn_with_state};
 use axum::response::{IntoResponse, Response};
 use axum::Router;
 use std::any::Any;
-use std::future::Future;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::net::TcpListener;
@@ -132,17 +131,6 @@ pub fn init_tracing(format: LogFormat) {
             )
             .try_init(),
     };
-}
-
-/// Serves `app` on `listener` within `limits` until `shutdown` completes,
-/// then lets in-flight requests finish (see [`super::server`]).
-pub async fn serve(
-    listener: TcpListener,
-    app: Router,
-    limits: ConnectionLimits,
-    shutdown: impl Future<Output = ()> + Send + 'static,
-) -> std::io::Result<()> {
-    super::server::serve(listener, app, limits, shutdown).await
 }
 
 /// Completes on SIGINT (Ctrl-C) or SIGTERM.

@@ -3,7 +3,7 @@
 
 use super::header;
 use reqwest::{Client, RequestBuilder, Response, StatusCode};
-use ridgeline::api::startup;
+use ridgeline::api::{server, startup};
 use ridgeline::config::Config;
 use ridgeline::jobs::{JobService, MemoryStore, SolverPool};
 use serde_json::Value;
@@ -36,8 +36,8 @@ pub async fn start(config: Config) -> Server {
     let service = JobService::new(Arc::new(MemoryStore::default()), pool, config.limits());
     let app = startup::app(service, &config);
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let limits = ridgeline::api::server::ConnectionLimits::from_config(&config);
-    tokio::spawn(startup::serve(listener, app, limits, async {
+    let limits = server::ConnectionLimits::from_config(&config);
+    tokio::spawn(server::serve(listener, app, limits, async {
         let _ = stopped.await;
     }));
     Server {
