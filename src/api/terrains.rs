@@ -101,9 +101,7 @@ pub async fn create_terrain(
                 // the spec is also over the generator's own.
                 let (cols, rows) = spec.validate().map_err(|e| match e {
                     TerrainError::TooManyCells { cells, .. } if cells > max_cells as u128 => {
-                        check_cells(cells as f64, max_cells)
-                            .err()
-                            .unwrap_or_else(|| e.into())
+                        too_many_cells(cells as f64, max_cells)
                     }
                     e => at_field(e, "/synthetic"),
                 })?;
@@ -278,14 +276,20 @@ fn upload_options(q: TerrainUploadQuery) -> ApiResult<UploadOptions> {
 
 fn check_cells(cells: f64, max_cells: usize) -> ApiResult<()> {
     if cells > max_cells as f64 {
-        Err(ApiError::payload_too_large(
-            "max_dem_cells",
-            max_cells as u64,
-            format!("the grid would have {cells:.0} cells, more than the limit max_dem_cells = {max_cells}"),
-        ))
+        Err(too_many_cells(cells, max_cells))
     } else {
         Ok(())
     }
+}
+
+fn too_many_cells(cells: f64, max_cells: usize) -> ApiError {
+    ApiError::payload_too_large(
+        "max_dem_cells",
+        max_cells as u64,
+        format!(
+            "the grid would have {cells:.0} cells, more than the limit max_dem_cells = {max_cells}"
+        ),
+    )
 }
 
 /// List terrains (built-ins and registered), newest first.
