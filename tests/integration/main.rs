@@ -5,7 +5,9 @@
 mod support;
 
 mod auth;
+mod bounds;
 mod cli;
+mod connections;
 mod crash_loop;
 mod export_http;
 mod geo_cli;
@@ -22,6 +24,7 @@ mod pictures;
 mod real_terrain;
 mod restart;
 mod shutdown;
+mod single_writer;
 mod spso_profile;
 mod store_errors;
 mod terrain_store;

@@ -13,6 +13,7 @@
 //! in memory and writes state changes only.
 
 mod collection;
+mod lock;
 mod memory;
 mod sqlite;
 #[cfg(test)]

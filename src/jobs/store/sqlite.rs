@@ -79,6 +79,8 @@ pub struct SqliteStore {
     writer: Mutex<Connection>,
     reader: Mutex<Connection>,
     terrains: RwLock<Terrains>,
+    /// Held while the store is open: one server per file.
+    _lock: super::lock::WriterLock,
 }
 
 impl std::fmt::Debug for SqliteStore {
@@ -218,6 +220,8 @@ impl SqliteStore {
                 StoreError::permanent(format!("cannot create {}: {e}", dir.display()))
             })?;
         }
+        // Before anything touches the file: a second server stops here.
+        let lock = super::lock::WriterLock::acquire(&path)?;
         let writer = open_connection(&path, OpenFlags::default())?;
         let mode: String = writer
             .query_row("PRAGMA journal_mode = WAL", [], |row| row.get(0))
@@ -239,6 +243,7 @@ impl SqliteStore {
             writer: Mutex::new(writer),
             reader: Mutex::new(reader),
             terrains: RwLock::new(terrains),
+            _lock: lock,
         })
     }
 
