@@ -43,6 +43,31 @@ impl ValidationErrors {
         }
     }
 
+    /// Checks that `value` is finite and within [min, max] (`f64::MIN`: no
+    /// lower bound), recording an error naming the range at `pointer` if not.
+    pub fn check_within(
+        &mut self,
+        pointer: &str,
+        value: f64,
+        min: f64,
+        max: f64,
+        unit: &str,
+    ) -> bool {
+        if !self.check_finite(pointer, value) {
+            return false;
+        }
+        if value < min || value > max {
+            let range = if min == f64::MIN {
+                format!("at most {max}{unit}")
+            } else {
+                format!("between {min} and {max}{unit}")
+            };
+            self.push(pointer, format!("must be {range}, got {value}"));
+            return false;
+        }
+        true
+    }
+
     /// Checks that `value` is finite, recording an error at `pointer` if not.
     pub fn check_finite(&mut self, pointer: &str, value: f64) -> bool {
         if value.is_finite() {

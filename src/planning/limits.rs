@@ -1,5 +1,6 @@
 //! Altitude limits, vehicle limits and objective weights of a scenario.
 
+use super::bounds::{MAX_ACCELERATION, MAX_ALTITUDE, MAX_SPEED, MAX_WEIGHT};
 use super::error::ValidationErrors;
 use serde::{Deserialize, Serialize};
 
@@ -28,7 +29,11 @@ impl AltitudeReference {
 #[serde(deny_unknown_fields)]
 pub struct AltitudeLimits {
     pub reference: AltitudeReference,
+    /// Lowest allowed altitude (m; above ground: ≥ 0).
+    #[schema(minimum = -100000.0, maximum = 100000.0)]
     pub min: f64,
+    /// Highest allowed altitude (m), above `min`.
+    #[schema(minimum = -100000.0, maximum = 100000.0)]
     pub max: f64,
 }
 
@@ -51,8 +56,10 @@ impl AltitudeLimits {
     }
 
     pub(crate) fn validate(&self, errors: &mut ValidationErrors) {
-        let ok_min = errors.check_finite("/altitude/min", self.min);
-        let ok_max = errors.check_finite("/altitude/max", self.max);
+        let ok_min =
+            errors.check_within("/altitude/min", self.min, -MAX_ALTITUDE, MAX_ALTITUDE, " m");
+        let ok_max =
+            errors.check_within("/altitude/max", self.max, -MAX_ALTITUDE, MAX_ALTITUDE, " m");
         if ok_min && ok_max && self.min >= self.max {
             errors.push(
                 "/altitude/max",
@@ -78,15 +85,20 @@ impl AltitudeLimits {
 #[serde(deny_unknown_fields)]
 pub struct VehicleLimits {
     /// Slowest speed the vehicle may fly (m/s); > 0 for a fixed wing, small for a multirotor.
+    #[schema(exclusive_minimum = 0.0, maximum = 1000.0)]
     pub speed_min: f64,
-    /// Fastest speed (m/s).
+    /// Fastest speed (m/s), at least `speed_min`.
+    #[schema(exclusive_minimum = 0.0, maximum = 1000.0)]
     pub speed_max: f64,
     /// Strongest deceleration along the path (m/s², negative).
+    #[schema(minimum = -1000.0, exclusive_maximum = 0.0)]
     pub accel_min: f64,
     /// Strongest acceleration along the path (m/s², positive).
+    #[schema(exclusive_minimum = 0.0, maximum = 1000.0)]
     pub accel_max: f64,
     /// Steepest climb or descent of a segment (degrees); none when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(exclusive_minimum = 0.0, maximum = 90.0)]
     pub max_climb_deg: Option<f64>,
 }
 
@@ -110,8 +122,11 @@ impl VehicleLimits {
 
     pub(crate) fn validate(&self, errors: &mut ValidationErrors) {
         let p = "/vehicle";
-        let vmin = errors.check_finite(&format!("{p}/speed_min"), self.speed_min);
-        let vmax = errors.check_finite(&format!("{p}/speed_max"), self.speed_max);
+        let speed = |errors: &mut ValidationErrors, name: &str, v: f64| {
+            errors.check_within(&format!("{p}/{name}"), v, f64::MIN, MAX_SPEED, " m/s")
+        };
+        let vmin = speed(errors, "speed_min", self.speed_min);
+        let vmax = speed(errors, "speed_max", self.speed_max);
         if vmin && self.speed_min <= 0.0 {
             errors.push(
                 format!("{p}/speed_min"),
@@ -127,7 +142,16 @@ impl VehicleLimits {
                 ),
             );
         }
-        if errors.check_finite(&format!("{p}/accel_min"), self.accel_min) && self.accel_min >= 0.0 {
+        let accel = |errors: &mut ValidationErrors, name: &str, v: f64| {
+            errors.check_within(
+                &format!("{p}/{name}"),
+                v,
+                -MAX_ACCELERATION,
+                MAX_ACCELERATION,
+                " m/s²",
+            )
+        };
+        if accel(errors, "accel_min", self.accel_min) && self.accel_min >= 0.0 {
             errors.push(
                 format!("{p}/accel_min"),
                 format!(
@@ -136,7 +160,7 @@ impl VehicleLimits {
                 ),
             );
         }
-        if errors.check_finite(&format!("{p}/accel_max"), self.accel_max) && self.accel_max <= 0.0 {
+        if accel(errors, "accel_max", self.accel_max) && self.accel_max <= 0.0 {
             errors.push(
                 format!("{p}/accel_max"),
                 format!("must be positive, got {} m/s²", self.accel_max),
@@ -158,10 +182,13 @@ impl VehicleLimits {
 #[serde(deny_unknown_fields)]
 pub struct Weights {
     /// w1, on the path length L (m).
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub length: f64,
     /// w2, on the RMS altitude change H (m).
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub altitude: f64,
     /// w3, on the total turning S (radians).
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub smoothness: f64,
 }
 
@@ -181,7 +208,7 @@ impl Weights {
             ("smoothness", self.smoothness),
         ] {
             let pointer = format!("/weights/{name}");
-            if errors.check_finite(&pointer, w) && w < 0.0 {
+            if errors.check_within(&pointer, w, f64::MIN, MAX_WEIGHT, "") && w < 0.0 {
                 errors.push(pointer, format!("must be ≥ 0, got {w}"));
             }
         }

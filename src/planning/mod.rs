@@ -2,6 +2,7 @@
 //!
 //! Depends on `terrain` (the ground) and `optim` (the `Problem` trait) only.
 
+pub mod bounds;
 pub mod budget;
 pub mod constraint_handling;
 pub mod diagnosis;

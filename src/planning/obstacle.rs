@@ -1,5 +1,6 @@
 //! Obstacles: vertical cylinders (optionally with a flat top) and spheres.
 
+use super::bounds::{MAX_ALTITUDE, MAX_COORDINATE, MAX_RADIUS};
 use super::error::ValidationErrors;
 use super::geometry::{
     distance_to_segment, horizontal_distance_to_segment, segment_samples, Point,
@@ -17,13 +18,16 @@ pub enum Obstacle {
     Cylinder {
         /// Axis position [x, y].
         center: [f64; 2],
+        #[schema(exclusive_minimum = 0.0, maximum = 1e6)]
         radius: f64,
         /// Absolute altitude of the flat top; `null` for an infinite column.
         #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[schema(minimum = -100000.0, maximum = 100000.0)]
         top: Option<f64>,
     },
     Sphere {
         center: [f64; 3],
+        #[schema(exclusive_minimum = 0.0, maximum = 1e6)]
         radius: f64,
     },
 }
@@ -104,7 +108,14 @@ impl Obstacle {
 
     pub(crate) fn validate(&self, pointer: &str, errors: &mut ValidationErrors) {
         let radius = self.radius();
-        if errors.check_finite(&format!("{pointer}/radius"), radius) && radius <= 0.0 {
+        if errors.check_within(
+            &format!("{pointer}/radius"),
+            radius,
+            f64::MIN,
+            MAX_RADIUS,
+            " m",
+        ) && radius <= 0.0
+        {
             errors.push(
                 format!("{pointer}/radius"),
                 format!("must be greater than 0 m, got {radius}"),
@@ -113,15 +124,19 @@ impl Obstacle {
         match self {
             Obstacle::Cylinder { center, top, .. } => {
                 for (i, c) in center.iter().enumerate() {
-                    errors.check_finite(&format!("{pointer}/center/{i}"), *c);
+                    let at = format!("{pointer}/center/{i}");
+                    errors.check_within(&at, *c, -MAX_COORDINATE, MAX_COORDINATE, " m");
                 }
                 if let Some(top) = top {
-                    errors.check_finite(&format!("{pointer}/top"), *top);
+                    let at = format!("{pointer}/top");
+                    errors.check_within(&at, *top, -MAX_ALTITUDE, MAX_ALTITUDE, " m");
                 }
             }
             Obstacle::Sphere { center, .. } => {
                 for (i, c) in center.iter().enumerate() {
-                    errors.check_finite(&format!("{pointer}/center/{i}"), *c);
+                    let at = format!("{pointer}/center/{i}");
+                    let max = if i == 2 { MAX_ALTITUDE } else { MAX_COORDINATE };
+                    errors.check_within(&at, *c, -max, max, " m");
                 }
             }
         }

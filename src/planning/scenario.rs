@@ -1,5 +1,6 @@
 //! The UAV planning problem definition, validated on construction.
 
+use super::bounds::{MAX_ALTITUDE, MAX_CLEARANCE, MAX_PENALTY_WEIGHT};
 use super::constraint_handling::ConstraintHandling;
 use super::error::ValidationErrors;
 use super::geometry::Point;
@@ -40,6 +41,7 @@ pub struct ScenarioSpec {
     pub altitude: AltitudeLimits,
     /// Least height above ground anywhere along the path (m).
     #[serde(default = "default_min_clearance")]
+    #[schema(minimum = 0.0, maximum = 10000.0)]
     pub min_clearance: f64,
     #[serde(default)]
     pub vehicle: VehicleLimits,
@@ -48,6 +50,7 @@ pub struct ScenarioSpec {
     /// λ of the static penalty: a violated constraint with measure v adds
     /// λ·(1 + v) (only with `constraint_handling: static_penalty`).
     #[serde(default = "default_penalty_weight")]
+    #[schema(exclusive_minimum = 0.0, maximum = 1e12)]
     pub penalty_weight: f64,
     /// How violated constraints are ranked: `feasibility_rules` (default:
     /// every feasible path beats every infeasible one) or `static_penalty`
@@ -126,13 +129,26 @@ impl Scenario {
         spec.vehicle.validate(&mut errors);
         spec.weights.validate(&mut errors);
         spec.objective.validate(&mut errors);
-        if errors.check_finite("/min_clearance", spec.min_clearance) && spec.min_clearance < 0.0 {
+        if errors.check_within(
+            "/min_clearance",
+            spec.min_clearance,
+            f64::MIN,
+            MAX_CLEARANCE,
+            " m",
+        ) && spec.min_clearance < 0.0
+        {
             errors.push(
                 "/min_clearance",
                 format!("must be ≥ 0 m, got {}", spec.min_clearance),
             );
         }
-        if errors.check_finite("/penalty_weight", spec.penalty_weight) && spec.penalty_weight <= 0.0
+        if errors.check_within(
+            "/penalty_weight",
+            spec.penalty_weight,
+            f64::MIN,
+            MAX_PENALTY_WEIGHT,
+            "",
+        ) && spec.penalty_weight <= 0.0
         {
             errors.push(
                 "/penalty_weight",
@@ -290,7 +306,10 @@ fn check_endpoint(
 ) {
     // Check every coordinate (no short circuit) so that each bad one is named.
     let finite = (0..3)
-        .filter(|&i| !errors.check_finite(&format!("/{name}/{i}"), p[i]))
+        .filter(|&i| {
+            let max = if i == 2 { MAX_ALTITUDE } else { f64::MAX };
+            !errors.check_within(&format!("/{name}/{i}"), p[i], -max, max, " m")
+        })
         .count()
         == 0;
     if !finite {

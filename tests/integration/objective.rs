@@ -246,6 +246,53 @@ fn invalid_scenarios_name_the_field() {
         }),
         "/start"
     );
+    // Finite but out of range: named with the range, so no cost, measure
+    // or picture can overflow to infinity.
+    let named = |f: &dyn Fn(&mut ScenarioSpec)| {
+        let e = bad(f);
+        (e[0].pointer.clone(), e[0].message.clone())
+    };
+    for (f, pointer, range) in [
+        (
+            &(|s: &mut ScenarioSpec| s.altitude.max = 1e300) as &dyn Fn(&mut ScenarioSpec),
+            "/altitude/max",
+            "between -100000 and 100000 m",
+        ),
+        (
+            &|s: &mut ScenarioSpec| s.weights.length = 1e300,
+            "/weights/length",
+            "at most 1000000",
+        ),
+        (
+            &|s: &mut ScenarioSpec| s.vehicle.speed_max = 1e9,
+            "/vehicle/speed_max",
+            "at most 1000 m/s",
+        ),
+        (
+            &|s: &mut ScenarioSpec| s.min_clearance = 2e4,
+            "/min_clearance",
+            "at most 10000 m",
+        ),
+        (
+            &|s: &mut ScenarioSpec| s.penalty_weight = 1e300,
+            "/penalty_weight",
+            "at most 1000000000000",
+        ),
+        (
+            &|s: &mut ScenarioSpec| {
+                s.obstacles[0] = Obstacle::Sphere {
+                    center: [500.0, 500.0, 300.0],
+                    radius: 1e300,
+                }
+            },
+            "/obstacles/0/radius",
+            "at most 1000000 m",
+        ),
+    ] {
+        let (p, message) = named(f);
+        assert_eq!(p, pointer);
+        assert!(message.contains(range), "{pointer}: {message}");
+    }
     // Several problems are all reported.
     assert_eq!(
         bad(&|s| {
