@@ -45,5 +45,66 @@ fn jobs(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, jobs);
+/// The pipeline's own stages against a whole default job (guided start,
+/// 50 × 200 NQSMA, polishing) on one thread: the guided route (grid
+/// search, altitudes, exact checks, fitting) and the polishing pass.
+fn pipeline(c: &mut Criterion) {
+    use ridgeline::planning::guided::GuidedRoute;
+    use ridgeline::planning::plan::{plan, PlanSettings};
+    use ridgeline::planning::polish::{evaluation_allowance, polish};
+    use ridgeline::planning::Planner;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let mut group = c.benchmark_group("pipeline");
+    group.sample_size(10);
+    for name in [
+        "paper-s1",
+        "real-jacksboro-agl",
+        "real-christmas-agl",
+        "real-olinda-tower",
+    ] {
+        let p = preset(name).expect("preset");
+        let id = p
+            .scenario
+            .terrain
+            .trim_start_matches("builtin:")
+            .to_string();
+        let t = Arc::new(terrain::builtin(&id).expect("terrain"));
+        let scenario = Arc::new(Scenario::new(p.scenario, t).expect("scenario"));
+        let planner = Planner::new(Arc::clone(&scenario)).expect("planner");
+        let objective = planner.problem().objective();
+        let n = scenario.waypoints();
+        group.bench_function(BenchmarkId::new("guided_route", name), |b| {
+            b.iter(|| GuidedRoute::plan(&scenario).fit(&scenario, objective, n))
+        });
+        let settings = PlanSettings {
+            polish: false,
+            ..PlanSettings::job(AlgorithmSpec::default(), Budget::new(50, 200), 1)
+        };
+        let optimized = plan(&planner, &settings, &mut NoObserver).expect("plan");
+        let points: Vec<_> = optimized
+            .path
+            .iter()
+            .map(|q| ridgeline::planning::Point::new(q[0], q[1], q[2]))
+            .collect();
+        let allowance = evaluation_allowance(optimized.evaluations);
+        group.bench_function(BenchmarkId::new("polish", name), |b| {
+            b.iter(|| polish(&scenario, objective, &points, allowance))
+        });
+        group.bench_function(BenchmarkId::new("default_job", name), |b| {
+            b.iter(|| {
+                // A fresh planner: the job plans its guided route too.
+                let planner = Planner::new(Arc::clone(&scenario)).expect("planner");
+                let settings = PlanSettings::job(AlgorithmSpec::default(), Budget::new(50, 200), 1);
+                pool.install(|| plan(&planner, &settings, &mut NoObserver))
+                    .expect("plan")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, jobs, pipeline);
 criterion_main!(benches);

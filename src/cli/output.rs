@@ -18,11 +18,41 @@ pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
         r.stop_reason,
         r.elapsed_seconds
     );
+    let stage = |name: &str, st: &crate::planning::plan::StageResult| {
+        format!(
+            "  {name:<10} cost {:>12.4}  {}  {} waypoints\n",
+            st.cost,
+            if st.feasible {
+                "feasible  "
+            } else {
+                "infeasible"
+            },
+            st.waypoints
+        )
+    };
+    let _ = writeln!(
+        s,
+        "\nstages ({} initialization):",
+        r.initialization.as_str()
+    );
+    if let Some(g) = &r.guided {
+        s.push_str(&stage("guided", g));
+    }
+    s.push_str(&stage("optimized", &r.optimized));
+    if let Some(p) = &r.polished {
+        s.push_str(&stage("polished", p));
+    }
     let _ = writeln!(s, "\npath (x, y, z in m):");
     for (i, p) in r.path.iter().enumerate() {
         let _ = writeln!(s, "  {i:>2}  {:>9.2} {:>9.2} {:>8.2}", p[0], p[1], p[2]);
     }
     s.push_str(&report_text(&r.report));
+    if !r.hints.is_empty() {
+        let _ = writeln!(s, "\nwhat to change:");
+        for h in &r.hints {
+            let _ = writeln!(s, "  - {h}");
+        }
+    }
     s
 }
 
