@@ -65,14 +65,7 @@ fn pipeline(c: &mut Criterion) {
         "real-christmas-agl",
         "real-olinda-tower",
     ] {
-        let p = preset(name).expect("preset");
-        let id = p
-            .scenario
-            .terrain
-            .trim_start_matches("builtin:")
-            .to_string();
-        let t = Arc::new(terrain::builtin(&id).expect("terrain"));
-        let scenario = Arc::new(Scenario::new(p.scenario, t).expect("scenario"));
+        let scenario = Arc::new(preset(name).and_then(|p| p.build()).expect("preset"));
         let planner = Planner::new(Arc::clone(&scenario)).expect("planner");
         let objective = planner.problem().objective();
         let n = scenario.waypoints();

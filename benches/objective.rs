@@ -9,22 +9,12 @@ use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver, Problem};
 use ridgeline::planning::plan::{plan, PlanSettings};
 use ridgeline::planning::presets::preset;
 use ridgeline::planning::Point;
-use ridgeline::planning::{Initialization, Planner, Scenario, UavProblem};
-use ridgeline::terrain;
+use ridgeline::planning::{Initialization, Planner, UavProblem};
 use std::sync::Arc;
 
 fn problem(name: &str) -> UavProblem {
-    let p = preset(name).expect("preset");
-    let id = p
-        .scenario
-        .terrain
-        .trim_start_matches("builtin:")
-        .to_string();
-    let t = terrain::builtin(&id).expect("built-in terrain");
-    UavProblem::new(Arc::new(
-        Scenario::new(p.scenario, Arc::new(t)).expect("scenario"),
-    ))
-    .expect("problem")
+    let scenario = preset(name).and_then(|p| p.build()).expect("preset");
+    UavProblem::new(Arc::new(scenario)).expect("problem")
 }
 
 /// 1000 random candidates in the box: what an optimizer's early population sees.

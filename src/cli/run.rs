@@ -296,15 +296,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         .map(|a| algorithm_variant(a))
         .collect::<CliResult<Vec<_>>>()?;
     check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
-    let spec = StudySpec {
-        algorithms,
-        runs: args.runs,
-        seed: args.seed,
-        budget: loaded.budget.clone(),
-        initialization: args.scenario.initialization.into(),
-        polish: args.polish,
-        guided_share: args.scenario.guided_share,
-    };
+    let spec = study_spec(&args, &loaded, algorithms);
     if spec.runs == 0 {
         return Err("--runs must be at least 1".into());
     }
@@ -335,6 +327,20 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     Ok(())
 }
 
+/// What `study` runs: the command line's runs, seed, initialisation and
+/// polishing over a loaded scenario's budget.
+fn study_spec(args: &StudyArgs, loaded: &Loaded, algorithms: Vec<AlgorithmSpec>) -> StudySpec {
+    StudySpec {
+        algorithms,
+        runs: args.runs,
+        seed: args.seed,
+        budget: loaded.budget.clone(),
+        initialization: args.scenario.initialization.into(),
+        polish: args.polish,
+        guided_share: args.scenario.guided_share,
+    }
+}
+
 /// `study --suite real-terrain`: the study on every case of the suite,
 /// one table of feasible runs and costs per algorithm × case.
 fn suite_command(mut args: StudyArgs) -> CliResult<()> {
@@ -357,15 +363,7 @@ fn suite_command(mut args: StudyArgs) -> CliResult<()> {
             format!("{case}: {e} (the suite reads its DEMs from RIDGELINE_DATA_DIR, default ../shared/data)")
         })?;
         check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
-        let spec = StudySpec {
-            algorithms: algorithms.clone(),
-            runs: args.runs,
-            seed: args.seed,
-            budget: loaded.budget.clone(),
-            initialization: args.scenario.initialization.into(),
-            polish: args.polish,
-            guided_share: args.scenario.guided_share,
-        };
+        let spec = study_spec(&args, &loaded, algorithms.clone());
         let mut report = run_study(&loaded.planner, case, &spec)?;
         for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
             summary.algorithm = label.trim().to_string();

@@ -40,11 +40,11 @@ impl Initialization {
 
 /// Share of the initial population seeded from the guided path: one
 /// exact copy plus perturbations, a fifth of the members (at least one).
-/// Enough feasible material for every algorithm's recombination and for
-/// elitism to hold a feasible path from the first iteration; four fifths
-/// stay with the algorithm's own initialiser, so its exploration (and
-/// NQSMA's chaotic start) still shapes the run. README "Feasible plans on
-/// real terrain" gives the measurements behind the choice.
+/// Elitism holds a feasible path from the first iteration with any share;
+/// more seeds end slightly lower (measured: −0.51 % / −0.63 % / −0.70 %
+/// below the seed for 0.02 / 0.2 / 0.5 on the real-terrain suite), while
+/// four fifths left to the algorithm's own initialiser keep a comparison
+/// of algorithms about their search (docs/real-terrain.md).
 pub const GUIDED_SHARE: f64 = 0.2;
 
 /// How many members of a population of `population` a `share` seeds (at

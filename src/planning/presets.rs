@@ -179,6 +179,16 @@ fn spso_christmas() -> Option<ScenarioPreset> {
     })
 }
 
+impl ScenarioPreset {
+    /// The preset's scenario over its built-in terrain, validated; `None`
+    /// when the terrain is not there (a DEM missing from the data directory).
+    pub fn build(self) -> Option<super::scenario::Scenario> {
+        let id = self.scenario.terrain.strip_prefix("builtin:")?;
+        let terrain = std::sync::Arc::new(crate::terrain::builtin(id)?);
+        super::scenario::Scenario::new(self.scenario, terrain).ok()
+    }
+}
+
 /// Every preset, in [`PRESET_NAMES`] order.
 pub fn presets() -> Vec<ScenarioPreset> {
     PRESET_NAMES.iter().filter_map(|n| preset(n)).collect()

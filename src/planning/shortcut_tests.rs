@@ -6,7 +6,7 @@
 use super::dynamics::corner_pass_with;
 use super::presets::preset;
 use super::sampling::walk;
-use super::{Scenario, UavProblem};
+use super::UavProblem;
 use crate::optim::{run, AlgorithmSpec, Bounds, Budget, NoObserver, Problem};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -46,14 +46,7 @@ impl Problem for Checked {
 }
 
 fn checked(name: &str) -> Checked {
-    let p = preset(name).expect("preset");
-    let id = p
-        .scenario
-        .terrain
-        .trim_start_matches("builtin:")
-        .to_string();
-    let terrain = Arc::new(crate::terrain::builtin(&id).expect("terrain"));
-    let scenario = Scenario::new(p.scenario, terrain).expect("scenario");
+    let scenario = preset(name).and_then(|p| p.build()).expect("preset");
     Checked {
         problem: UavProblem::new(Arc::new(scenario)).expect("problem"),
         evaluations: AtomicUsize::new(0),

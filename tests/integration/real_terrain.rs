@@ -15,14 +15,10 @@ use std::process::Command;
 use std::sync::Arc;
 
 fn planner(name: &str) -> Planner {
-    let p = preset(name).expect("suite preset (DEMs in ../shared/data)");
-    let id = p
-        .scenario
-        .terrain
-        .trim_start_matches("builtin:")
-        .to_string();
-    let terrain = Arc::new(ridgeline::terrain::builtin(&id).expect("terrain"));
-    Planner::new(Arc::new(Scenario::new(p.scenario, terrain).expect("valid"))).expect("planner")
+    let scenario = preset(name)
+        .and_then(|p| p.build())
+        .expect("suite preset (DEMs in ../shared/data)");
+    Planner::new(Arc::new(scenario)).expect("planner")
 }
 
 /// Every algorithm, two seeded runs on every case at the default budget:
