@@ -85,6 +85,14 @@ impl<'a> Context<'a> {
         sanitize(self.problem.evaluate(x))
     }
 
+    /// [`Problem::evaluate_below`]: the cost of `x` if below `bound`, else
+    /// some value ≥ `bound` (one evaluation; `NaN` becomes `+inf`). Only for
+    /// a caller that uses the value in no other way than `cost < bound`.
+    pub fn evaluate_below(&mut self, x: &[f64], bound: f64) -> f64 {
+        self.evaluations += 1;
+        sanitize(self.problem.evaluate_below(x, bound))
+    }
+
     /// Evaluates many points in parallel (rayon), results in input order.
     /// Counts `xs.len()` evaluations; `NaN` becomes `+inf`.
     pub fn evaluate_batch(&mut self, xs: &[Vec<f64>]) -> Vec<f64> {

@@ -254,7 +254,9 @@ impl Solver for MtboEngine {
         for i in 0..self.population.len() {
             self.propose(i, ctx.rng(), bounds, &mean, sca_r1, &mut candidate);
             bounds.clip(&mut candidate);
-            let cost = ctx.evaluate(&candidate);
+            // Only `cost < costs[i]` decides, so a lower bound that already
+            // loses is as good as the cost (Problem::evaluate_below).
+            let cost = ctx.evaluate_below(&candidate, self.population.costs[i]);
             if cost < self.population.costs[i] {
                 self.population.positions[i].copy_from_slice(&candidate);
                 self.population.costs[i] = cost;

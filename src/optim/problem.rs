@@ -14,6 +14,17 @@ pub trait Problem: Sync {
     fn bounds(&self) -> &Bounds;
     /// The cost of `x` (lower is better). `x.len() == self.dimension()`.
     fn evaluate(&self, x: &[f64]) -> f64;
+
+    /// The cost of `x` when it is below `bound`; otherwise any value ≥
+    /// `bound`. A solver that only asks whether `x` beats a cost it holds
+    /// (greedy replacement) passes that cost, and a problem whose cost is a
+    /// sum of non-negative parts may stop adding once it is reached: the
+    /// solver's decision, and so the run, is the same bit for bit. The
+    /// default evaluates in full.
+    fn evaluate_below(&self, x: &[f64], bound: f64) -> f64 {
+        let _ = bound;
+        self.evaluate(x)
+    }
 }
 
 /// An axis-aligned box `[lower, upper]` (non-empty, finite, `lower <= upper`).

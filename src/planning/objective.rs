@@ -247,6 +247,44 @@ impl Objective {
         }
     }
 
+    /// [`Objective::cost`] when it is below `bound`, otherwise a value ≥
+    /// `bound`: every contribution is ≥ 0 (weights and measures are), so
+    /// the sum so far bounds the total from below, and the terms after it
+    /// (the terrain walk among them) are not computed once it reaches
+    /// `bound`. Below the bound the sum is the same, in the same order, as
+    /// `cost`'s. Feasibility rules: the cost terms come first; once they
+    /// reach a bound at most the offset, the total does too (feasible, it
+    /// is the cost; infeasible, at least the offset).
+    pub fn cost_below(&self, ctx: &EvalContext<'_>, bound: f64) -> f64 {
+        match self.handling {
+            ConstraintHandling::StaticPenalty => {
+                let mut total = 0.0;
+                for t in &self.terms {
+                    total += self.contribution(t.term.kind(), t.weight, t.term.value(ctx));
+                    if total >= bound {
+                        return total;
+                    }
+                }
+                total
+            }
+            ConstraintHandling::FeasibilityRules => {
+                // Each sum in term order, as `cost` adds them.
+                let sum = |kind: TermKind| -> f64 {
+                    let mut total = 0.0;
+                    for t in self.terms.iter().filter(|t| t.term.kind() == kind) {
+                        total += self.contribution(kind, t.weight, t.term.value(ctx));
+                    }
+                    total
+                };
+                let cost = sum(TermKind::Cost);
+                if cost >= bound && bound <= self.offset {
+                    return cost;
+                }
+                self.fold(cost, sum(TermKind::Constraint))
+            }
+        }
+    }
+
     /// The feasibility rules' scalar: the cost when nothing is violated,
     /// else the offset plus the violation.
     fn fold(&self, cost: f64, violation: f64) -> f64 {
@@ -343,4 +381,61 @@ fn feasible_cost_bound(scenario: &Scenario) -> f64 {
         + w.altitude * vertical
         + w.smoothness * segments * std::f64::consts::PI;
     10f64.powi(bound.max(1.0).log10().ceil() as i32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::presets::preset;
+    use crate::planning::Point;
+    use rand::{Rng, SeedableRng};
+
+    /// Below the bound the cost, bit for bit; at or above it, some value
+    /// at or above the bound; for both constraint rules.
+    #[test]
+    fn cost_below_is_the_cost_or_a_bound_that_loses() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for handling in [
+            ConstraintHandling::StaticPenalty,
+            ConstraintHandling::FeasibilityRules,
+        ] {
+            let mut spec = preset("paper-s2").unwrap().scenario;
+            spec.constraint_handling = handling;
+            let s = Scenario::new(spec, std::sync::Arc::new(crate::terrain::paper())).unwrap();
+            let objective = Objective::paper(&s);
+            let mut early = 0;
+            for _ in 0..3000 {
+                let mut points = vec![s.start()];
+                let spread = rng.random_range(5.0..500.0);
+                for k in 1..=10 {
+                    let on_line = s.start() + (s.goal() - s.start()) * (k as f64 / 11.0);
+                    points.push(Point::new(
+                        (on_line.x + rng.random_range(-spread..spread)).clamp(0.0, 1000.0),
+                        (on_line.y + rng.random_range(-spread..spread)).clamp(0.0, 1000.0),
+                        rng.random_range(50.0..450.0),
+                    ));
+                }
+                points.push(s.goal());
+                let ctx = EvalContext::new(&s, &points);
+                let exact = objective.cost(&ctx);
+                let bound = if rng.random_bool(0.5) {
+                    rng.random_range(300.0..2000.0)
+                } else {
+                    exact * rng.random_range(0.5..1.5)
+                };
+                let lazy = objective.cost_below(&EvalContext::new(&s, &points), bound);
+                if exact < bound {
+                    assert_eq!(lazy.to_bits(), exact.to_bits(), "{handling:?}");
+                } else {
+                    assert!(
+                        lazy >= bound,
+                        "{handling:?}: {lazy} < {bound} (exact {exact})"
+                    );
+                    early += usize::from(lazy != exact);
+                }
+            }
+            // The shortcut is taken, and not always.
+            assert!((100..3000).contains(&early), "{handling:?}: {early}");
+        }
+    }
 }

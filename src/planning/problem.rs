@@ -80,4 +80,11 @@ impl Problem for UavProblem {
         self.objective
             .cost(&EvalContext::new(&self.scenario, path.as_slice()))
     }
+
+    fn evaluate_below(&self, x: &[f64], bound: f64) -> f64 {
+        let mut path = PathBuf::default();
+        self.encoding.decode(x, &mut path);
+        self.objective
+            .cost_below(&EvalContext::new(&self.scenario, path.as_slice()), bound)
+    }
 }
