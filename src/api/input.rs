@@ -72,19 +72,29 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
     })
 }
 
+/// Plan validations that may search a grid at the same time.
+static PLAN_VALIDATIONS: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(4);
+
 /// [`scenario`] for a plan (a job or a study), which must also be possible
 /// on its face: a goal no route can reach inside the band and around the
 /// no-fly zones is a 422 here, not a job that runs and fails. Runs off the
 /// async runtime: it reads the terrain and searches its grid.
 pub async fn plan_scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
+    // A submission that would be refused is refused before the work, and
+    // at most a few validations search a grid at once (each is bounded,
+    // ≤ MAX_NODES cells); the rest wait their turn.
+    state.service.check_accepting()?;
+    let _permit = PLAN_VALIDATIONS
+        .acquire()
+        .await
+        .map_err(|e| ApiError::internal(format!("scenario validation stopped: {e}")))?;
     let state = state.clone();
     let resolved = tokio::task::spawn_blocking(move || {
         let resolved = scenario(&state, value)?;
-        if crate::planning::guided::reachable(&resolved.scenario) == Some(false) {
+        if !crate::planning::guided::reachable(&resolved.scenario) {
             return Err(ApiError::invalid(
                 "/scenario/goal",
-                "cannot be reached from the start: no route stays inside the altitude band \
-                 (and min_clearance above the ground) and outside the no-fly zones",
+                crate::planning::guided::UNREACHABLE,
             ));
         }
         Ok(resolved)

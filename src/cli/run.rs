@@ -43,7 +43,7 @@ pub fn execute(cli: Cli) -> CliResult<()> {
 /// A loaded scenario with the budget it asks for.
 struct Loaded {
     name: String,
-    planner: Planner,
+    scenario: Arc<Scenario>,
     budget: Budget,
     terrain: Arc<Terrain>,
     /// The terrain's geo-reference (DEM files with a CRS).
@@ -110,14 +110,6 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     }
     let scenario =
         Scenario::new(spec, Arc::clone(&terrain)).map_err(|e| format!("invalid scenario: {e}"))?;
-    if guided::reachable(&scenario) == Some(false) {
-        return Err(
-            "invalid scenario: /goal cannot be reached from the start: no route stays \
-                    inside the altitude band (and min_clearance above the ground) and outside \
-                    the no-fly zones"
-                .into(),
-        );
-    }
     let mut budget = Budget::new(
         args.population.unwrap_or(population),
         args.iterations.unwrap_or(iterations),
@@ -133,11 +125,20 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     }
     Ok(Loaded {
         name,
-        planner: Planner::new(Arc::new(scenario))?,
+        scenario: Arc::new(scenario),
         budget,
         terrain,
         frame,
     })
+}
+
+/// The planner of a scenario to plan: one whose goal is reachable at all
+/// (the check the service answers with a 422).
+fn plannable(loaded: &Loaded) -> CliResult<Planner> {
+    if !guided::reachable(&loaded.scenario) {
+        return Err(format!("invalid scenario: /goal {}", guided::UNREACHABLE).into());
+    }
+    Ok(Planner::new(Arc::clone(&loaded.scenario))?)
 }
 
 /// The same budget check as the service's, without its limits: each
@@ -148,7 +149,7 @@ fn check_budget(loaded: &Loaded, algorithms: &[AlgorithmSpec], runs: usize) -> C
         algorithms,
         population: loaded.budget.population,
         iterations: loaded.budget.iterations,
-        dimension: loaded.planner.scenario().largest_dimension(),
+        dimension: loaded.scenario.largest_dimension(),
         runs,
     };
     budget::check(&shape, &BudgetLimits::NONE).map_err(|refusal| {
@@ -247,13 +248,14 @@ fn plan_command(args: PlanArgs) -> CliResult<()> {
         return Err(format!(
             "--format {} needs a geo-referenced terrain (a DEM file with a CRS, or --epsg); {} has none",
             export.map_or("", ExportFormat::extension_name),
-            loaded.planner.scenario().spec().terrain
+            loaded.scenario.spec().terrain
         )
         .into());
     }
-    let result = plan(&loaded.planner, &settings, &mut NoObserver)?;
+    let planner = plannable(&loaded)?;
+    let result = plan(&planner, &settings, &mut NoObserver)?;
     if let Some(dir) = &args.plot {
-        let scenario = loaded.planner.scenario();
+        let scenario = planner.scenario();
         plot::announce(&plot::write_plan_pictures(
             dir,
             &loaded.name,
@@ -300,7 +302,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     if spec.runs == 0 {
         return Err("--runs must be at least 1".into());
     }
-    let mut report = run_study(&loaded.planner, &loaded.name, &spec)?;
+    let mut report = run_study(&plannable(&loaded)?, &loaded.name, &spec)?;
     // Variants are reported under the label they were asked for.
     for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
         summary.algorithm = label.trim().to_string();
@@ -364,7 +366,7 @@ fn suite_command(mut args: StudyArgs) -> CliResult<()> {
         })?;
         check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
         let spec = study_spec(&args, &loaded, algorithms.clone());
-        let mut report = run_study(&loaded.planner, case, &spec)?;
+        let mut report = run_study(&plannable(&loaded)?, case, &spec)?;
         for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
             summary.algorithm = label.trim().to_string();
             if args.no_timings {
@@ -394,8 +396,8 @@ fn evaluate_command(args: EvaluateArgs) -> CliResult<()> {
             args.path.display()
         )
     })?;
-    let report = evaluate_given_path(loaded.planner.scenario(), &path)
-        .map_err(|e| format!("invalid path: {e}"))?;
+    let report =
+        evaluate_given_path(&loaded.scenario, &path).map_err(|e| format!("invalid path: {e}"))?;
     match args.scenario.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
         Format::Text => print!("{}", output::report_text(&report)),

@@ -450,6 +450,20 @@ impl JobService {
         stats.running == 0 && stats.queued == 0
     }
 
+    /// Whether a submission would be taken now: not while draining (503),
+    /// not with the queue full (503). Asked before the expensive part of
+    /// validating a plan; the submission itself asks again.
+    pub fn check_accepting(&self) -> ServiceResult<()> {
+        self.refuse_when_draining()?;
+        let stats = self.pool.stats();
+        if stats.queued >= stats.queue_length {
+            return Err(ServiceError::QueueFull(QueueFull {
+                queue_length: stats.queue_length,
+            }));
+        }
+        Ok(())
+    }
+
     fn refuse_when_draining(&self) -> ServiceResult<()> {
         if self.is_shutting_down() {
             Err(ServiceError::ShuttingDown)

@@ -49,7 +49,7 @@ impl Budget {
     }
 
     /// The rules every run keeps, whoever asks for it: a population within
-    /// [the algorithm's minimum, [`Budget::MAX_POPULATION`]], at least one
+    /// [the algorithm's minimum (at least 1), [`Budget::MAX_POPULATION`]], at least one
     /// iteration, an evaluation limit (if any) of at least one. The
     /// executor checks them for every run, and a request's budget check
     /// (`planning::budget`) reports them in the same words, so no solver
@@ -72,6 +72,12 @@ impl Budget {
 
     /// [`Budget::check`] without an algorithm (a custom solver's run).
     pub fn check_shape(&self) -> Result<(), OptimError> {
+        if self.population < 1 {
+            return Err(OptimError::budget(
+                "population",
+                "must be at least 1, got 0",
+            ));
+        }
         if self.population > Budget::MAX_POPULATION {
             return Err(OptimError::budget(
                 "population",

@@ -53,7 +53,8 @@ pub fn run_seeded(
     observer: &mut dyn Observer,
 ) -> Result<Outcome, OptimError> {
     algorithm.validate()?;
-    budget.check(algorithm)?;
+    // Building checks the algorithm's minimum population; `run_solver` the
+    // rest of the budget's shape.
     let mut solver = algorithm.build_solver(budget.population)?;
     run_solver(problem, solver.as_mut(), budget, seed, seeds, observer)
 }

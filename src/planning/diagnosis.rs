@@ -5,7 +5,7 @@
 //! every segment end included.
 
 use super::dynamics::{climb_angle_deg, corner_speed_limit};
-use super::geometry::Point;
+use super::geometry::{Point, DEGENERATE_LENGTH};
 use super::limits::AltitudeReference;
 use super::scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -77,13 +77,24 @@ pub fn worst(scenario: &Scenario, points: &[Point], constraint: &str) -> Option<
             .map(|(v, p, i)| found(p, v, "m", Some(i))),
         "turn_speed" => {
             let vehicle = scenario.vehicle();
-            (1..points.len().saturating_sub(1))
-                .filter_map(|k| {
-                    let (a, b) = (points[k] - points[k - 1], points[k + 1] - points[k]);
+            // The corners the objective sees: repeated points are skipped,
+            // as in `for_each_segment_and_corner`.
+            let mut kept: Vec<Point> = Vec::with_capacity(points.len());
+            for p in points {
+                if kept
+                    .last()
+                    .is_none_or(|last| (p - last).norm() > DEGENERATE_LENGTH)
+                {
+                    kept.push(*p);
+                }
+            }
+            kept.windows(3)
+                .filter_map(|w| {
+                    let (a, b) = (w[1] - w[0], w[2] - w[1]);
                     let theta = super::geometry::angle_between(&a, &b);
                     let limit = corner_speed_limit(a.norm(), b.norm(), theta, vehicle);
                     let short = vehicle.speed_min - limit;
-                    (short > 0.0).then_some((short, points[k]))
+                    (short > 0.0).then_some((short, w[1]))
                 })
                 .max_by(|a, b| a.0.total_cmp(&b.0))
                 .map(|(v, p)| found(p, v, "m/s", None))

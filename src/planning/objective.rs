@@ -143,7 +143,13 @@ impl Objective {
     pub fn for_scenario(scenario: &Scenario) -> Objective {
         match &scenario.spec().objective {
             ObjectiveSpec::Paper => Self::paper(scenario),
-            ObjectiveSpec::Spso(p) => Self::spso(p),
+            ObjectiveSpec::Spso(p) => {
+                // Its terms are all costs (a collision is +∞), so both rules
+                // give the same total; the breakdown names the one asked for.
+                let mut objective = Self::spso(p);
+                objective.handling = scenario.constraint_handling();
+                objective
+            }
         }
     }
 

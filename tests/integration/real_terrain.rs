@@ -157,11 +157,13 @@ fn paper_scenario(extra: Value) -> Value {
 #[tokio::test]
 async fn requests_infeasible_on_their_face_and_bad_new_fields_are_422() {
     let s = start(small_config()).await;
-    // A ring of columns around the goal: no route reaches it.
+    // A ring of columns around the goal, a wall at least 50 m thick (the
+    // check is a proof over grid squares, so it sees walls a few squares
+    // thick): no route reaches the goal.
     let ring: Vec<Value> = (0..12)
         .map(|k| {
             let a = k as f64 * std::f64::consts::TAU / 12.0;
-            json!({"type": "cylinder", "center": [500.0 + 40.0 * a.cos(), 100.0 + 40.0 * a.sin()], "radius": 14})
+            json!({"type": "cylinder", "center": [500.0 + 60.0 * a.cos(), 100.0 + 60.0 * a.sin()], "radius": 30})
         })
         .collect();
     let body = json!({"scenario": paper_scenario(json!({"obstacles": ring}))});

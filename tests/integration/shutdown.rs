@@ -11,14 +11,20 @@ use reqwest::StatusCode;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
-/// A job that outlasts a 1 s grace period (about ten times [`QUICK`]).
-const LONG: usize = 12_000;
+/// A job that outlasts a 1 s grace period: about 7 s here (12,000
+/// iterations took 0.8 s once the objective stopped early on rejected
+/// candidates, which made the old 12,000 finish inside the grace).
+const LONG: usize = 100_000;
+
+/// Lets [`LONG`] past the default evaluation limit (60 × 100,001 > 2 M).
+const ARGS: &[&str] = &["--max-evaluations", "10000000"];
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_running_past_the_grace_period_runs_again_after_a_restart() {
     let dir = TempDir::new("shutdown-long");
     let db = dir.path().join("r.db");
-    let service = Service::start(&db, free_port(), &["--shutdown-grace-seconds", "1"]).await;
+    let args = [ARGS, &["--shutdown-grace-seconds", "1"]].concat();
+    let service = Service::start(&db, free_port(), &args).await;
     let long = service.submit(&job_body(21, "nqsma", LONG), None).await;
     let waiting = service.submit(&job_body(22, "gwo", QUICK), None).await;
     service.wait_for(&long, 60, |s| s == "running").await;
@@ -60,7 +66,7 @@ async fn a_job_running_past_the_grace_period_runs_again_after_a_restart() {
     assert!(status.success(), "exit status {status}");
 
     // After a restart both finish; neither was failed or cancelled.
-    let service = Service::start(&db, free_port(), &[]).await;
+    let service = Service::start(&db, free_port(), ARGS).await;
     for id in [&long, &waiting] {
         let job = service.get_json(&format!("/v1/jobs/{id}")).await;
         assert!(

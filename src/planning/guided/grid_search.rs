@@ -58,9 +58,6 @@ const UNKNOWN: f32 = f32::INFINITY;
 struct Grid<'a> {
     tube: &'a Tube<'a>,
     scenario: &'a Scenario,
-    /// Judge a node by its own point rather than by the square around it
-    /// (the reachability check, which must not refuse a possible request).
-    pointwise: bool,
     x0: f64,
     y0: f64,
     step: f64,
@@ -74,19 +71,22 @@ impl<'a> Grid<'a> {
     fn new(scenario: &'a Scenario, tube: &'a Tube<'a>, w: Window) -> Grid<'a> {
         let cell = scenario.terrain().cell_size();
         let (width, height) = ((w.x_max - w.x_min).max(0.0), (w.y_max - w.y_min).max(0.0));
-        let step = cell.max((width * height / MAX_NODES as f64).sqrt());
-        let cols = ((width / step).floor() as usize + 1).max(2);
-        let rows = ((height / step).floor() as usize + 1).max(2);
-        // Rounding can leave one row or column too many; keep to the bound.
-        let (cols, rows) = if cols * rows > MAX_NODES + cols + rows {
-            (cols - 1, rows - 1)
-        } else {
-            (cols, rows)
+        // The DEM's own cells where the window allows, coarser until the
+        // grid holds at most MAX_NODES (a long thin window included).
+        let mut step = cell.max((width * height / MAX_NODES as f64).sqrt());
+        let dims = |step: f64| {
+            (
+                ((width / step).ceil() as usize + 1).max(2),
+                ((height / step).ceil() as usize + 1).max(2),
+            )
         };
+        while dims(step).0 * dims(step).1 > MAX_NODES {
+            step *= 1.05;
+        }
+        let (cols, rows) = dims(step);
         Grid {
             tube,
             scenario,
-            pointwise: false,
             x0: w.x_min,
             y0: w.y_min,
             step,
@@ -118,7 +118,7 @@ impl<'a> Grid<'a> {
     /// Lowest free altitude anywhere in the square of side `side` around
     /// (x, y), or `None` when some point of it has none.
     fn floor_at(&self, x: f64, y: f64, side: f64) -> Option<f64> {
-        let half = if self.pointwise { 0.0 } else { 0.5 * side };
+        let half = 0.5 * side;
         let terrain = self.scenario.terrain();
         let ground = match self.scenario.altitude().reference {
             AltitudeReference::Absolute => {
@@ -144,41 +144,52 @@ impl<'a> Grid<'a> {
     }
 }
 
-/// Whether any chain of passable grid nodes joins start and goal, judging
-/// each node at its own point: `Some(false)` only when the grid is the
-/// DEM's own (a coarser grid could miss a narrow gap, so it says `None`).
-pub fn connected(scenario: &Scenario, tube: &Tube<'_>) -> Option<bool> {
-    let mut grid = Grid::new(scenario, tube, Window::terrain(scenario));
-    grid.pointwise = true;
+/// Whether the goal may be reached: false only when no 8-connected chain
+/// of grid squares that [`Tube::could_be_free`] joins start and goal, which
+/// proves that no path does (every path crosses such a chain of squares).
+pub fn connected(scenario: &Scenario, tube: &Tube<'_>) -> bool {
+    let grid = Grid::new(scenario, tube, Window::terrain(scenario));
     let (start, goal) = (scenario.start(), scenario.goal());
     let (s, t) = (grid.nearest(start.x, start.y), grid.nearest(goal.x, goal.y));
+    let half = 0.5 * grid.step;
     let mut seen = vec![false; grid.cols * grid.rows];
     let mut stack = vec![s];
     seen[s] = true;
     while let Some(u) = stack.pop() {
         if u == t {
-            return Some(true);
+            return true;
         }
         let (c, r) = ((u % grid.cols) as i64, (u / grid.cols) as i64);
-        for (dc, dr) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+        for (dc, dr) in NEIGHBOURS {
             let (nc, nr) = (c + dc, r + dr);
             if nc < 0 || nr < 0 || nc >= grid.cols as i64 || nr >= grid.rows as i64 {
                 continue;
             }
             let v = nr as usize * grid.cols + nc as usize;
-            if !seen[v] && (v == t || grid.node_floor(v).is_some()) {
+            if seen[v] {
+                continue;
+            }
+            let (x, y) = grid.xy(v);
+            if v == t || tube.could_be_free(x, y, half) {
                 seen[v] = true;
                 stack.push(v);
             }
         }
     }
-    let fine = grid.step <= scenario.terrain().cell_size() * (1.0 + 1e-9);
-    if fine {
-        Some(false)
-    } else {
-        None
-    }
+    false
 }
+
+/// The 8 neighbours of a grid node.
+const NEIGHBOURS: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
 
 /// Priority-queue entry ordered by f, then by node index (deterministic).
 #[derive(Clone, Copy, PartialEq)]
@@ -251,16 +262,7 @@ fn astar(grid: &mut Grid<'_>, s: usize, t: usize) -> Option<Vec<usize>> {
         }
         let z_u = grid.node_floor(u).unwrap_or(0.0);
         let (c, r) = ((u % grid.cols) as i64, (u / grid.cols) as i64);
-        for (dc, dr) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
+        for (dc, dr) in NEIGHBOURS {
             let (nc, nr) = (c + dc, r + dr);
             if nc < 0 || nr < 0 || nc >= grid.cols as i64 || nr >= grid.rows as i64 {
                 continue;
@@ -342,20 +344,40 @@ fn smooth(grid: &Grid<'_>, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
             });
         along[k] = along[k - 1] + piece;
     }
+    // A shortcut to j is good when the line is in sight and no longer than
+    // the route it replaces. From each kept point the farthest good j is
+    // searched by doubling, then bisection: O(log n) lines per kept point,
+    // not n (a long open route would otherwise cost n² line samples).
+    let good = |i: usize, j: usize| {
+        line_floors(grid, points[i], points[j])
+            .is_some_and(|s| profile_length(&s) <= (along[j] - along[i]) * (1.0 + 1e-9))
+    };
+    let last = points.len() - 1;
     let mut kept = vec![points[0]];
     let mut i = 0;
-    while i + 1 < points.len() {
-        let mut best = i + 1;
-        for j in i + 2..points.len() {
-            let Some(samples) = line_floors(grid, points[i], points[j]) else {
+    while i < last {
+        let (mut ok, mut stride) = (i + 1, 1);
+        let mut bad = last + 1;
+        while ok < last {
+            let probe = (i + 2 * stride).min(last);
+            if good(i, probe) {
+                ok = probe;
+                stride *= 2;
+            } else {
+                bad = probe;
                 break;
-            };
-            if profile_length(&samples) <= (along[j] - along[i]) * (1.0 + 1e-9) {
-                best = j;
             }
         }
-        kept.push(points[best]);
-        i = best;
+        while bad - ok > 1 {
+            let mid = ok + (bad - ok) / 2;
+            if good(i, mid) {
+                ok = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        kept.push(points[ok]);
+        i = ok;
     }
     kept
 }

@@ -23,7 +23,6 @@ mod tube;
 #[cfg(test)]
 mod tests;
 
-pub use simplify::segment_violation;
 pub use tube::ObstacleMode;
 
 use super::geometry::Point;
@@ -111,7 +110,7 @@ impl GuidedRoute {
         self.candidates
             .iter()
             .filter(|c| c.clear)
-            .map(|c| c.points.len() - 2)
+            .map(|c| c.points.len().saturating_sub(2))
             .min()
     }
 
@@ -127,7 +126,9 @@ impl GuidedRoute {
             .min_by_key(|c| c.points.len())
             .or_else(|| self.candidates.first());
         best.map_or(cap.min(10), |c| {
-            c.turning_points.max(c.points.len() - 2).clamp(2, cap)
+            c.turning_points
+                .max(c.points.len().saturating_sub(2))
+                .clamp(2, cap)
         })
     }
 
@@ -162,14 +163,17 @@ impl GuidedRoute {
     }
 }
 
-/// Whether the goal can be reached at all: some chain of DEM grid nodes
-/// with free altitudes (band, clearance, no-fly zones at their own size,
-/// towers and spheres passable over or under) joins start and goal.
-/// `None` when the terrain is too large to decide at its own resolution.
-pub fn reachable(scenario: &Scenario) -> Option<bool> {
+/// Whether the goal may be reached at all: false is a proof that no path
+/// does (see [`grid_search::connected`]: no chain of grid squares that
+/// could hold a free point joins start and goal).
+pub fn reachable(scenario: &Scenario) -> bool {
     let tube = Tube::new(scenario, ObstacleMode::Overfly, 0.0, 0.0);
     grid_search::connected(scenario, &tube)
 }
+
+/// What a 422 says when [`reachable`] is false.
+pub const UNREACHABLE: &str = "cannot be reached from the start: no route stays inside the \
+     altitude band (and min_clearance above the ground) and outside the no-fly zones";
 
 /// The band's usable thickness (m): above ground, from the higher of its
 /// floor and the clearance to its ceiling; absolute, its full range.
@@ -224,6 +228,10 @@ fn along(scenario: &Scenario, tube: &Tube<'_>, corners: &[(f64, f64)]) -> (Vec<P
         corner_at.push(xy.len() - 1);
     }
     corner_at.pop();
+    if xy.len() < 2 {
+        // Start and goal over the same spot: a vertical leg, nothing to follow.
+        return (vec![scenario.start(), scenario.goal()], 0);
+    }
     let (mut floor, mut ceiling): (Vec<f64>, Vec<f64>) = xy
         .iter()
         .map(|&(x, y)| match tube.interval(x, y, 0.0) {

@@ -63,13 +63,31 @@ pub fn fewest_points(scenario: &Scenario, dense: &[Point]) -> (Vec<Point>, bool)
     (kept, all_clear)
 }
 
+/// How many times the asked-for count a route may hold before greedy
+/// removal (quadratic in the count) is handed an evenly thinned copy. Only
+/// routes that failed the exact checks are that long.
+const THIN_FACTOR: usize = 8;
+
+/// Every k-th point of `points` and both ends, so that at most about `most`
+/// remain (unchanged when there are not more).
+fn thinned(points: &[Point], most: usize) -> Vec<Point> {
+    if points.len() <= most || points.len() < 3 {
+        return points.to_vec();
+    }
+    let stride = points.len().div_ceil(most.max(2));
+    let last = points.len() - 1;
+    let mut kept: Vec<Point> = points[..last].iter().step_by(stride).copied().collect();
+    kept.push(points[last]);
+    kept
+}
+
 /// `points` (ends included) with exactly `interior` points between the
 /// ends. More points: the longest segment is halved until there are
 /// enough (halves of a clear segment are clear, and halving the longest
 /// keeps every corner's adjacent legs as long as possible). Fewer points:
 /// the point whose removal adds the least violation goes first.
 pub fn fit_count(scenario: &Scenario, points: &[Point], interior: usize) -> Vec<Point> {
-    let mut path = points.to_vec();
+    let mut path = thinned(points, THIN_FACTOR * (interior + 2));
     while path.len() < interior + 2 {
         let longest = (0..path.len() - 1)
             .max_by(|&a, &b| {

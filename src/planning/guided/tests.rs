@@ -234,3 +234,17 @@ fn fits_any_waypoint_count_and_reports_the_fewest_needed() {
     let path = route.fit(&scenario, &objective, 1).unwrap();
     assert_eq!(path.points.len(), 3);
 }
+
+#[test]
+fn a_vertical_leg_is_flown_straight_up() {
+    // Start and goal over the same spot: no 2-D route to follow.
+    let mut s = spec(above_ground(30.0, 120.0), 60.0, vec![]);
+    s.goal = [100.0, 500.0, 120.0];
+    let (scenario, path) = guided(s, flat());
+    assert!(path.report.feasibility.feasible, "{:?}", path.report);
+    assert_eq!(path.points.len(), scenario.waypoints() + 2);
+    for p in &path.points {
+        assert_eq!((p.x, p.y), (100.0, 500.0));
+        assert!((60.0..=120.0).contains(&p.z), "{p:?}");
+    }
+}

@@ -65,6 +65,71 @@ impl<'a> Tube<'a> {
         (lo + buffer, hi - buffer)
     }
 
+    /// Whether some point of the square of half side `half` around (x, y)
+    /// could have a free altitude. Every test errs towards yes: the floor
+    /// over the square's lowest ground and the ceiling (above ground) over
+    /// its highest, a zone only where it covers the whole square, no
+    /// margins or buffers. So `false` is a proof that no path crosses the
+    /// square.
+    pub fn could_be_free(&self, x: f64, y: f64, half: f64) -> bool {
+        self.could_be_free_within(x, y, half, 2)
+    }
+
+    /// [`Tube::could_be_free`], splitting a square that no single zone
+    /// covers into quarters up to `depth` times, so that a wall of
+    /// overlapping zones is seen as one.
+    fn could_be_free_within(&self, x: f64, y: f64, half: f64, depth: u32) -> bool {
+        if !self.square_could_be_free(x, y, half) {
+            return false;
+        }
+        if depth == 0 {
+            return true;
+        }
+        let q = 0.5 * half;
+        [(-q, -q), (q, -q), (-q, q), (q, q)]
+            .iter()
+            .any(|&(dx, dy)| self.could_be_free_within(x + dx, y + dy, q, depth - 1))
+    }
+
+    fn square_could_be_free(&self, x: f64, y: f64, half: f64) -> bool {
+        let s = self.scenario;
+        let (g_lo, g_hi) = s
+            .terrain()
+            .range_in_rect(x - half, y - half, x + half, y + half);
+        let limits = s.altitude();
+        let (mut lo, hi) = match limits.reference {
+            AltitudeReference::AboveGround => {
+                (g_lo + limits.min.max(s.min_clearance()), g_hi + limits.max)
+            }
+            AltitudeReference::Absolute => (limits.min.max(g_lo + s.min_clearance()), limits.max),
+        };
+        let reach = half * std::f64::consts::SQRT_2;
+        for o in s.obstacles() {
+            let (center, radius) = match o {
+                Obstacle::Cylinder { center, radius, .. } => ([center[0], center[1]], *radius),
+                Obstacle::Sphere { center, radius } => ([center[0], center[1]], *radius),
+            };
+            // A zone counts only where it covers the whole square: its
+            // farthest point from the axis or centre is at most this far.
+            let far = (x - center[0]).hypot(y - center[1]) + reach;
+            if far >= radius {
+                continue;
+            }
+            match *o {
+                Obstacle::Cylinder { top: None, .. } => return false,
+                Obstacle::Cylinder { top: Some(top), .. } => lo = lo.max(top),
+                Obstacle::Sphere { center, radius } => {
+                    // Thinnest over the square's farthest point.
+                    let h = (radius * radius - far * far).sqrt();
+                    if center[2] + h > hi && center[2] - h < lo {
+                        return false;
+                    }
+                }
+            }
+        }
+        lo <= hi
+    }
+
     /// The band at (x, y), obstacles left out.
     pub fn band_at(&self, x: f64, y: f64) -> (f64, f64) {
         self.band(self.scenario.terrain().height_at(x, y))
@@ -89,8 +154,10 @@ impl<'a> Tube<'a> {
                     radius,
                     top,
                 } => {
-                    let d = (x - center[0]).hypot(y - center[1]);
-                    if d >= radius + grow + widen {
+                    let reach = radius + grow + widen;
+                    let (dx, dy) = (x - center[0], y - center[1]);
+                    // Most zones are far from most cells: a box test first.
+                    if dx.abs() >= reach || dy.abs() >= reach || dx.hypot(dy) >= reach {
                         continue;
                     }
                     match (top, self.mode) {
@@ -100,8 +167,12 @@ impl<'a> Tube<'a> {
                 }
                 Obstacle::Sphere { center, radius } => {
                     let reach = radius + grow;
+                    let (dx, dy) = (x - center[0], y - center[1]);
+                    if dx.abs() >= reach + widen || dy.abs() >= reach + widen {
+                        continue;
+                    }
                     // The nearest point within `widen` of (x, y).
-                    let d = ((x - center[0]).hypot(y - center[1]) - widen).max(0.0);
+                    let d = (dx.hypot(dy) - widen).max(0.0);
                     if d >= reach {
                         continue;
                     }
