@@ -7,6 +7,8 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use crate::webhooks::{CallbackPolicy, WebhookSettings};
+
 /// Default listen address: loopback only, so a bare `cargo run` exposes nothing.
 pub const DEFAULT_BIND: &str = "127.0.0.1:8080";
 /// Jobs (or studies) waiting for a solver thread before submissions get 503.
@@ -300,6 +302,47 @@ impl Config {
         Duration::from_secs(self.job_deadline_seconds)
     }
 
+    /// The webhook delivery settings; `None` when webhooks are off (no secret
+    /// and no allowed hosts). Allowed hosts without a secret are an error:
+    /// deliveries are always signed.
+    pub fn webhook_settings(&self) -> Result<Option<WebhookSettings>, String> {
+        let config = self;
+        let secret = config
+            .webhook_secret
+            .as_deref()
+            .map(str::trim)
+            .filter(|s| !s.is_empty());
+        let policy = CallbackPolicy::new(
+            config.webhook_allowed_hosts.iter().map(String::as_str),
+            secret.is_some(),
+        )?;
+        let Some(secret) = secret else {
+            if !config
+                .webhook_allowed_hosts
+                .iter()
+                .all(|h| h.trim().is_empty())
+            {
+                return Err(
+                    "--webhook-allowed-hosts needs --webhook-secret (RIDGELINE_WEBHOOK_SECRET): \
+                     deliveries are always signed"
+                        .into(),
+                );
+            }
+            return Ok(None);
+        };
+        if config.webhook_max_attempts == 0 {
+            return Err("--webhook-max-attempts must be at least 1".into());
+        }
+        Ok(Some(WebhookSettings {
+            secret: secret.as_bytes().to_vec(),
+            max_attempts: config.webhook_max_attempts,
+            initial_backoff: Duration::from_millis(config.webhook_initial_backoff_ms),
+            timeout: Duration::from_millis(config.webhook_timeout_ms.max(1)),
+            queue_length: config.webhook_queue_length.max(1),
+            policy,
+        }))
+    }
+
     /// The limits the job service enforces.
     pub fn limits(&self) -> crate::jobs::Limits {
         crate::jobs::Limits {
@@ -319,5 +362,40 @@ impl Config {
             max_terrains: self.max_terrains,
             max_terrain_bytes: self.max_terrain_bytes,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::webhooks::MAX_BACKOFF;
+
+    fn settings(config: &Config) -> Option<WebhookSettings> {
+        config.webhook_settings().expect("settings")
+    }
+
+    #[test]
+    fn backoff_doubles_up_to_a_cap() {
+        let config = Config {
+            webhook_secret: Some("s".into()),
+            webhook_initial_backoff_ms: 100,
+            ..Config::default()
+        };
+        let s = settings(&config).expect("on");
+        assert_eq!(s.backoff(1), Duration::from_millis(100));
+        assert_eq!(s.backoff(2), Duration::from_millis(200));
+        assert_eq!(s.backoff(4), Duration::from_millis(800));
+        assert_eq!(s.backoff(40), MAX_BACKOFF);
+    }
+
+    #[test]
+    fn hosts_need_a_secret() {
+        assert!(settings(&Config::default()).is_none());
+        let config = Config {
+            webhook_allowed_hosts: vec!["127.0.0.1:9000".into()],
+            ..Config::default()
+        };
+        let e = config.webhook_settings().expect_err("unsigned");
+        assert!(e.contains("--webhook-secret"), "{e}");
     }
 }

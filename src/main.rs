@@ -1,10 +1,9 @@
 use clap::{Parser, Subcommand};
+use ridgeline::api::application::Application;
 use ridgeline::api::{self, startup};
 use ridgeline::cli::{execute, Cli, Command};
-use ridgeline::config::{Config, StoreKind};
-use ridgeline::jobs::{JobService, MemoryStore, SolverPool, SqliteStore, Store};
+use ridgeline::config::Config;
 use std::process::ExitCode;
-use std::sync::Arc;
 
 /// Ridgeline: safe, short, smooth 3-D UAV paths over real terrain.
 /// With no command, runs the HTTP service (`serve`).
@@ -69,34 +68,18 @@ fn main() -> ExitCode {
     }
 }
 
-/// config → store → pool → service → router (and its listeners) → recovering unfinished work → listen.
+/// `ridgeline serve`: the application (see [`Application`]) until SIGINT
+/// or SIGTERM.
 fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
     startup::init_tracing(config.log_format);
-    api::auth::preflight(&config)?;
-    let store: Arc<dyn Store> = match config.store {
-        StoreKind::Memory => Arc::new(MemoryStore::default()),
-        StoreKind::Sqlite => {
-            let store = SqliteStore::open(&config.database)
-                .map_err(|e| format!("cannot open the store {}: {e}", config.database.display()))?;
-            tracing::info!(database = %config.database.display(), "sqlite store opened");
-            Arc::new(store)
-        }
-    };
-    let pool = SolverPool::new(config.solver_threads(), config.queue_length)?;
-    let service = JobService::new(store, pool, config.limits());
-    // The app first: it sets the listeners (metrics, webhooks) that must
-    // hear about recovered work, which may finish at once.
-    let app = startup::app(std::sync::Arc::clone(&service), &config);
-    let (jobs, studies) = service
-        .recover()
-        .map_err(|e| format!("cannot recover unfinished jobs: {e}"))?;
-    if jobs + studies > 0 {
-        tracing::info!(jobs, studies, "queued again after a restart");
-    }
-    service.apply_retention();
-    let stopping = Arc::clone(&service);
-    let served = startup::run(&config, service, app);
-    // A deliberate stop: runs still going did not crash the service.
-    stopping.release_running();
-    served
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("ridgeline-http")
+        .build()?;
+    runtime
+        .block_on(async {
+            let app = Application::build(config).await?;
+            app.run_until_stopped(startup::shutdown_signal()).await
+        })
+        .map_err(|e| -> Box<dyn std::error::Error> { e })
 }

@@ -160,7 +160,7 @@ pub fn preflight(config: &Config) -> Result<(), String> {
     } else {
         tracing::info!(keys = keys.len(), "API keys required on /v1 routes");
     }
-    crate::webhooks::WebhookSettings::from_config(config)?;
+    config.webhook_settings()?;
     Ok(())
 }
 

@@ -2,6 +2,7 @@
 //! the OpenAPI document. Handlers validate and read; the [`JobService`]
 //! queues work on the solver pool.
 
+pub mod application;
 pub mod auth;
 pub mod body_limit;
 pub mod error;

@@ -1,13 +1,13 @@
-//! Building the app (routes + middleware), binding, and graceful shutdown.
+//! Building the app (routes + middleware), logging, and the signals that
+//! stop it (the composition root is [`super::application`]).
 
 use super::auth::{require_key, AuthPolicy};
 use super::error::ApiError;
-use super::server::{serve, ConnectionLimits};
 use super::AppState;
 use crate::config::{Config, LogFormat};
 use crate::jobs::{EventFanout, JobEvents, JobService};
 use crate::metrics::Metrics;
-use crate::webhooks::{CallbackPolicy, WebhookNotifier, WebhookSettings};
+use crate::webhooks::{CallbackPolicy, WebhookNotifier};
 use axum::extract::DefaultBodyLimit;
 use axum::http::Request;
 use axum::middleware::{from_fn, from_fn_with_state};
@@ -15,8 +15,7 @@ use axum::response::{IntoResponse, Response};
 use axum::Router;
 use std::any::Any;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
-use tokio::net::TcpListener;
+use std::time::Duration;
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
@@ -71,7 +70,7 @@ fn operations(service: Arc<JobService>, config: &Config) -> AppState {
     let metrics = Arc::new(Metrics::new());
     let mut listeners: Vec<Arc<dyn JobEvents>> = vec![Arc::clone(&metrics) as Arc<dyn JobEvents>];
     let mut callbacks = CallbackPolicy::default();
-    match WebhookSettings::from_config(config) {
+    match config.webhook_settings() {
         Ok(Some(settings)) => {
             callbacks = settings.policy.clone();
             match WebhookNotifier::start(settings, Arc::clone(&metrics), service.store()) {
@@ -158,89 +157,6 @@ pub async fn shutdown_signal() {
     tracing::info!("shutting down: finishing in-flight requests");
 }
 
-/// `ridgeline serve`: binds `config.bind` and serves `app` until SIGINT or
-/// SIGTERM, then shuts down within `config.shutdown_grace()`:
-///
-/// 1. the service takes no new jobs or studies (503 `shutting-down` with
-///    Retry-After) and reports not ready, while reads go on being served;
-/// 2. running jobs and studies may finish until the grace period ends (no
-///    queued one starts); it ends early once none runs;
-/// 3. the listener closes and open connections (event streams) get what
-///    is left of the grace period, at least [`MIN_CONNECTION_GRACE`];
-/// 4. the process exits 0. Work still running is simply abandoned: its
-///    record stays `queued` or `running`, never `failed` or `cancelled`,
-///    and it runs again, with the same result, on the next start.
-pub fn run(
-    config: &Config,
-    service: Arc<JobService>,
-    app: Router,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .thread_name("ridgeline-http")
-        .build()?;
-    runtime.block_on(async {
-        let listener = TcpListener::bind(config.bind)
-            .await
-            .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
-        tracing::info!(
-            address = %listener.local_addr()?,
-            solver_threads = config.solver_threads(),
-            queue_length = config.queue_length,
-            max_connections = config.max_connections,
-            header_read_timeout_seconds = config.header_read_timeout_seconds,
-            idle_timeout_seconds = config.idle_timeout_seconds,
-            "ridgeline listening"
-        );
-        let sweeper = tokio::spawn(retention_sweep(Arc::clone(&service)));
-        let grace = config.shutdown_grace();
-        let (close, closed) = tokio::sync::oneshot::channel::<()>();
-        let (deadline_tx, deadline_rx) = tokio::sync::oneshot::channel::<Instant>();
-        let drain = {
-            let service = Arc::clone(&service);
-            async move {
-                shutdown_signal().await;
-                let deadline = Instant::now() + grace;
-                service.begin_shutdown();
-                tracing::info!(
-                    grace_seconds = grace.as_secs(),
-                    "shutting down: no new jobs; letting running jobs finish"
-                );
-                while !service.is_idle() && Instant::now() < deadline {
-                    tokio::time::sleep(Duration::from_millis(50)).await;
-                }
-                if service.is_idle() {
-                    tracing::info!("no job running: closing the listener");
-                } else {
-                    tracing::warn!(
-                        "grace period over: unfinished jobs stay queued and run again on the next start"
-                    );
-                }
-                let _ = deadline_tx.send(deadline.max(Instant::now() + MIN_CONNECTION_GRACE));
-                let _ = close.send(());
-            }
-        };
-        tokio::spawn(drain);
-        let server = serve(listener, app, ConnectionLimits::from_config(config), async move {
-            let _ = closed.await;
-        });
-        tokio::pin!(server);
-        tokio::select! {
-            served = &mut server => served?,
-            deadline = deadline_rx => {
-                let deadline = deadline.unwrap_or_else(|_| Instant::now());
-                match tokio::time::timeout_at(deadline.into(), &mut server).await {
-                    Ok(served) => served?,
-                    Err(_) => tracing::warn!("closing the remaining connections"),
-                }
-            }
-        }
-        sweeper.abort();
-        tracing::info!("ridgeline stopped");
-        Ok(())
-    })
-}
-
 /// Connections get at least this long to close after the listener closes.
 pub const MIN_CONNECTION_GRACE: Duration = Duration::from_secs(1);
 
@@ -248,7 +164,7 @@ pub const MIN_CONNECTION_GRACE: Duration = Duration::from_secs(1);
 /// runs whenever a job or study finishes).
 pub const RETENTION_SWEEP: Duration = Duration::from_secs(60);
 
-async fn retention_sweep(service: Arc<JobService>) {
+pub(super) async fn retention_sweep(service: Arc<JobService>) {
     let mut every = tokio::time::interval(RETENTION_SWEEP);
     loop {
         every.tick().await;

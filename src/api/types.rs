@@ -373,7 +373,7 @@ pub struct PathResponse {
     pub path_wgs84: Option<Vec<[f64; 3]>>,
     /// The terrain's CRS (the frame of `path`), when it has one.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub crs: Option<crate::geo::GeoFrame>,
+    pub crs: Option<crate::terrain::GeoFrame>,
 }
 
 /// `GET /v1/jobs/{id}`: the job and, on a geo-referenced terrain, its

@@ -2,7 +2,7 @@ use super::args::{Cli, Command, EvaluateArgs, Format, PlanArgs, ScenarioArgs, St
 use super::output;
 use super::plot;
 use crate::export::{ExportFormat, Mission};
-use crate::geo::{self, GeoFrame};
+use crate::geo;
 use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
 use crate::planning::budget::{self, BudgetLimits, RunShape};
 use crate::planning::given_path::evaluate_given_path;
@@ -12,6 +12,7 @@ use crate::planning::real_terrain;
 use crate::planning::study::{run_study, StudySpec};
 use crate::planning::{guided, Planner};
 use crate::planning::{Scenario, ScenarioSpec};
+use crate::terrain::GeoFrame;
 use crate::terrain::{self, Terrain};
 use std::error::Error;
 use std::sync::Arc;

@@ -9,7 +9,7 @@
 use serde_json::{json, Value};
 
 use super::Mission;
-use crate::geo::HEIGHT_REFERENCE;
+use crate::terrain::HEIGHT_REFERENCE;
 
 /// The FeatureCollection, or `None` without WGS 84 coordinates.
 pub fn write(m: &Mission) -> Option<String> {

@@ -6,7 +6,7 @@
 //! is geo-referenced, the ground under them, and the cost breakdown,
 //! metrics, algorithm and seed. Heights are absolute as the planner uses
 //! them: above mean sea level as the DEM gives them (orthometric, see
-//! [`crate::geo::HEIGHT_REFERENCE`]), never ellipsoidal.
+//! [`crate::terrain::HEIGHT_REFERENCE`]), never ellipsoidal.
 
 pub mod csv;
 pub mod geojson;
@@ -16,8 +16,8 @@ pub mod qgc;
 use serde::Deserialize;
 use serde_json::Value;
 
-use crate::geo::GeoFrame;
 use crate::planning::plan::PlanResult;
+use crate::terrain::GeoFrame;
 use crate::terrain::{Terrain, TerrainError};
 
 /// `?format=` of `GET /v1/jobs/{id}/path` and `ridgeline plan --format`.

@@ -2,7 +2,7 @@
 //! between that frame and WGS 84 longitude/latitude.
 //!
 //! - [`projection`]: [`Projector`] (grid CRS ↔ WGS 84, via `proj4rs`).
-//! - [`frame`]: [`GeoFrame`], what a stored terrain knows about its CRS,
+//! - [`frame`]: building a terrain's [`GeoFrame`] from its file's CRS,
 //!   and the rule that classifies a file's CRS ([`frame::resolve`]).
 //! - [`resample`]: geographic grids onto the UTM zone of their centre.
 //! - [`scenario`]: scenarios given in WGS 84 (start, goal, obstacles in
@@ -18,10 +18,9 @@ pub mod projection;
 pub mod resample;
 pub mod scenario;
 
-pub use frame::{GeoFrame, HEIGHT_REFERENCE};
 pub use projection::Projector;
 
-use crate::terrain::{GeoReference, Terrain, TerrainError};
+use crate::terrain::{GeoFrame, GeoReference, Terrain, TerrainError};
 
 /// A terrain ready for planning (metric x/y) and its geo-reference, if any.
 #[derive(Debug)]

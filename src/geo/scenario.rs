@@ -15,7 +15,7 @@
 
 use serde_json::Value;
 
-use super::frame::GeoFrame;
+use crate::terrain::GeoFrame;
 use crate::terrain::Terrain;
 
 /// A problem with one field: (JSON pointer relative to the scenario, message).

@@ -2,11 +2,11 @@
 
 use super::ids::{JobId, StudyId, TerrainId};
 use super::time::now_rfc3339;
-use crate::geo::GeoFrame;
 use crate::optim::{AlgorithmSpec, StopReason};
 use crate::planning::plan::PlanResult;
 use crate::planning::study::StudyReport;
 use crate::planning::Initialization;
+use crate::terrain::GeoFrame;
 use crate::terrain::{Terrain, TerrainInfo};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;

@@ -26,12 +26,12 @@ use super::store::{
 };
 use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{now_rfc3339, rfc3339_ago};
-use crate::geo::GeoFrame;
 use crate::optim::{AlgorithmSpec, Budget, Control, Progress, StopReason};
 use crate::planning::budget::{self, BudgetLimits, BudgetRefusal, RunShape};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::study::{run_study_with, StudySpec};
 use crate::planning::{Initialization, Planner, Scenario, ScenarioSpec, ValidationErrors};
+use crate::terrain::GeoFrame;
 use crate::terrain::{self, Terrain};
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -40,7 +40,7 @@ use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
 
-/// Limits enforced on every request (see [`crate::config::Config`]).
+/// Limits enforced on every request (the settings give them).
 #[derive(Clone, Debug)]
 pub struct Limits {
     pub max_evaluations: u64,
@@ -63,12 +63,6 @@ pub struct Limits {
     /// Uploaded terrains kept, in number and in bytes of heights.
     pub max_terrains: usize,
     pub max_terrain_bytes: u64,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        crate::config::Config::default().limits()
-    }
 }
 
 impl From<BudgetRefusal> for ServiceError {

@@ -12,7 +12,6 @@
 use super::allow_list::CallbackPolicy;
 use super::signature::signature_header;
 use super::{ATTEMPT_HEADER, DELIVERY_HEADER, EVENT_HEADER, SIGNATURE_HEADER, TIMESTAMP_HEADER};
-use crate::config::Config;
 use crate::jobs::time::now_rfc3339;
 use crate::jobs::{Job, JobEvents, PendingWebhook, Store, Study};
 use crate::metrics::Metrics;
@@ -28,7 +27,7 @@ const MAX_CONCURRENT_DELIVERIES: usize = 32;
 const OUTBOX_POLL: Duration = Duration::from_secs(30);
 
 /// Longest wait between two attempts.
-const MAX_BACKOFF: Duration = Duration::from_secs(300);
+pub const MAX_BACKOFF: Duration = Duration::from_secs(300);
 
 /// How webhooks are signed, sent and retried.
 #[derive(Clone, Debug)]
@@ -42,46 +41,6 @@ pub struct WebhookSettings {
 }
 
 impl WebhookSettings {
-    /// The settings of `config`; `None` when webhooks are off (no secret
-    /// and no allowed hosts). Allowed hosts without a secret are an error:
-    /// deliveries are always signed.
-    pub fn from_config(config: &Config) -> Result<Option<WebhookSettings>, String> {
-        let secret = config
-            .webhook_secret
-            .as_deref()
-            .map(str::trim)
-            .filter(|s| !s.is_empty());
-        let policy = CallbackPolicy::new(
-            config.webhook_allowed_hosts.iter().map(String::as_str),
-            secret.is_some(),
-        )?;
-        let Some(secret) = secret else {
-            if !config
-                .webhook_allowed_hosts
-                .iter()
-                .all(|h| h.trim().is_empty())
-            {
-                return Err(
-                    "--webhook-allowed-hosts needs --webhook-secret (RIDGELINE_WEBHOOK_SECRET): \
-                     deliveries are always signed"
-                        .into(),
-                );
-            }
-            return Ok(None);
-        };
-        if config.webhook_max_attempts == 0 {
-            return Err("--webhook-max-attempts must be at least 1".into());
-        }
-        Ok(Some(WebhookSettings {
-            secret: secret.as_bytes().to_vec(),
-            max_attempts: config.webhook_max_attempts,
-            initial_backoff: Duration::from_millis(config.webhook_initial_backoff_ms),
-            timeout: Duration::from_millis(config.webhook_timeout_ms.max(1)),
-            queue_length: config.webhook_queue_length.max(1),
-            policy,
-        }))
-    }
-
     /// Wait after failed attempt `attempt` (1-based): initial × 2^(attempt−1), capped.
     pub fn backoff(&self, attempt: u32) -> Duration {
         let factor = 2u32.saturating_pow(attempt.saturating_sub(1));
@@ -349,38 +308,4 @@ async fn deliver(
         tokio::time::sleep(wait).await;
     }
     "failed"
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn settings(config: &Config) -> Option<WebhookSettings> {
-        WebhookSettings::from_config(config).expect("settings")
-    }
-
-    #[test]
-    fn backoff_doubles_up_to_a_cap() {
-        let config = Config {
-            webhook_secret: Some("s".into()),
-            webhook_initial_backoff_ms: 100,
-            ..Config::default()
-        };
-        let s = settings(&config).expect("on");
-        assert_eq!(s.backoff(1), Duration::from_millis(100));
-        assert_eq!(s.backoff(2), Duration::from_millis(200));
-        assert_eq!(s.backoff(4), Duration::from_millis(800));
-        assert_eq!(s.backoff(40), MAX_BACKOFF);
-    }
-
-    #[test]
-    fn hosts_need_a_secret() {
-        assert!(settings(&Config::default()).is_none());
-        let config = Config {
-            webhook_allowed_hosts: vec!["127.0.0.1:9000".into()],
-            ..Config::default()
-        };
-        let e = WebhookSettings::from_config(&config).expect_err("unsigned");
-        assert!(e.contains("--webhook-secret"), "{e}");
-    }
 }

@@ -12,7 +12,7 @@ pub mod delivery;
 pub mod signature;
 
 pub use allow_list::{CallbackPolicy, MAX_CALLBACK_URL_CHARS};
-pub use delivery::{WebhookNotifier, WebhookSettings};
+pub use delivery::{WebhookNotifier, WebhookSettings, MAX_BACKOFF};
 pub use signature::{sign, signature_header, verify};
 
 /// Header with the Unix time (s) the delivery attempt was signed at.

@@ -7,7 +7,6 @@ use crate::support::server::{small_config, start};
 use crate::support::{pointers, problem};
 use reqwest::StatusCode;
 use ridgeline::config::Config;
-use ridgeline::jobs::Limits;
 use ridgeline::optim::{memory, AlgorithmSpec};
 use ridgeline::planning::budget::{self, BudgetLimits, RunShape};
 use ridgeline::planning::presets::preset;
@@ -110,7 +109,7 @@ fn peak_rss(args: &[&str]) -> u64 {
 /// The largest population the default limits accept for `algorithm` at
 /// `dimension` variables and `iterations` iterations.
 fn largest_accepted(algorithm: &AlgorithmSpec, dimension: usize, iterations: usize) -> usize {
-    let defaults = Limits::default();
+    let defaults = Config::default().limits();
     let limits = BudgetLimits {
         max_evaluations: defaults.max_evaluations,
         max_memory_bytes: defaults.max_job_memory_bytes,

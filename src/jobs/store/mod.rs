@@ -24,9 +24,9 @@ pub use sqlite::SqliteStore;
 
 use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{Job, JobStatus, Page, Study, TerrainRecord};
-use crate::geo::GeoFrame;
 use crate::optim::AlgorithmSpec;
 use crate::planning::ScenarioSpec;
+use crate::terrain::GeoFrame;
 use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;

@@ -1,13 +1,13 @@
-//! The service in-process on 127.0.0.1:0, with its own memory store and
-//! solver pool, and a reqwest client that sends the API key when set.
+//! The service in-process on 127.0.0.1:0, built by the production
+//! composition root ([`Application::build`]: recovery, retention and
+//! listeners included) on a memory store, and a reqwest client that sends
+//! the API key when set.
 
 use super::header;
 use reqwest::{Client, RequestBuilder, Response, StatusCode};
-use ridgeline::api::{server, startup};
-use ridgeline::config::Config;
-use ridgeline::jobs::{JobService, MemoryStore, SolverPool};
+use ridgeline::api::application::Application;
+use ridgeline::config::{Config, StoreKind};
 use serde_json::Value;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub struct Server {
@@ -26,18 +26,16 @@ pub fn small_config() -> Config {
     }
 }
 
-/// Serves `config` until the returned server is dropped.
-pub async fn start(config: Config) -> Server {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-        .await
-        .expect("bind");
-    let addr = listener.local_addr().expect("addr");
-    let pool = SolverPool::new(config.solver_threads(), config.queue_length).expect("pool");
-    let service = JobService::new(Arc::new(MemoryStore::default()), pool, config.limits());
-    let app = startup::app(service, &config);
+/// Serves `config` until the returned server is dropped, on a free port
+/// of 127.0.0.1 and a memory store (the tests that need a file run the
+/// binary, see `support::process`).
+pub async fn start(mut config: Config) -> Server {
+    config.bind = "127.0.0.1:0".parse().expect("address");
+    config.store = StoreKind::Memory;
+    let app = Application::build(config).await.expect("application");
+    let addr = app.local_addr().expect("addr");
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let limits = server::ConnectionLimits::from_config(&config);
-    tokio::spawn(server::serve(listener, app, limits, async {
+    tokio::spawn(app.run_until_stopped(async {
         let _ = stopped.await;
     }));
     Server {

@@ -61,7 +61,7 @@ pub struct TerrainMeta {
     pub info: TerrainInfo,
     /// Its coordinate reference system, if it has one.
     #[serde(default)]
-    pub geo: Option<crate::geo::GeoFrame>,
+    pub geo: Option<crate::terrain::GeoFrame>,
 }
 
 /// `meta` as versions 1 and 2 wrote it: no statistics.
@@ -74,7 +74,7 @@ struct MetaV2 {
     origin: (f64, f64),
     filled_cells: usize,
     #[serde(default)]
-    geo: Option<crate::geo::GeoFrame>,
+    geo: Option<crate::terrain::GeoFrame>,
 }
 
 /// Brings the file at `conn` to [`SCHEMA_VERSION`], each step in one
