@@ -85,6 +85,42 @@ pub enum StoreKind {
     Memory,
 }
 
+/// A setting that must not be shown: `Debug` (and so every log of the
+/// settings) prints `"***"`; [`Secret::expose`] is the one way to read it.
+#[derive(Clone, PartialEq, Eq)]
+pub struct Secret(String);
+
+impl Secret {
+    pub fn expose(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Debug for Secret {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("\"***\"")
+    }
+}
+
+impl std::str::FromStr for Secret {
+    type Err = std::convert::Infallible;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(Secret(s.to_string()))
+    }
+}
+
+impl From<&str> for Secret {
+    fn from(s: &str) -> Self {
+        Secret(s.to_string())
+    }
+}
+
+impl From<String> for Secret {
+    fn from(s: String) -> Self {
+        Secret(s)
+    }
+}
+
 /// `ridgeline serve` settings.
 #[derive(Clone, Debug, Args)]
 pub struct Config {
@@ -143,7 +179,7 @@ pub struct Config {
         value_delimiter = ',',
         hide_env_values = true
     )]
-    pub api_keys: Vec<String>,
+    pub api_keys: Vec<Secret>,
     /// File of API keys, one a line (`#` starts a comment).
     #[arg(long, env = "RIDGELINE_API_KEYS_FILE")]
     pub api_keys_file: Option<PathBuf>,
@@ -155,7 +191,7 @@ pub struct Config {
     pub metrics_require_key: bool,
     /// Secret signing webhook deliveries (HMAC-SHA256); webhooks are off without it.
     #[arg(long, env = "RIDGELINE_WEBHOOK_SECRET", hide_env_values = true)]
-    pub webhook_secret: Option<String>,
+    pub webhook_secret: Option<Secret>,
     /// Hosts a callback_url may name, comma-separated `host` or `host:port`
     /// (`host` alone allows the scheme's default port only); empty: no callbacks.
     #[arg(long, env = "RIDGELINE_WEBHOOK_ALLOWED_HOSTS", value_delimiter = ',')]
@@ -309,8 +345,8 @@ impl Config {
         let config = self;
         let secret = config
             .webhook_secret
-            .as_deref()
-            .map(str::trim)
+            .as_ref()
+            .map(|s| s.expose().trim())
             .filter(|s| !s.is_empty());
         let policy = CallbackPolicy::new(
             config.webhook_allowed_hosts.iter().map(String::as_str),
@@ -397,5 +433,21 @@ mod tests {
         };
         let e = config.webhook_settings().expect_err("unsigned");
         assert!(e.contains("--webhook-secret"), "{e}");
+    }
+
+    #[test]
+    fn secrets_never_show_in_debug() {
+        let config = Config {
+            api_keys: vec!["key-one-two".into()],
+            webhook_secret: Some("hmac-secret".into()),
+            ..Config::default()
+        };
+        let shown = format!("{config:?}");
+        assert!(
+            !shown.contains("key-one-two") && !shown.contains("hmac-secret"),
+            "{shown}"
+        );
+        assert!(shown.contains("***"), "{shown}");
+        assert_eq!(config.api_keys[0].expose(), "key-one-two");
     }
 }

@@ -36,7 +36,11 @@ impl std::fmt::Debug for ApiKeys {
 impl ApiKeys {
     /// Keys from `--api-keys` / `RIDGELINE_API_KEYS` and `--api-keys-file`.
     pub fn load(config: &Config) -> Result<ApiKeys, String> {
-        let mut keys: Vec<String> = config.api_keys.clone();
+        let mut keys: Vec<String> = config
+            .api_keys
+            .iter()
+            .map(|k| k.expose().to_string())
+            .collect();
         if let Some(path) = &config.api_keys_file {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| format!("cannot read --api-keys-file {}: {e}", path.display()))?;

@@ -45,8 +45,12 @@ pub async fn evaluate(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<EvaluationRequest>,
 ) -> ApiResult<Json<PathReport>> {
-    let resolved = input::scenario(&state, req.scenario)?;
-    let report =
-        evaluate_given_path(&resolved.scenario, &req.path).map_err(ApiError::validation)?;
+    // Reading the terrain and walking the path are blocking work.
+    let report = state
+        .blocking(move |state| {
+            let resolved = input::scenario(state, req.scenario)?;
+            evaluate_given_path(&resolved.scenario, &req.path).map_err(ApiError::validation)
+        })
+        .await?;
     Ok(Json(report))
 }

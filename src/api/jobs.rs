@@ -79,8 +79,13 @@ pub async fn create_job(
     new.run.callback_url = callback_url;
     new.run.initialization = req.initialization.unwrap_or_default();
     new.run.polish = req.polish.unwrap_or(true);
-    let key = body.key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
-    let (job, replayed) = state.service.submit_job_once(key, new)?;
+    let key = body.key.clone();
+    let (job, replayed) = state
+        .blocking(move |state| {
+            let key = key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
+            state.service.submit_job_once(key, new)
+        })
+        .await?;
     if replayed {
         tracing::info!(job = %job.id, "job submission replayed (Idempotency-Key)");
     } else {
@@ -106,7 +111,11 @@ pub async fn list_jobs(
     ApiQuery(q): ApiQuery<ListQuery>,
 ) -> ApiResult<Json<Page<Job>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
-    Ok(Json(state.service.list_jobs(q.status, cursor, limit)?))
+    let status = q.status;
+    let page = state
+        .blocking(move |state| state.service.list_jobs(status, cursor, limit))
+        .await?;
+    Ok(Json(page))
 }
 
 /// A job: status, timestamps, progress and, when done, the result.
@@ -126,18 +135,23 @@ pub async fn get_job(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Json<JobView>> {
-    let job = state.service.job(id)?;
-    let path_wgs84 = job.result.as_ref().and_then(|result| {
-        // The metadata says whether there are coordinates before any
-        // heights are loaded.
-        state.service.terrain(&job.run.terrain).ok()?.geo?;
-        let loaded = state.service.load_terrain(&job.run.terrain).ok()?;
-        let frame = loaded.record.geo.as_ref()?;
-        Mission::new(&job.id.to_string(), result, Some(&loaded.grid), Some(frame))
-            .ok()?
-            .wgs84()
-    });
-    Ok(Json(JobView { job, path_wgs84 }))
+    let view = state
+        .blocking(move |state| {
+            let job = state.service.job(id)?;
+            let path_wgs84 = job.result.as_ref().and_then(|result| {
+                // The metadata says whether there are coordinates before any
+                // heights are loaded.
+                state.service.terrain(&job.run.terrain).ok()?.geo?;
+                let loaded = state.service.load_terrain(&job.run.terrain).ok()?;
+                let frame = loaded.record.geo.as_ref()?;
+                Mission::new(&job.id.to_string(), result, Some(&loaded.grid), Some(frame))
+                    .ok()?
+                    .wgs84()
+            });
+            Ok::<_, ApiError>(JobView { job, path_wgs84 })
+        })
+        .await?;
+    Ok(Json(view))
 }
 
 /// Cancel a job.
@@ -158,16 +172,18 @@ pub async fn cancel_job(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
-    let job = state.service.cancel_job(id)?;
+    let job = state
+        .blocking(move |state| state.service.cancel_job(id))
+        .await?;
     tracing::info!(job = %job.id, "job cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(job)))
 }
 
-fn finished_job(
+async fn finished_job(
     state: &AppState,
     id: JobId,
 ) -> ApiResult<(Job, crate::planning::plan::PlanResult)> {
-    let mut job = state.service.job(id)?;
+    let mut job = state.blocking(move |state| state.service.job(id)).await?;
     match job.result.take() {
         Some(result) => Ok((job, result)),
         None => Err(ApiError::conflict(format!(
@@ -224,8 +240,12 @@ pub async fn job_path(
             )
         })?,
     };
-    let (job, result) = finished_job(&state, id)?;
-    let record = state.service.load_terrain(&job.run.terrain).ok();
+    let (job, result) = finished_job(&state, id).await?;
+    let terrain = job.run.terrain.clone();
+    let record = state
+        .blocking(move |state| state.service.load_terrain(&terrain))
+        .await
+        .ok();
     let mission = Mission::new(
         &job.id.to_string(),
         &result,
@@ -284,7 +304,7 @@ pub async fn job_convergence(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Json<ConvergenceResponse>> {
-    let (job, result) = finished_job(&state, id)?;
+    let (job, result) = finished_job(&state, id).await?;
     Ok(Json(ConvergenceResponse {
         job: job.id,
         status: job.run.status,
@@ -317,7 +337,7 @@ pub async fn job_events(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
-    let job = state.service.job(id)?;
+    let job = state.blocking(move |state| state.service.job(id)).await?;
     let updates = state.service.subscribe(id);
     let (tx, rx) = mpsc::channel::<Event>(16);
     tokio::spawn(async move {
@@ -335,7 +355,7 @@ pub async fn job_events(
                 }
                 if live.status != last_status {
                     last_status = live.status;
-                    if let Ok(job) = state.service.job(id) {
+                    if let Ok(job) = state.blocking(move |state| state.service.job(id)).await {
                         if tx.send(status_event(&job)).await.is_err() {
                             return;
                         }
@@ -356,7 +376,7 @@ pub async fn job_events(
         // The final status, from the store (wait for the record if the
         // channel closed a moment before the store was written).
         for _ in 0..100 {
-            match state.service.job(id) {
+            match state.blocking(move |state| state.service.job(id)).await {
                 Ok(job) if job.run.status.is_finished() => {
                     let _ = tx.send(status_event(&job)).await;
                     return;

@@ -39,6 +39,26 @@ pub struct AppState {
 }
 
 impl AppState {
+    /// Runs `work` on tokio's blocking threads and waits for it: every
+    /// handler step that reads or writes the store (SQLite's fsync'd
+    /// commits, a database round trip, decoding a terrain) goes through
+    /// here, so no store call holds an async worker.
+    pub async fn blocking<R, E>(
+        &self,
+        work: impl FnOnce(&AppState) -> Result<R, E> + Send + 'static,
+    ) -> error::ApiResult<R>
+    where
+        R: Send + 'static,
+        E: Into<error::ApiError> + Send + 'static,
+    {
+        let state = self.clone();
+        tokio::task::spawn_blocking(move || work(&state).map_err(Into::into))
+            .await
+            .map_err(|e| {
+                error::ApiError::internal(format!("the request's store work stopped: {e}"))
+            })?
+    }
+
     /// The state of a service without webhooks, with fresh metrics.
     pub fn new(service: Arc<JobService>) -> AppState {
         AppState {

@@ -52,7 +52,10 @@ pub async fn livez() -> Json<Health> {
     )
 )]
 pub async fn readyz(State(state): State<AppState>) -> Response {
-    let ready = state.service.is_ready();
+    let ready = state
+        .blocking(|state| Ok::<_, ApiError>(state.service.is_ready()))
+        .await
+        .unwrap_or(false);
     let health = Health {
         status: if ready { "ok" } else { "unavailable" }.into(),
         pool: Some(state.service.pool_stats()),

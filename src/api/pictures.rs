@@ -36,6 +36,18 @@ async fn draw(
     }
 }
 
+/// A job and the scenario it flew (see [`job_scenario`]), read off the
+/// async workers.
+async fn job_with_scenario(state: &AppState, id: JobId) -> ApiResult<(Job, Arc<Scenario>)> {
+    state
+        .blocking(move |state| {
+            let job = state.service.job(id)?;
+            let scenario = job_scenario(state, &job)?;
+            Ok::<_, ApiError>((job, scenario))
+        })
+        .await
+}
+
 /// The scenario a job flew, rebuilt from its recipe in the store (over its
 /// terrain, while that is registered), or else its preset.
 fn job_scenario(state: &AppState, job: &Job) -> ApiResult<Arc<Scenario>> {
@@ -101,8 +113,7 @@ pub async fn job_map(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.service.job(id)?;
-    let scenario = job_scenario(&state, &job)?;
+    let (mut job, scenario) = job_with_scenario(&state, id).await?;
     let path = job.result.take().map(|r| r.path);
     let title = job_title(&job, "Map");
     draw(move || plot::map_svg(&scenario, path.as_deref(), &title)).await
@@ -126,9 +137,8 @@ pub async fn job_profile(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.service.job(id)?;
+    let (mut job, scenario) = job_with_scenario(&state, id).await?;
     let result = result_of(&mut job)?;
-    let scenario = job_scenario(&state, &job)?;
     let title = job_title(&job, "Profile");
     draw(move || plot::profile_svg(&scenario, &result.path, &title)).await
 }
@@ -149,7 +159,7 @@ pub async fn job_convergence_svg(
     State(state): State<AppState>,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.service.job(id)?;
+    let mut job = state.blocking(move |state| state.service.job(id)).await?;
     let result = result_of(&mut job)?;
     let title = job_title(&job, "Convergence");
     let curve = Curve::of_plan(&result);
@@ -173,7 +183,7 @@ pub async fn study_convergence_svg(
     State(state): State<AppState>,
     IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<Response> {
-    let study = state.service.study(id)?;
+    let study = state.blocking(move |state| state.service.study(id)).await?;
     let Some(report) = study.result else {
         return Err(ApiError::conflict(format!(
             "study {id} has no result yet (status {})",
@@ -201,7 +211,9 @@ pub async fn terrain_preview(
     State(state): State<AppState>,
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Response> {
-    let loaded = state.service.load_terrain(&id)?;
+    let loaded = state
+        .blocking(move |state| state.service.load_terrain(&id))
+        .await?;
     let title = format!("Terrain {} ({})", loaded.record.id, loaded.grid.name());
     draw(move || plot::terrain_svg(&loaded.grid, &title)).await
 }

@@ -86,8 +86,13 @@ pub async fn create_study(
     new.run.initialization = req.initialization.unwrap_or_default();
     new.run.polish = req.polish.unwrap_or(false);
     new.run.callback_url = callback_url;
-    let key = body.key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
-    let (study, replayed) = state.service.submit_study_once(key, new)?;
+    let key = body.key.clone();
+    let (study, replayed) = state
+        .blocking(move |state| {
+            let key = key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
+            state.service.submit_study_once(key, new)
+        })
+        .await?;
     if replayed {
         tracing::info!(study = %study.id, "study submission replayed (Idempotency-Key)");
     } else {
@@ -113,7 +118,11 @@ pub async fn list_studies(
     ApiQuery(q): ApiQuery<ListQuery>,
 ) -> ApiResult<Json<Page<Study>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
-    Ok(Json(state.service.list_studies(q.status, cursor, limit)?))
+    let status = q.status;
+    let page = state
+        .blocking(move |state| state.service.list_studies(status, cursor, limit))
+        .await?;
+    Ok(Json(page))
 }
 
 /// A study: status, progress (finished runs) and, when done, the table.
@@ -129,7 +138,9 @@ pub async fn get_study(
     State(state): State<AppState>,
     IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<Json<Study>> {
-    Ok(Json(state.service.study(id)?))
+    Ok(Json(
+        state.blocking(move |state| state.service.study(id)).await?,
+    ))
 }
 
 /// Cancel a study.
@@ -150,7 +161,9 @@ pub async fn cancel_study(
     State(state): State<AppState>,
     IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<(StatusCode, Json<Study>)> {
-    let study = state.service.cancel_study(id)?;
+    let study = state
+        .blocking(move |state| state.service.cancel_study(id))
+        .await?;
     tracing::info!(study = %study.id, "study cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(study)))
 }

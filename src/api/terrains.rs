@@ -88,7 +88,9 @@ pub async fn create_terrain(
     // rather than silently ignored by a JSON body.
     let upload = upload_options(q)?;
     // A full quota is refused before the body is parsed.
-    state.service.check_terrain_room()?;
+    state
+        .blocking(|state| state.service.check_terrain_room())
+        .await?;
     let media = media_type(&headers).unwrap_or_default();
     let max_cells = state.service.limits().max_dem_cells.min(MAX_CELLS_HARD);
     let max_bytes = state.service.limits().max_body_bytes;
@@ -176,8 +178,12 @@ pub async fn create_terrain(
         .await
         .map_err(|_| ApiError::internal("building the terrain failed"))??;
     let view = state
-        .service
-        .register_geo_terrain(built.terrain, built.frame)?;
+        .blocking(move |state| {
+            state
+                .service
+                .register_geo_terrain(built.terrain, built.frame)
+        })
+        .await?;
     tracing::info!(terrain = %view.id, cols = view.info.cols, rows = view.info.rows,
         crs = view.crs.as_ref().map_or("none", |c| c.name.as_str()), "terrain registered");
     Ok(created(
@@ -311,7 +317,10 @@ pub async fn list_terrains(
     ApiQuery(q): ApiQuery<PageQuery>,
 ) -> ApiResult<Json<Page<TerrainView>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
-    Ok(Json(state.service.list_terrains(cursor, limit)?))
+    let page = state
+        .blocking(move |state| state.service.list_terrains(cursor, limit))
+        .await?;
+    Ok(Json(page))
 }
 
 /// A terrain's metadata: size, cell size, extent, height statistics.
@@ -327,7 +336,10 @@ pub async fn get_terrain(
     State(state): State<AppState>,
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Json<TerrainView>> {
-    Ok(Json(state.service.terrain(&id)?.view()))
+    let record = state
+        .blocking(move |state| state.service.terrain(&id))
+        .await?;
+    Ok(Json(record.view()))
 }
 
 /// Delete a terrain (not a built-in, not one a queued or running job uses).
@@ -344,7 +356,9 @@ pub async fn delete_terrain(
     State(state): State<AppState>,
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<StatusCode> {
-    state.service.delete_terrain(&id)?;
+    state
+        .blocking(move |state| state.service.delete_terrain(&id))
+        .await?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -364,7 +378,9 @@ pub async fn elevation(
     IdPath(id): IdPath<TerrainId>,
     ApiQuery(q): ApiQuery<ElevationQuery>,
 ) -> ApiResult<Json<ElevationResponse>> {
-    let loaded = state.service.load_terrain(&id)?;
+    let loaded = state
+        .blocking(move |state| state.service.load_terrain(&id))
+        .await?;
     let max = state.service.limits().max_elevation_samples;
     let points = match (q.points.as_deref(), q.line.as_deref()) {
         (Some(points), None) => parse_points(points, max)?,
