@@ -9,6 +9,7 @@ pub mod model;
 pub mod pool;
 pub mod service;
 pub mod store;
+mod store_health;
 pub mod terrain_cache;
 pub mod time;
 

@@ -24,6 +24,7 @@ use super::store::{
     DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, Retention, Store,
     StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
 };
+use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{now_rfc3339, rfc3339_ago};
 use crate::optim::{AlgorithmSpec, Budget, Control, Progress, StopReason};
@@ -200,6 +201,8 @@ pub struct JobService {
     events: OnceLock<Arc<dyn JobEvents>>,
     /// Set on shutdown: no new submissions, no queued run starts.
     draining: AtomicBool,
+    /// Whether lifecycle writes reach the store (readiness).
+    health: StoreHealth,
 }
 
 impl JobService {
@@ -232,6 +235,7 @@ impl JobService {
             keyed_submissions: Mutex::new(()),
             events: OnceLock::new(),
             draining: AtomicBool::new(false),
+            health: StoreHealth::default(),
         })
     }
 
@@ -398,16 +402,25 @@ impl JobService {
 
     /// A stored scenario, validated again over its stored terrain
     /// (decoded through the cache); the solver thread plans it.
-    fn rebuild(&self, spec: &ScenarioSpec) -> Result<Arc<Scenario>, Unbuildable> {
-        let gone = || Unbuildable::Invalid(format!("terrain {} no longer exists", spec.terrain));
-        let id: TerrainId = spec.terrain.parse().map_err(|_| gone())?;
-        let grid = self
-            .terrain_grid(&id)
-            .map_err(Unbuildable::Store)?
-            .ok_or_else(gone)?;
-        let invalid = |e: String| Unbuildable::Invalid(e);
-        let scenario = Scenario::new(spec.clone(), grid).map_err(|e| invalid(e.to_string()))?;
-        Ok(Arc::new(scenario))
+    /// `Err` is a store failure (it may work later); `Ok(Err(reason))` is
+    /// for good: the terrain is gone, or the scenario no longer validates.
+    fn rebuild(&self, spec: &ScenarioSpec) -> StoreResult<Result<Arc<Scenario>, String>> {
+        let gone = || format!("terrain {} no longer exists", spec.terrain);
+        let Ok(id) = spec.terrain.parse::<TerrainId>() else {
+            return Ok(Err(gone()));
+        };
+        let Some(grid) = self.terrain_grid(&id)? else {
+            return Ok(Err(gone()));
+        };
+        Ok(Scenario::new(spec.clone(), grid)
+            .map(Arc::new)
+            .map_err(|e| e.to_string()))
+    }
+
+    /// [`StoreHealth::persist`], given up at shutdown.
+    fn persist<T>(&self, what: &str, write: impl FnMut() -> StoreResult<T>) -> Option<T> {
+        self.health
+            .persist(what, &|| self.is_shutting_down(), write)
     }
 
     /// A terrain's grid: built-ins from the store, which holds them; the
@@ -499,7 +512,10 @@ impl JobService {
     /// Ready when the store answers, the pool has threads and the service
     /// is not shutting down.
     pub fn is_ready(&self) -> bool {
-        !self.is_shutting_down() && self.store.is_ready() && self.pool.stats().solver_threads > 0
+        !self.is_shutting_down()
+            && self.health.is_writable()
+            && self.store.is_ready()
+            && self.pool.stats().solver_threads > 0
     }
 
     // ---- budgets --------------------------------------------------------
@@ -714,16 +730,24 @@ impl JobService {
             self.live_map().remove(&id);
             return;
         }
-        let problem = match self.rebuild(scenario) {
+        // Given up (shutdown, a permanent error): it stays queued in the
+        // store and runs after a restart.
+        let Some(problem) = self.persist("a job's scenario", || self.rebuild(scenario)) else {
+            self.live_map().remove(&id);
+            return;
+        };
+        let problem = match problem {
             Ok(problem) => problem,
-            Err(Unbuildable::Invalid(reason)) => {
-                let failed = self.store.update_job(id, &mut |j| {
-                    if j.run.status == JobStatus::Queued {
-                        j.run.finish(JobStatus::Failed);
-                        j.error = Some(format!("cannot run: {reason}"));
-                    }
+            Err(reason) => {
+                let failed = self.persist("a job that cannot run", || {
+                    self.store.update_job(id, &mut |j| {
+                        if j.run.status == JobStatus::Queued {
+                            j.run.finish(JobStatus::Failed);
+                            j.error = Some(format!("cannot run: {reason}"));
+                        }
+                    })
                 });
-                if let Ok(Some(job)) = failed {
+                if let Some(Some(job)) = failed {
                     live.updates.send_modify(|s| s.status = job.run.status);
                     if job.run.status == JobStatus::Failed {
                         self.job_ended(Some(job));
@@ -732,19 +756,13 @@ impl JobService {
                 self.live_map().remove(&id);
                 return;
             }
-            Err(Unbuildable::Store(e)) => {
-                // It stays queued in the store and runs after a restart.
-                tracing::error!(job = %id, error = %e, "cannot start a job: the store failed");
-                self.live_map().remove(&id);
-                return;
-            }
         };
         let problem = &problem;
         // Queued → running under the store's lock, unless a DELETE got there first.
         let mut start = false;
-        if let Err(e) = self.store.update_job(id, &mut |j| start = j.run.start()) {
-            tracing::error!(job = %id, error = %e, "cannot start a job: the store failed");
-        }
+        self.persist("a job's start", || {
+            self.store.update_job(id, &mut |j| start = j.run.start())
+        });
         if !start {
             self.live_map().remove(&id);
             return;
@@ -798,28 +816,29 @@ impl JobService {
         result: Option<PlanResult>,
         error: Option<String>,
     ) {
-        let mut result = result;
-        let mut error = error;
-        let written = self.store.update_job(id, &mut |j| {
-            j.run.finish(status);
-            if let Some(r) = result.take() {
-                j.stop_reason = Some(r.stop_reason);
-                if let Some(last) = r.convergence.last() {
-                    j.progress = Some(JobProgress {
-                        iteration: last.iteration,
-                        max_iterations: j.run.iterations,
-                        evaluations: last.evaluations,
-                        best_cost: last.best_cost,
-                    });
+        // Applied again on every attempt, so it clones rather than takes.
+        let written = self.persist("a finished job", || {
+            self.store.update_job(id, &mut |j| {
+                j.run.finish(status);
+                if let Some(r) = &result {
+                    j.stop_reason = Some(r.stop_reason);
+                    if let Some(last) = r.convergence.last() {
+                        j.progress = Some(JobProgress {
+                            iteration: last.iteration,
+                            max_iterations: j.run.iterations,
+                            evaluations: last.evaluations,
+                            best_cost: last.best_cost,
+                        });
+                    }
+                    j.result = Some(r.clone());
                 }
-                j.result = Some(r);
-            }
-            j.error = error.take();
+                j.error = error.clone();
+            })
         });
-        match written {
-            // The record stays queued or running: it runs again after a restart.
-            Err(e) => tracing::error!(job = %id, error = %e, "cannot store a finished job"),
-            Ok(finished) => self.job_ended(finished),
+        // Not written (shutdown): the record stays running and the job runs
+        // again, with the same result, after the restart.
+        if let Some(finished) = written {
+            self.job_ended(finished);
         }
         live.updates.send_modify(|s| s.status = status);
         self.live_map().remove(&id);
@@ -846,7 +865,6 @@ impl JobService {
         }
     }
 
-    /// A job; 404 once it is unknown (never made, or forgotten by retention).
     /// The scenario a job was made from, rebuilt from the store (a job read
     /// back from a persistent store does not carry it); `None` if the job
     /// or its terrain is gone.
@@ -854,7 +872,7 @@ impl JobService {
         let Some(recipe) = self.store.job_recipe(id)? else {
             return Ok(None);
         };
-        Ok(self.rebuild(&recipe.scenario).ok())
+        Ok(self.rebuild(&recipe.scenario)?.ok())
     }
 
     pub fn job(&self, id: JobId) -> ServiceResult<Job> {
@@ -1079,24 +1097,25 @@ impl JobService {
         if self.is_shutting_down() {
             return;
         }
-        let problem = match self.rebuild(scenario) {
+        let Some(problem) = self.persist("a study's scenario", || self.rebuild(scenario)) else {
+            return;
+        };
+        let problem = match problem {
             Ok(problem) => problem,
-            Err(Unbuildable::Invalid(reason)) => {
-                let failed = self.store.update_study(id, &mut |s| {
-                    if s.run.status == JobStatus::Queued {
-                        s.run.finish(JobStatus::Failed);
-                        s.error = Some(format!("cannot run: {reason}"));
-                    }
+            Err(reason) => {
+                let failed = self.persist("a study that cannot run", || {
+                    self.store.update_study(id, &mut |s| {
+                        if s.run.status == JobStatus::Queued {
+                            s.run.finish(JobStatus::Failed);
+                            s.error = Some(format!("cannot run: {reason}"));
+                        }
+                    })
                 });
-                if let Ok(Some(study)) = failed {
+                if let Some(Some(study)) = failed {
                     if study.run.status == JobStatus::Failed {
                         self.study_ended(Some(study));
                     }
                 }
-                return;
-            }
-            Err(Unbuildable::Store(e)) => {
-                tracing::error!(study = %id, error = %e, "cannot start a study: the store failed");
                 return;
             }
         };
@@ -1110,9 +1129,9 @@ impl JobService {
             self.study_stops().remove(&id);
         });
         let mut start = false;
-        if let Err(e) = self.store.update_study(id, &mut |s| start = s.run.start()) {
-            tracing::error!(study = %id, error = %e, "cannot start a study: the store failed");
-        }
+        self.persist("a study's start", || {
+            self.store.update_study(id, &mut |s| start = s.run.start())
+        });
         if start {
             self.run_started_study(id, problem, name, spec, reference, &stop);
         }
@@ -1154,7 +1173,7 @@ impl JobService {
             let planner = Planner::new(Arc::clone(problem))?;
             run_study_with(&planner, name, &spec, &on_run, &stopped)
         }));
-        let (status, mut report, mut error) = match outcome {
+        let (status, report, error) = match outcome {
             Ok(Ok(None)) => (JobStatus::Cancelled, None, None),
             Ok(Ok(Some(mut report))) => {
                 // The reference was checked at submission; names match the table's rows.
@@ -1168,14 +1187,15 @@ impl JobService {
                 Some("internal error: the optimizer panicked".to_string()),
             ),
         };
-        let written = self.store.update_study(id, &mut |s| {
-            s.run.finish(status);
-            s.result = report.take();
-            s.error = error.take();
+        let written = self.persist("a finished study", || {
+            self.store.update_study(id, &mut |s| {
+                s.run.finish(status);
+                s.result = report.clone();
+                s.error = error.clone();
+            })
         });
-        match written {
-            Err(e) => tracing::error!(study = %id, error = %e, "cannot store a finished study"),
-            Ok(finished) => self.study_ended(finished),
+        if let Some(finished) = written {
+            self.study_ended(finished);
         }
     }
 
@@ -1372,14 +1392,6 @@ fn not_found(kind: &'static str, id: impl std::fmt::Display) -> ServiceError {
         kind,
         id: id.to_string(),
     }
-}
-
-/// Why a stored scenario cannot be flown now.
-enum Unbuildable {
-    /// For good: its terrain is gone, or it no longer validates.
-    Invalid(String),
-    /// The store failed; it may work later.
-    Store(StoreError),
 }
 
 /// "once", "twice", "3 times".
