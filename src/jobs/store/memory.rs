@@ -124,7 +124,7 @@ impl MemoryStore {
 impl Store for MemoryStore {
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(JobId) -> Job,
+        build: &mut (dyn FnMut(JobId) -> Job + Send),
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job> {
@@ -152,7 +152,11 @@ impl Store for MemoryStore {
         Ok(())
     }
 
-    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>> {
+    fn update_job(
+        &self,
+        id: JobId,
+        change: &mut (dyn FnMut(&mut Job) + Send),
+    ) -> StoreResult<Option<Job>> {
         Ok(self
             .write()
             .jobs
@@ -188,7 +192,7 @@ impl Store for MemoryStore {
 
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(StudyId) -> Study,
+        build: &mut (dyn FnMut(StudyId) -> Study + Send),
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study> {
@@ -230,7 +234,7 @@ impl Store for MemoryStore {
     fn update_study(
         &self,
         id: StudyId,
-        change: &mut dyn FnMut(&mut Study),
+        change: &mut (dyn FnMut(&mut Study) + Send),
     ) -> StoreResult<Option<Study>> {
         Ok(self
             .write()

@@ -13,6 +13,7 @@
 //! in memory and writes state changes only.
 
 mod collection;
+mod encoding;
 mod lock;
 mod memory;
 mod sqlite;
@@ -139,6 +140,10 @@ pub struct Retention {
 }
 
 /// Storage of everything the service knows.
+///
+/// The closures a store is handed (`build`, `change`) are `Send`: a store
+/// may run them on a thread of its own, inside its transaction (as a
+/// store whose driver may not block inside an async runtime must).
 pub trait Store: Send + Sync {
     /// Stores a new job built from its id (durably, before it returns),
     /// with what it takes to run it again and, in the same transaction, the
@@ -146,7 +151,7 @@ pub trait Store: Send + Sync {
     /// new id), so a crash cannot keep one without the other.
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(JobId) -> Job,
+        build: &mut (dyn FnMut(JobId) -> Job + Send),
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job>;
@@ -154,7 +159,11 @@ pub trait Store: Send + Sync {
     /// Forgets a job (one the queue refused).
     fn remove_job(&self, id: JobId) -> StoreResult<()>;
     /// Applies `change` to a job atomically and returns the result.
-    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>>;
+    fn update_job(
+        &self,
+        id: JobId,
+        change: &mut (dyn FnMut(&mut Job) + Send),
+    ) -> StoreResult<Option<Job>>;
     /// Jobs newest first (without results), optionally with one status, after `cursor`.
     fn list_jobs(
         &self,
@@ -171,7 +180,7 @@ pub trait Store: Send + Sync {
     /// [`Store::insert_job`] for a study.
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(StudyId) -> Study,
+        build: &mut (dyn FnMut(StudyId) -> Study + Send),
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study>;
@@ -187,7 +196,7 @@ pub trait Store: Send + Sync {
     fn update_study(
         &self,
         id: StudyId,
-        change: &mut dyn FnMut(&mut Study),
+        change: &mut (dyn FnMut(&mut Study) + Send),
     ) -> StoreResult<Option<Study>>;
     /// Queued and running studies with their recipes, oldest first.
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;

@@ -20,17 +20,20 @@
 pub(super) mod schema;
 
 use super::collection::Collection;
+use super::encoding::{
+    finished_at, from_json, heights_blob, heights_of, seq_param, status_name, to_json,
+};
 use super::{
     DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, PendingWebhook,
     Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
 };
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
-use crate::jobs::model::{Job, JobStatus, Page, RunInfo, Study, TerrainRecord};
+use crate::jobs::model::{Job, JobStatus, Page, Study, TerrainRecord};
 use crate::planning::plan::PlanResult;
 use crate::terrain::Terrain;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Transaction};
 use schema::{migrate, TerrainMeta};
-use serde::{de::DeserializeOwned, Serialize};
+use serde::de::DeserializeOwned;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
@@ -109,43 +112,6 @@ fn db_error(e: rusqlite::Error) -> StoreError {
         transient,
         message: e.to_string(),
     }
-}
-
-fn to_json<T: Serialize>(value: &T) -> StoreResult<String> {
-    serde_json::to_string(value)
-        .map_err(|e| StoreError::permanent(format!("cannot encode a record: {e}")))
-}
-
-fn from_json<T: DeserializeOwned>(what: &str, text: &str) -> StoreResult<T> {
-    serde_json::from_str(text)
-        .map_err(|e| StoreError::permanent(format!("cannot read {what} from the store: {e}")))
-}
-
-/// `finished_at` column of a run: set exactly when it has finished.
-fn finished_at(run: &RunInfo) -> Option<&str> {
-    run.status
-        .is_finished()
-        .then(|| run.timestamps.finished_at.as_deref().unwrap_or(""))
-}
-
-fn status_name(status: JobStatus) -> &'static str {
-    status.as_str()
-}
-
-/// A sequence number as SQLite's INTEGER (ids beyond i64 are never made,
-/// so such a number matches no row).
-fn seq_param(seq: u64) -> i64 {
-    i64::try_from(seq).unwrap_or(-1)
-}
-
-fn heights_blob(heights: &[f32]) -> Vec<u8> {
-    heights.iter().flat_map(|h| h.to_le_bytes()).collect()
-}
-
-fn heights_of(blob: &[u8]) -> Vec<f32> {
-    blob.chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
 }
 
 /// Takes the next number of sequence `name` (never reused, even after the
@@ -444,7 +410,7 @@ fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
 impl Store for SqliteStore {
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(JobId) -> Job,
+        build: &mut (dyn FnMut(JobId) -> Job + Send),
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job> {
@@ -498,7 +464,11 @@ impl Store for SqliteStore {
         })
     }
 
-    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>> {
+    fn update_job(
+        &self,
+        id: JobId,
+        change: &mut (dyn FnMut(&mut Job) + Send),
+    ) -> StoreResult<Option<Job>> {
         self.write(|tx| {
             let Some(mut job) = Self::read_job(tx, id)? else {
                 return Ok(None);
@@ -533,7 +503,7 @@ impl Store for SqliteStore {
 
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(StudyId) -> Study,
+        build: &mut (dyn FnMut(StudyId) -> Study + Send),
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study> {
@@ -599,7 +569,7 @@ impl Store for SqliteStore {
     fn update_study(
         &self,
         id: StudyId,
-        change: &mut dyn FnMut(&mut Study),
+        change: &mut (dyn FnMut(&mut Study) + Send),
     ) -> StoreResult<Option<Study>> {
         self.write(|tx| {
             let Some(mut study) = Self::read_study(tx, id)? else {
