@@ -23,8 +23,8 @@ pub use service::{
     JobService, Limits, LiveState, NewJob, NewRun, NewStudy, ServiceError, ServiceResult,
 };
 pub use store::{
-    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, MemoryStore, NewTerrain,
-    PendingWebhook, Retention, SqliteStore, Store, StoreError, StoreResult, StudyRecipe,
-    TerrainQuota, TerrainUsage,
+    BadDatabaseUrl, DatabaseUrl, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
+    MemoryStore, NewTerrain, PendingWebhook, PgOptions, PgStore, Retention, SqliteStore, Store,
+    StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
 };
 pub use terrain_cache::CacheStats;

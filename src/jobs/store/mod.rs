@@ -2,8 +2,8 @@
 //!
 //! [`Store`] is the one seam: [`MemoryStore`] keeps everything in process
 //! (tests, `--store memory`), [`SqliteStore`] persists it in an embedded
-//! SQLite file so a restart loses no accepted job. A shared PostgreSQL store
-//! would be a third implementation of the same trait.
+//! SQLite file so a restart loses no accepted job, and [`PgStore`] keeps it
+//! in a PostgreSQL database (`--store postgres`).
 //!
 //! Every method is short and never blocks on computation, so HTTP reads
 //! stay fast while the solver pool works; the one exception,
@@ -16,11 +16,15 @@ mod collection;
 mod encoding;
 mod lock;
 mod memory;
+mod postgres;
 mod sqlite;
+#[cfg(test)]
+mod test_db;
 #[cfg(test)]
 mod tests;
 
 pub use memory::MemoryStore;
+pub use postgres::{BadDatabaseUrl, DatabaseUrl, PgOptions, PgStore, DEFAULT_POOL_SIZE};
 pub use sqlite::SqliteStore;
 
 use super::ids::{JobId, StudyId, TerrainId};
@@ -142,8 +146,8 @@ pub struct Retention {
 /// Storage of everything the service knows.
 ///
 /// The closures a store is handed (`build`, `change`) are `Send`: a store
-/// may run them on a thread of its own, inside its transaction (as a
-/// store whose driver may not block inside an async runtime must).
+/// may run them on a thread of its own, inside its transaction (the
+/// PostgreSQL store does when it is called from async code).
 pub trait Store: Send + Sync {
     /// Stores a new job built from its id (durably, before it returns),
     /// with what it takes to run it again and, in the same transaction, the

@@ -1,6 +1,8 @@
-//! One suite, run against both stores: what a [`MemoryStore`] does, a
-//! [`SqliteStore`] does the same (and keeps it across a reopen).
+//! One suite, run against every store: what a [`MemoryStore`] does, a
+//! [`SqliteStore`] and a [`PgStore`] do the same (and keep it across a
+//! reopen). The PostgreSQL runs need a server (see `test_db`).
 
+use super::test_db::TestDatabase;
 use super::*;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{RunInfo, StudyProgress};
@@ -39,12 +41,19 @@ impl Drop for TempDir {
     }
 }
 
-/// Runs `check` on a fresh store of each kind.
+/// Runs `check` on a fresh store of each kind (PostgreSQL on a database
+/// of its own); a failure's output names the store.
 fn each_store(check: impl Fn(&dyn Store)) {
+    eprintln!("store: memory");
     check(&MemoryStore::default());
+    eprintln!("store: sqlite");
     let dir = TempDir::new("suite");
     let sqlite = SqliteStore::open(dir.path().join("nested/r.db")).expect("open");
     check(&sqlite);
+    eprintln!("store: postgres");
+    let db = TestDatabase::new();
+    let pg = db.open();
+    check(&pg);
 }
 
 fn recipe() -> JobRecipe {
@@ -878,4 +887,282 @@ fn sqlite_refuses_a_newer_schema_and_a_file_that_is_not_a_database() {
     let junk = dir.path().join("junk.db");
     std::fs::write(&junk, vec![b'x'; 8192]).expect("junk");
     assert!(SqliteStore::open(&junk).is_err());
+}
+
+#[test]
+fn postgres_keeps_everything_across_a_reopen() {
+    let db = TestDatabase::new();
+    let grid = Arc::new(crate::terrain::flat(4, 3, 2.0, 7.0).expect("flat"));
+    {
+        let store = db.open();
+        store
+            .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
+            .expect("builtin");
+        store
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+            .expect("terrain");
+        store
+            .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
+            .expect("job");
+        store
+            .update_job(JobId(1), &mut |j| {
+                j.run.start();
+            })
+            .expect("start");
+        store.insert_webhook(&webhook("dlv_kept")).expect("webhook");
+        let key = KeyRecord {
+            scope: KeyScope::Jobs,
+            key: "kept".into(),
+            fingerprint: "ef".repeat(32),
+            resource: "job-1".into(),
+            created_at: crate::jobs::time::now_rfc3339(),
+        };
+        store.set_idempotency_key(&key).expect("key");
+    }
+    let store = db.open();
+    assert_eq!(
+        store.pending_webhooks(10).expect("outbox"),
+        vec![webhook("dlv_kept")]
+    );
+    let unfinished = store.unfinished_jobs().expect("jobs");
+    assert_eq!(unfinished.len(), 1);
+    assert_eq!(unfinished[0].0.run.attempts, 1);
+    assert_eq!(unfinished[0].1, recipe());
+    let t = store
+        .terrain(&TerrainId::User(2))
+        .expect("read")
+        .expect("kept");
+    assert_eq!(t.info, grid.info());
+    let heights = store.terrain_grid(&t.id).expect("read").expect("kept");
+    assert_eq!(heights.heights(), grid.heights());
+    let key = store
+        .idempotency_key(KeyScope::Jobs, "kept")
+        .expect("read")
+        .expect("kept");
+    assert_eq!(key.resource, "job-1");
+    // Built-ins are not kept (they come from the code) until registered
+    // again, and then take their old place.
+    assert!(store
+        .terrain(&TerrainId::builtin("flat"))
+        .expect("read")
+        .is_none());
+    store
+        .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
+        .expect("builtin");
+    let listed: Vec<String> = store
+        .list_terrains(None, 10)
+        .expect("list")
+        .items
+        .iter()
+        .map(|t| t.id.to_string())
+        .collect();
+    assert_eq!(listed, ["terrain-2", "builtin:flat"]);
+    let next = store
+        .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
+        .expect("job");
+    assert_eq!(next.id, JobId(2));
+}
+
+#[test]
+fn postgres_refuses_a_newer_schema_and_a_database_that_is_not_ours() {
+    let db = TestDatabase::new();
+    drop(db.open());
+    assert_eq!(
+        db.scalar("SELECT max(version) FROM schema_migrations"),
+        super::postgres::schema::SCHEMA_VERSION
+    );
+    db.execute(&format!(
+        "INSERT INTO schema_migrations (version) VALUES ({})",
+        super::postgres::schema::SCHEMA_VERSION + 1
+    ));
+    let e = PgStore::open(db.url(), &TestDatabase::options()).expect_err("newer schema");
+    assert!(e.message.contains("newer") && !e.transient, "{e}");
+
+    // Someone else's `jobs` table: the first migration fails, and leaves nothing.
+    let other = TestDatabase::new();
+    other.execute("CREATE TABLE jobs (x integer)");
+    let e = PgStore::open(other.url(), &TestDatabase::options()).expect_err("not ours");
+    assert!(
+        e.message.contains("migrating the schema to version 1"),
+        "{e}"
+    );
+    assert_eq!(
+        other.scalar(
+            "SELECT count(*) FROM pg_class WHERE relname IN ('schema_migrations', 'terrains')"
+        ),
+        0,
+        "the failed migration rolled back"
+    );
+}
+
+#[test]
+fn postgres_migrates_once_when_two_stores_open_one_database_at_once() {
+    let db = TestDatabase::new();
+    let start = std::sync::Barrier::new(2);
+    let made: Vec<JobId> = std::thread::scope(|scope| {
+        let openers: Vec<_> = (0..2)
+            .map(|_| {
+                scope.spawn(|| {
+                    start.wait();
+                    let store = db.open();
+                    store
+                        .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
+                        .expect("insert")
+                        .id
+                })
+            })
+            .collect();
+        openers
+            .into_iter()
+            .map(|t| t.join().expect("opened"))
+            .collect()
+    });
+    let mut made = made;
+    made.sort();
+    assert_eq!(made, [JobId(1), JobId(2)]);
+    assert_eq!(
+        db.scalar("SELECT count(*) FROM schema_migrations"),
+        super::postgres::schema::SCHEMA_VERSION
+    );
+}
+
+#[test]
+fn postgres_uploads_from_two_stores_stay_within_the_quota() {
+    let db = TestDatabase::new();
+    let stores = [db.open(), db.open()];
+    let grid = Arc::new(crate::terrain::flat(10, 10, 1.0, 0.0).expect("flat"));
+    let quota = TerrainQuota {
+        max_terrains: 5,
+        max_bytes: u64::MAX,
+    };
+    let stored: usize = std::thread::scope(|scope| {
+        let uploaders: Vec<_> = (0..6)
+            .map(|i| {
+                let store = &stores[i % 2];
+                let grid = &grid;
+                scope.spawn(move || {
+                    (0..3)
+                        .filter(|_| match store.insert_terrain(&new_terrain(grid), &quota) {
+                            Ok(_) => true,
+                            Err(InsertTerrainError::Full { .. }) => false,
+                            Err(e) => panic!("{e:?}"),
+                        })
+                        .count()
+                })
+            })
+            .collect();
+        uploaders
+            .into_iter()
+            .map(|t| t.join().expect("uploads"))
+            .sum()
+    });
+    assert_eq!(stored, 5);
+    assert_eq!(stores[0].terrain_usage().expect("usage").count, 5);
+}
+
+#[test]
+fn postgres_updates_are_atomic_across_stores() {
+    let db = TestDatabase::new();
+    let stores = [db.open(), db.open()];
+    let made = stores[0]
+        .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
+        .expect("insert");
+    std::thread::scope(|scope| {
+        for i in 0..4 {
+            let store = &stores[i % 2];
+            scope.spawn(move || {
+                for _ in 0..10 {
+                    store
+                        .update_job(made.id, &mut |j| j.run.attempts += 1)
+                        .expect("update");
+                }
+            });
+        }
+    });
+    let job = stores[1].job(made.id).expect("read").expect("exists");
+    assert_eq!(job.run.attempts, 40, "no update was lost");
+}
+
+#[test]
+fn postgres_lists_and_reads_terrains_without_their_heights() {
+    let db = TestDatabase::new();
+    let store = db.open();
+    let grid = Arc::new(crate::terrain::flat(4, 4, 1.0, 0.0).expect("flat"));
+    for _ in 0..2 {
+        store
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+            .expect("terrain");
+    }
+    // Heights no grid can be made of: reading them would fail.
+    db.execute("UPDATE terrains SET heights = '\\x00' WHERE seq = 1");
+    assert_eq!(store.list_terrains(None, 10).expect("list").items.len(), 2);
+    let damaged = TerrainId::User(1);
+    assert_eq!(
+        store.terrain(&damaged).expect("metadata").map(|t| t.info),
+        Some(grid.info())
+    );
+    assert!(store.terrain_grid(&damaged).is_err(), "decoded on demand");
+    assert!(store
+        .terrain_grid(&TerrainId::User(2))
+        .expect("read")
+        .is_some());
+}
+
+#[test]
+fn postgres_out_of_reach_is_a_transient_error_without_the_password() {
+    let url: DatabaseUrl = "postgres://ridge:pw-secret@127.0.0.1:1/none"
+        .parse()
+        .expect("url");
+    let options = PgOptions {
+        connect_timeout: std::time::Duration::from_millis(300),
+        ..TestDatabase::options()
+    };
+    let e = PgStore::open(&url, &options).expect_err("nothing listens on port 1");
+    assert!(e.transient, "{e}");
+    assert!(!e.message.contains("pw-secret"), "{e}");
+}
+
+/// What a handler does: store calls from async code, then the drop.
+async fn use_postgres_from_async_code() {
+    let db = TestDatabase::new();
+    let store = db.open();
+    let made = store
+        .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
+        .expect("insert");
+    tokio::task::yield_now().await;
+    let started = store
+        .update_job(made.id, &mut |j| {
+            j.run.start();
+        })
+        .expect("update")
+        .expect("exists");
+    assert_eq!(started.run.attempts, 1);
+    assert_eq!(
+        ids(&store.list_jobs(None, None, 10).expect("list")),
+        ["job-1"]
+    );
+    let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
+    let t = store
+        .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+        .expect("terrain");
+    assert!(store.terrain_grid(&t.id).expect("grid").is_some());
+    // job-1 (running) flies over terrain-1.
+    assert_eq!(
+        store.delete_terrain(&t.id),
+        Err(DeleteError::InUse("job-1".into()))
+    );
+    assert!(store.is_ready());
+    assert_eq!(store.prune(&Retention::default()).expect("prune"), 0);
+    // Dropping the pool closes its clients, which must not happen here either.
+    drop(store);
+}
+
+#[tokio::test]
+async fn postgres_works_inside_a_current_thread_runtime() {
+    use_postgres_from_async_code().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn postgres_works_inside_a_multi_thread_runtime() {
+    use_postgres_from_async_code().await;
 }

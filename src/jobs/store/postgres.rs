@@ -1,0 +1,974 @@
+//! The shared store: a PostgreSQL database (`--store postgres`).
+//!
+//! The tables are the SQLite store's (see `migrations/0001_initial.sql`):
+//! records, results and recipes as JSON text beside the indexed columns
+//! the queries filter on, terrain heights as little-endian `f32` bytes
+//! that only [`Store::terrain_grid`] reads. Nothing is cached in memory
+//! but the built-in terrains this process registered (they come from the
+//! code), so several processes on one database see the same rows.
+//!
+//! Atomicity: every change is one transaction. `update_job` and
+//! `update_study` lock the row (`SELECT … FOR UPDATE`) while the closure
+//! runs; an upload locks the terrains table against other writers while
+//! it checks the quota and inserts, so concurrent uploads from several
+//! processes cannot overshoot it; a terrain is deleted in the transaction
+//! that finds no queued or running job or study over it.
+//!
+//! Connections come from a bounded r2d2 pool of the synchronous `postgres`
+//! client, each with a connect timeout and a statement timeout. That
+//! client must not block inside a tokio runtime, so [`off_runtime`] moves
+//! the work to a thread of its own when called from async code.
+
+pub(super) mod error;
+pub(super) mod off_runtime;
+pub(super) mod schema;
+mod url;
+
+pub use url::{BadDatabaseUrl, DatabaseUrl};
+
+use super::encoding::{
+    finished_at, from_json, heights_blob, heights_of, seq_param, status_name, to_json,
+};
+use super::{
+    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, PendingWebhook,
+    Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
+};
+use crate::geo::GeoFrame;
+use crate::jobs::ids::{JobId, StudyId, TerrainId};
+use crate::jobs::model::{Job, JobStatus, Page, Study, TerrainRecord};
+use crate::planning::plan::PlanResult;
+use crate::planning::study::StudyReport;
+use crate::terrain::{Terrain, TerrainInfo};
+use error::{db_error, pool_error};
+use off_runtime::{off_runtime, DropOffRuntime};
+use postgres::types::FromSql;
+use postgres::{Client, GenericClient, NoTls, Row, Transaction};
+use r2d2_postgres::PostgresConnectionManager;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::{Arc, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::time::Duration;
+
+type Pool = r2d2::Pool<PostgresConnectionManager<NoTls>>;
+
+/// Connections the pool opens at most (`--database-pool-size`).
+pub const DEFAULT_POOL_SIZE: u32 = 8;
+/// How long connecting, or waiting for a free pooled connection, may take.
+pub const DEFAULT_CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
+/// The longest one statement may run (writing a 16 MB terrain takes well
+/// under a second); a transaction left idle is ended after twice that.
+pub const DEFAULT_STATEMENT_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long a readiness probe waits for `SELECT 1`.
+const READY_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// How the store connects: the bounds on its connections.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PgOptions {
+    pub pool_size: u32,
+    pub connect_timeout: Duration,
+    pub statement_timeout: Duration,
+}
+
+impl Default for PgOptions {
+    fn default() -> Self {
+        PgOptions {
+            pool_size: DEFAULT_POOL_SIZE,
+            connect_timeout: DEFAULT_CONNECT_TIMEOUT,
+            statement_timeout: DEFAULT_STATEMENT_TIMEOUT,
+        }
+    }
+}
+
+/// Logs why a pooled connection could not be made (r2d2 keeps only the
+/// driver's short message, which omits the cause).
+#[derive(Debug)]
+struct LogConnectErrors;
+
+impl r2d2::HandleError<postgres::Error> for LogConnectErrors {
+    fn handle_error(&self, e: postgres::Error) {
+        tracing::warn!(error = %error::describe(&e), "cannot connect to PostgreSQL");
+    }
+}
+
+/// An uploaded terrain's metadata as stored beside its heights: everything
+/// a listing shows, so listings never read the heights.
+#[derive(Serialize, Deserialize)]
+struct TerrainMeta {
+    info: TerrainInfo,
+    #[serde(default)]
+    geo: Option<GeoFrame>,
+}
+
+/// A built-in terrain this process registered, with its grid.
+struct Builtin {
+    record: TerrainRecord,
+    grid: Arc<Terrain>,
+}
+
+pub struct PgStore {
+    pool: DropOffRuntime<Pool>,
+    url: DatabaseUrl,
+    options: PgOptions,
+    builtins: RwLock<HashMap<TerrainId, Builtin>>,
+}
+
+impl std::fmt::Debug for PgStore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PgStore")
+            .field("database", &self.url)
+            .field("pool_size", &self.options.pool_size)
+            .finish()
+    }
+}
+
+/// Column `i` of `row` (a type mismatch is an error, not a panic).
+fn get<'a, T: FromSql<'a>>(row: &'a Row, i: usize) -> StoreResult<T> {
+    row.try_get(i).map_err(db_error)
+}
+
+/// A sequence number or a count (never negative).
+fn unsigned(row: &Row, i: usize) -> StoreResult<u64> {
+    get::<i64>(row, i).map(|n| n.max(0) as u64)
+}
+
+/// The `LIMIT` that reads one row more than `limit`, to know whether
+/// another page follows.
+fn page_limit(limit: usize) -> i64 {
+    i64::try_from(limit).unwrap_or(i64::MAX).saturating_add(1)
+}
+
+/// The exclusive upper bound of a page's sequence numbers.
+fn page_upper(cursor: Option<u64>) -> i64 {
+    cursor.map_or(i64::MAX, |c| c.min(i64::MAX as u64) as i64)
+}
+
+/// Makes a page of `(seq, item)` rows read with [`page_limit`].
+fn to_page<T>(mut items: Vec<(u64, T)>, limit: usize) -> Page<T> {
+    let more = items.len() > limit;
+    items.truncate(limit);
+    Page {
+        next_cursor: if more {
+            items.last().map(|(seq, _)| seq.to_string())
+        } else {
+            None
+        },
+        items: items.into_iter().map(|(_, item)| item).collect(),
+    }
+}
+
+/// One page of `sql` (`seq, record` rows, newest first, with parameters
+/// `$1` the cursor, `$2` the status or NULL, `$3` the row limit).
+fn read_page<T: DeserializeOwned>(
+    client: &mut Client,
+    sql: &str,
+    what: &str,
+    status: Option<JobStatus>,
+    cursor: Option<u64>,
+    limit: usize,
+) -> StoreResult<Page<T>> {
+    let rows = client
+        .query(
+            sql,
+            &[
+                &page_upper(cursor),
+                &status.map(status_name),
+                &page_limit(limit),
+            ],
+        )
+        .map_err(db_error)?;
+    let mut items = Vec::with_capacity(rows.len());
+    for row in &rows {
+        items.push((unsigned(row, 0)?, from_json::<T>(what, get(row, 1)?)?));
+    }
+    Ok(to_page(items, limit))
+}
+
+/// Takes the next number of `sequence` (never reused, even when the
+/// transaction that took it rolls back).
+fn next_seq(tx: &mut Transaction<'_>, sequence: &'static str) -> StoreResult<u64> {
+    let row = tx
+        .query_one(&format!("SELECT nextval('{sequence}')"), &[])
+        .map_err(db_error)?;
+    unsigned(&row, 0)
+}
+
+/// Keeps `key` as the key of `resource` (replacing an expired use).
+fn keep_key(tx: &mut Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreResult<()> {
+    tx.execute(
+        "INSERT INTO idempotency_keys (scope, key, fingerprint, resource, created_at)
+         VALUES ($1, $2, $3, $4, $5)
+         ON CONFLICT (scope, key) DO UPDATE SET fingerprint = EXCLUDED.fingerprint,
+             resource = EXCLUDED.resource, created_at = EXCLUDED.created_at",
+        &[
+            &key.scope.as_str(),
+            &key.key,
+            &key.fingerprint,
+            &resource,
+            &key.created_at,
+        ],
+    )
+    .map_err(db_error)?;
+    Ok(())
+}
+
+/// A job as stored: its record with its result. `lock` takes the row
+/// lock until the transaction ends.
+fn read_job(client: &mut impl GenericClient, id: JobId, lock: bool) -> StoreResult<Option<Job>> {
+    let sql = if lock {
+        "SELECT record, result FROM jobs WHERE seq = $1 FOR UPDATE"
+    } else {
+        "SELECT record, result FROM jobs WHERE seq = $1"
+    };
+    let Some(row) = client
+        .query_opt(sql, &[&seq_param(id.0)])
+        .map_err(db_error)?
+    else {
+        return Ok(None);
+    };
+    let mut job: Job = from_json("a job", get(&row, 0)?)?;
+    if let Some(result) = get::<Option<&str>>(&row, 1)? {
+        job.result = Some(from_json::<PlanResult>("a job's result", result)?);
+    }
+    Ok(Some(job))
+}
+
+/// [`read_job`] for a study.
+fn read_study(
+    client: &mut impl GenericClient,
+    id: StudyId,
+    lock: bool,
+) -> StoreResult<Option<Study>> {
+    let sql = if lock {
+        "SELECT record, result FROM studies WHERE seq = $1 FOR UPDATE"
+    } else {
+        "SELECT record, result FROM studies WHERE seq = $1"
+    };
+    let Some(row) = client
+        .query_opt(sql, &[&seq_param(id.0)])
+        .map_err(db_error)?
+    else {
+        return Ok(None);
+    };
+    let mut study: Study = from_json("a study", get(&row, 0)?)?;
+    if let Some(result) = get::<Option<&str>>(&row, 1)? {
+        study.result = Some(from_json::<StudyReport>("a study's table", result)?);
+    }
+    Ok(Some(study))
+}
+
+/// Writes a job's columns back (the record without its result, which has
+/// a column of its own).
+fn write_job(tx: &mut Transaction<'_>, seq: u64, job: &Job) -> StoreResult<()> {
+    let record = to_json(&job.summary())?;
+    let result = job.result.as_ref().map(to_json).transpose()?;
+    tx.execute(
+        "UPDATE jobs SET status = $2, finished_at = $3, record = $4, result = $5 WHERE seq = $1",
+        &[
+            &seq_param(seq),
+            &status_name(job.run.status),
+            &finished_at(&job.run),
+            &record,
+            &result,
+        ],
+    )
+    .map_err(db_error)?;
+    Ok(())
+}
+
+/// [`write_job`] for a study.
+fn write_study(tx: &mut Transaction<'_>, seq: u64, study: &Study) -> StoreResult<()> {
+    let record = to_json(&study.summary())?;
+    let result = study.result.as_ref().map(to_json).transpose()?;
+    tx.execute(
+        "UPDATE studies SET status = $2, finished_at = $3, record = $4, result = $5
+         WHERE seq = $1",
+        &[
+            &seq_param(seq),
+            &status_name(study.run.status),
+            &finished_at(&study.run),
+            &record,
+            &result,
+        ],
+    )
+    .map_err(db_error)?;
+    Ok(())
+}
+
+/// An uploaded terrain's record from its columns.
+fn user_terrain(seq: u64, created_at: String, meta: &str) -> StoreResult<TerrainRecord> {
+    let meta: TerrainMeta = from_json("a terrain", meta)?;
+    Ok(TerrainRecord {
+        id: TerrainId::User(seq),
+        builtin: false,
+        created_at,
+        info: meta.info,
+        geo: meta.geo,
+    })
+}
+
+/// Queued and running rows of `table` with their recipes, oldest first.
+fn unfinished<T: DeserializeOwned, R: DeserializeOwned>(
+    client: &mut Client,
+    table: &str,
+    what: &str,
+) -> StoreResult<Vec<(T, R)>> {
+    let rows = client
+        .query(
+            &format!(
+                "SELECT record, recipe FROM {table}
+                 WHERE status IN ('queued', 'running') ORDER BY seq"
+            ),
+            &[],
+        )
+        .map_err(db_error)?;
+    let mut out = Vec::with_capacity(rows.len());
+    for row in &rows {
+        out.push((
+            from_json(what, get(row, 0)?)?,
+            from_json(what, get(row, 1)?)?,
+        ));
+    }
+    Ok(out)
+}
+
+impl PgStore {
+    /// Connects to the database at `url`, brings its schema up to
+    /// [`schema::SCHEMA_VERSION`] and keeps a pool of at most
+    /// `options.pool_size` connections.
+    pub fn open(url: &DatabaseUrl, options: &PgOptions) -> StoreResult<PgStore> {
+        let mut config = url.config().clone();
+        config.connect_timeout(options.connect_timeout);
+        // A server that stops answering mid-statement is given up on too.
+        config.tcp_user_timeout(options.statement_timeout + options.connect_timeout);
+        let statement_ms = options.statement_timeout.as_millis();
+        let ours = format!(
+            "-c statement_timeout={statement_ms} -c idle_in_transaction_session_timeout={}",
+            statement_ms.saturating_mul(2)
+        );
+        // Options the URL names come after ours, so they win.
+        let server_options = match config.get_options() {
+            Some(theirs) if !theirs.trim().is_empty() => format!("{ours} {theirs}"),
+            _ => ours,
+        };
+        config.options(&server_options);
+        if config.get_application_name().is_none() {
+            config.application_name("ridgeline");
+        }
+        // Connections open on demand (none at start), up to the bound;
+        // r2d2 checks each one as it is handed out.
+        let pool = r2d2::Pool::builder()
+            .max_size(options.pool_size.max(1))
+            .min_idle(Some(0))
+            .connection_timeout(options.connect_timeout.max(Duration::from_millis(1)))
+            .error_handler(Box::new(LogConnectErrors))
+            .build_unchecked(PostgresConnectionManager::new(config, NoTls));
+        let store = PgStore {
+            pool: DropOffRuntime::new(pool),
+            url: url.clone(),
+            options: *options,
+            builtins: RwLock::default(),
+        };
+        store.client(schema::migrate)?;
+        Ok(store)
+    }
+
+    // A panic while holding the lock leaves plain data behind, still usable.
+    fn builtins(&self) -> RwLockReadGuard<'_, HashMap<TerrainId, Builtin>> {
+        self.builtins.read().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn builtins_mut(&self) -> RwLockWriteGuard<'_, HashMap<TerrainId, Builtin>> {
+        self.builtins
+            .write()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Runs `work` on a pooled connection, off any tokio runtime.
+    fn client<T: Send>(
+        &self,
+        work: impl FnOnce(&mut Client) -> StoreResult<T> + Send,
+    ) -> StoreResult<T> {
+        let pool = self.pool.get()?;
+        off_runtime(|| {
+            let mut conn = pool.get().map_err(pool_error)?;
+            work(&mut conn)
+        })
+    }
+
+    /// Runs `work` in one transaction (committed when it returns `Ok`).
+    fn write<T: Send>(
+        &self,
+        work: impl FnOnce(&mut Transaction<'_>) -> StoreResult<T> + Send,
+    ) -> StoreResult<T> {
+        self.client(|client| {
+            let mut tx = client.transaction().map_err(db_error)?;
+            let value = work(&mut tx)?;
+            tx.commit().map_err(db_error)?;
+            Ok(value)
+        })
+    }
+
+    /// Decodes an uploaded terrain's heights.
+    fn decode_terrain(&self, seq: u64) -> StoreResult<Option<Terrain>> {
+        let row = self.client(|client| {
+            client
+                .query_opt(
+                    "SELECT meta, heights FROM terrains WHERE seq = $1 AND NOT builtin",
+                    &[&seq_param(seq)],
+                )
+                .map_err(db_error)
+        })?;
+        let Some(row) = row else {
+            return Ok(None);
+        };
+        let meta: TerrainMeta = from_json("a terrain", get(&row, 0)?)?;
+        let heights: Option<&[u8]> = get(&row, 1)?;
+        let info = &meta.info;
+        let grid = Terrain::new(
+            info.name.clone(),
+            info.cols,
+            info.rows,
+            info.cell_size,
+            info.origin,
+            heights_of(heights.unwrap_or_default()),
+        )
+        .map_err(|e| StoreError::permanent(format!("terrain-{seq} in the store: {e}")))?
+        .with_filled_cells(info.filled_cells);
+        Ok(Some(grid))
+    }
+}
+
+impl Store for PgStore {
+    fn insert_job(
+        &self,
+        build: &mut (dyn FnMut(JobId) -> Job + Send),
+        recipe: &JobRecipe,
+        key: Option<&KeyRecord>,
+    ) -> StoreResult<Job> {
+        let recipe = to_json(recipe)?;
+        self.write(|tx| {
+            let seq = next_seq(tx, "job_numbers")?;
+            let job = build(JobId(seq));
+            let id = job.id.to_string();
+            tx.execute(
+                "INSERT INTO jobs (seq, id, status, terrain, finished_at, record, result, recipe)
+                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5)",
+                &[
+                    &seq_param(seq),
+                    &id,
+                    &status_name(job.run.status),
+                    &job.run.terrain.to_string(),
+                    &recipe,
+                ],
+            )
+            .map_err(db_error)?;
+            write_job(tx, seq, &job)?;
+            if let Some(key) = key {
+                keep_key(tx, key, &id)?;
+            }
+            Ok(job)
+        })
+    }
+
+    fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
+        self.client(|client| read_job(client, id, false))
+    }
+
+    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
+        self.client(|client| {
+            let row = client
+                .query_opt(
+                    "SELECT recipe FROM jobs WHERE seq = $1",
+                    &[&seq_param(id.0)],
+                )
+                .map_err(db_error)?;
+            row.map(|row| from_json("a job's recipe", get(&row, 0)?))
+                .transpose()
+        })
+    }
+
+    fn remove_job(&self, id: JobId) -> StoreResult<()> {
+        self.client(|client| {
+            client
+                .execute("DELETE FROM jobs WHERE seq = $1", &[&seq_param(id.0)])
+                .map_err(db_error)?;
+            Ok(())
+        })
+    }
+
+    fn update_job(
+        &self,
+        id: JobId,
+        change: &mut (dyn FnMut(&mut Job) + Send),
+    ) -> StoreResult<Option<Job>> {
+        self.write(|tx| {
+            let Some(mut job) = read_job(tx, id, true)? else {
+                return Ok(None);
+            };
+            change(&mut job);
+            write_job(tx, id.0, &job)?;
+            Ok(Some(job))
+        })
+    }
+
+    fn list_jobs(
+        &self,
+        status: Option<JobStatus>,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> StoreResult<Page<Job>> {
+        self.client(|client| {
+            read_page(
+                client,
+                "SELECT seq, record FROM jobs
+                 WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
+                 ORDER BY seq DESC LIMIT $3",
+                "a job",
+                status,
+                cursor,
+                limit,
+            )
+        })
+    }
+
+    fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
+        self.client(|client| unfinished(client, "jobs", "a job"))
+    }
+
+    fn insert_study(
+        &self,
+        build: &mut (dyn FnMut(StudyId) -> Study + Send),
+        recipe: &StudyRecipe,
+        key: Option<&KeyRecord>,
+    ) -> StoreResult<Study> {
+        let recipe = to_json(recipe)?;
+        self.write(|tx| {
+            let seq = next_seq(tx, "study_numbers")?;
+            let study = build(StudyId(seq));
+            let id = study.id.to_string();
+            tx.execute(
+                "INSERT INTO studies (seq, id, status, terrain, finished_at, record, result, recipe)
+                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5)",
+                &[
+                    &seq_param(seq),
+                    &id,
+                    &status_name(study.run.status),
+                    &study.run.terrain.to_string(),
+                    &recipe,
+                ],
+            )
+            .map_err(db_error)?;
+            write_study(tx, seq, &study)?;
+            if let Some(key) = key {
+                keep_key(tx, key, &id)?;
+            }
+            Ok(study)
+        })
+    }
+
+    fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
+        self.client(|client| read_study(client, id, false))
+    }
+
+    fn list_studies(
+        &self,
+        status: Option<JobStatus>,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> StoreResult<Page<Study>> {
+        self.client(|client| {
+            read_page(
+                client,
+                "SELECT seq, record FROM studies
+                 WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
+                 ORDER BY seq DESC LIMIT $3",
+                "a study",
+                status,
+                cursor,
+                limit,
+            )
+        })
+    }
+
+    fn remove_study(&self, id: StudyId) -> StoreResult<()> {
+        self.client(|client| {
+            client
+                .execute("DELETE FROM studies WHERE seq = $1", &[&seq_param(id.0)])
+                .map_err(db_error)?;
+            Ok(())
+        })
+    }
+
+    fn update_study(
+        &self,
+        id: StudyId,
+        change: &mut (dyn FnMut(&mut Study) + Send),
+    ) -> StoreResult<Option<Study>> {
+        self.write(|tx| {
+            let Some(mut study) = read_study(tx, id, true)? else {
+                return Ok(None);
+            };
+            change(&mut study);
+            write_study(tx, id.0, &study)?;
+            Ok(Some(study))
+        })
+    }
+
+    fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>> {
+        self.client(|client| unfinished(client, "studies", "a study"))
+    }
+
+    fn insert_terrain(
+        &self,
+        new: &NewTerrain,
+        quota: &TerrainQuota,
+    ) -> Result<TerrainRecord, InsertTerrainError> {
+        let info = new.grid.info();
+        let meta = to_json(&TerrainMeta {
+            info: info.clone(),
+            geo: new.geo.clone(),
+        })?;
+        let heights = heights_blob(new.grid.heights());
+        let bytes = heights.len() as u64;
+        self.write(|tx| {
+            // Every writer of terrains, in every process, waits here (reads
+            // do not), so the quota is checked against what is committed.
+            tx.batch_execute("LOCK TABLE terrains IN SHARE ROW EXCLUSIVE MODE")
+                .map_err(db_error)?;
+            let row = tx
+                .query_one(
+                    "SELECT count(*), coalesce(sum(bytes), 0)::bigint FROM terrains
+                     WHERE NOT builtin",
+                    &[],
+                )
+                .map_err(db_error)?;
+            let usage = TerrainUsage {
+                count: unsigned(&row, 0)? as usize,
+                bytes: unsigned(&row, 1)?,
+            };
+            if let Some(full) = quota.refuses(usage, bytes) {
+                return Ok(Err(full));
+            }
+            let seq = next_seq(tx, "terrain_numbers")?;
+            let record = TerrainRecord {
+                id: TerrainId::User(seq),
+                builtin: false,
+                created_at: new.created_at.clone(),
+                info: info.clone(),
+                geo: new.geo.clone(),
+            };
+            tx.execute(
+                "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights, bytes)
+                 VALUES ($1, $2, false, $3, $4, $5, $6)",
+                &[
+                    &seq_param(seq),
+                    &record.id.to_string(),
+                    &record.created_at,
+                    &meta,
+                    &heights,
+                    &seq_param(bytes),
+                ],
+            )
+            .map_err(db_error)?;
+            Ok(Ok(record))
+        })?
+    }
+
+    fn put_builtin_terrain(&self, record: &TerrainRecord, grid: Arc<Terrain>) -> StoreResult<()> {
+        let id = record.id.to_string();
+        self.write(|tx| {
+            // A built-in registered again keeps its place.
+            let known = tx
+                .query_opt("SELECT seq FROM terrains WHERE id = $1", &[&id])
+                .map_err(db_error)?;
+            if known.is_none() {
+                // Two servers starting together: the second keeps the first's row.
+                tx.execute(
+                    "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights)
+                     VALUES (nextval('terrain_numbers'), $1, true, $2, '{}', NULL)
+                     ON CONFLICT (id) DO NOTHING",
+                    &[&id, &record.created_at],
+                )
+                .map_err(db_error)?;
+            }
+            Ok(())
+        })?;
+        self.builtins_mut().insert(
+            record.id.clone(),
+            Builtin {
+                record: record.clone(),
+                grid,
+            },
+        );
+        Ok(())
+    }
+
+    fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>> {
+        let seq = match id {
+            TerrainId::Builtin(_) => return Ok(self.builtins().get(id).map(|b| b.record.clone())),
+            TerrainId::User(seq) => *seq,
+        };
+        self.client(|client| {
+            // The number must be an upload's: built-ins share the sequence,
+            // and `terrain-1` is not `builtin:paper`.
+            let row = client
+                .query_opt(
+                    "SELECT created_at, meta FROM terrains WHERE seq = $1 AND NOT builtin",
+                    &[&seq_param(seq)],
+                )
+                .map_err(db_error)?;
+            row.map(|row| user_terrain(seq, get(&row, 0)?, get(&row, 1)?))
+                .transpose()
+        })
+    }
+
+    fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
+        match id {
+            TerrainId::Builtin(_) => Ok(self.builtins().get(id).map(|b| Arc::clone(&b.grid))),
+            TerrainId::User(seq) => Ok(self.decode_terrain(*seq)?.map(Arc::new)),
+        }
+    }
+
+    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>> {
+        // Built-ins show where their rows stand, once this process has them.
+        let builtins: HashMap<String, TerrainRecord> = self
+            .builtins()
+            .iter()
+            .map(|(id, b)| (id.to_string(), b.record.clone()))
+            .collect();
+        let names: Vec<&String> = builtins.keys().collect();
+        let rows = self.client(|client| {
+            client
+                .query(
+                    "SELECT seq, id, builtin, created_at, meta FROM terrains
+                     WHERE seq < $1 AND (NOT builtin OR id = ANY($2))
+                     ORDER BY seq DESC LIMIT $3",
+                    &[&page_upper(cursor), &names, &page_limit(limit)],
+                )
+                .map_err(db_error)
+        })?;
+        let mut items = Vec::with_capacity(rows.len());
+        for row in &rows {
+            let seq = unsigned(row, 0)?;
+            let record = if get::<bool>(row, 2)? {
+                match builtins.get(get::<&str>(row, 1)?) {
+                    Some(record) => record.clone(),
+                    None => continue,
+                }
+            } else {
+                user_terrain(seq, get(row, 3)?, get(row, 4)?)?
+            };
+            items.push((seq, record));
+        }
+        Ok(to_page(items, limit))
+    }
+
+    fn terrain_usage(&self) -> StoreResult<TerrainUsage> {
+        self.client(|client| {
+            let row = client
+                .query_one(
+                    "SELECT count(*), coalesce(sum(bytes), 0)::bigint FROM terrains
+                     WHERE NOT builtin",
+                    &[],
+                )
+                .map_err(db_error)?;
+            Ok(TerrainUsage {
+                count: unsigned(&row, 0)? as usize,
+                bytes: unsigned(&row, 1)?,
+            })
+        })
+    }
+
+    fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {
+        let seq = match id {
+            TerrainId::Builtin(_) if self.builtins().contains_key(id) => {
+                return Err(DeleteError::Builtin)
+            }
+            TerrainId::Builtin(_) => return Err(DeleteError::NotFound),
+            TerrainId::User(seq) => *seq,
+        };
+        // Terrain columns hold ids in their one spelling, so equal text is
+        // the equal id.
+        let name = id.to_string();
+        self.write(|tx| {
+            let found = tx
+                .query_opt(
+                    "SELECT 1 FROM terrains WHERE seq = $1 AND NOT builtin FOR UPDATE",
+                    &[&seq_param(seq)],
+                )
+                .map_err(db_error)?;
+            if found.is_none() {
+                return Ok(Err(DeleteError::NotFound));
+            }
+            let user = tx
+                .query_opt(
+                    "SELECT id FROM (
+                         SELECT id, seq, 0 AS kind FROM jobs
+                         WHERE terrain = $1 AND status IN ('queued', 'running')
+                         UNION ALL
+                         SELECT id, seq, 1 AS kind FROM studies
+                         WHERE terrain = $1 AND status IN ('queued', 'running')) AS users
+                     ORDER BY kind, seq LIMIT 1",
+                    &[&name],
+                )
+                .map_err(db_error)?;
+            if let Some(user) = user {
+                return Ok(Err(DeleteError::InUse(get(&user, 0)?)));
+            }
+            tx.execute("DELETE FROM terrains WHERE seq = $1", &[&seq_param(seq)])
+                .map_err(db_error)?;
+            Ok(Ok(()))
+        })?
+    }
+
+    fn idempotency_key(&self, scope: KeyScope, key: &str) -> StoreResult<Option<KeyRecord>> {
+        self.client(|client| {
+            let row = client
+                .query_opt(
+                    "SELECT fingerprint, resource, created_at FROM idempotency_keys
+                     WHERE scope = $1 AND key = $2",
+                    &[&scope.as_str(), &key],
+                )
+                .map_err(db_error)?;
+            row.map(|row| {
+                Ok(KeyRecord {
+                    scope,
+                    key: key.to_string(),
+                    fingerprint: get(&row, 0)?,
+                    resource: get(&row, 1)?,
+                    created_at: get(&row, 2)?,
+                })
+            })
+            .transpose()
+        })
+    }
+
+    fn set_idempotency_key(&self, record: &KeyRecord) -> StoreResult<()> {
+        self.write(|tx| keep_key(tx, record, &record.resource))
+    }
+
+    fn prune(&self, retention: &Retention) -> StoreResult<usize> {
+        let keep = i64::try_from(retention.keep).unwrap_or(i64::MAX);
+        self.write(|tx| {
+            let mut forgotten = 0;
+            for table in ["jobs", "studies"] {
+                if let Some(before) = &retention.finished_before {
+                    forgotten += tx
+                        .execute(
+                            &format!(
+                                "DELETE FROM {table}
+                                 WHERE finished_at IS NOT NULL AND finished_at < $1"
+                            ),
+                            &[before],
+                        )
+                        .map_err(db_error)?;
+                }
+                forgotten += tx
+                    .execute(
+                        &format!(
+                            "DELETE FROM {table} WHERE seq IN (
+                                 SELECT seq FROM {table} WHERE finished_at IS NOT NULL
+                                 ORDER BY seq DESC OFFSET $1)"
+                        ),
+                        &[&keep],
+                    )
+                    .map_err(db_error)?;
+            }
+            if let Some(before) = &retention.keys_before {
+                tx.execute(
+                    "DELETE FROM idempotency_keys WHERE created_at < $1",
+                    &[before],
+                )
+                .map_err(db_error)?;
+            }
+            tx.batch_execute(
+                "DELETE FROM idempotency_keys k WHERE k.scope = 'jobs'
+                     AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.id = k.resource);
+                 DELETE FROM idempotency_keys k WHERE k.scope = 'studies'
+                     AND NOT EXISTS (SELECT 1 FROM studies s WHERE s.id = k.resource);",
+            )
+            .map_err(db_error)?;
+            Ok(forgotten as usize)
+        })
+    }
+
+    fn insert_webhook(&self, webhook: &PendingWebhook) -> StoreResult<()> {
+        self.client(|client| {
+            client
+                .execute(
+                    "INSERT INTO webhooks (id, url, event, body, created_at)
+                     VALUES ($1, $2, $3, $4, $5) ON CONFLICT (id) DO NOTHING",
+                    &[
+                        &webhook.id,
+                        &webhook.url,
+                        &webhook.event,
+                        &webhook.body,
+                        &webhook.created_at,
+                    ],
+                )
+                .map_err(db_error)?;
+            Ok(())
+        })
+    }
+
+    fn remove_webhook(&self, id: &str) -> StoreResult<()> {
+        self.client(|client| {
+            client
+                .execute("DELETE FROM webhooks WHERE id = $1", &[&id])
+                .map_err(db_error)?;
+            Ok(())
+        })
+    }
+
+    fn pending_webhooks(&self, limit: usize) -> StoreResult<Vec<PendingWebhook>> {
+        let limit = i64::try_from(limit).unwrap_or(i64::MAX);
+        self.client(|client| {
+            let rows = client
+                .query(
+                    "SELECT id, url, event, body, created_at FROM webhooks ORDER BY seq LIMIT $1",
+                    &[&limit],
+                )
+                .map_err(db_error)?;
+            rows.iter()
+                .map(|row| {
+                    Ok(PendingWebhook {
+                        id: get(row, 0)?,
+                        url: get(row, 1)?,
+                        event: get(row, 2)?,
+                        body: get(row, 3)?,
+                        created_at: get(row, 4)?,
+                    })
+                })
+                .collect()
+        })
+    }
+
+    fn pending_webhook_count(&self) -> StoreResult<usize> {
+        self.client(|client| {
+            let row = client
+                .query_one("SELECT count(*) FROM webhooks", &[])
+                .map_err(db_error)?;
+            Ok(unsigned(&row, 0)? as usize)
+        })
+    }
+
+    fn is_ready(&self) -> bool {
+        // On a thread of its own, so a server that stops answering
+        // mid-query cannot hold the probe past its timeout (the thread
+        // ends with the connection's own timeouts).
+        let Ok(pool) = self.pool.get().cloned() else {
+            return false;
+        };
+        let (answer, answered) = std::sync::mpsc::channel();
+        let probe = std::thread::Builder::new()
+            .name("ridgeline-pg-ready".into())
+            .spawn(move || {
+                let ok = pool
+                    .get_timeout(READY_TIMEOUT)
+                    .is_ok_and(|mut conn| conn.simple_query("SELECT 1").is_ok());
+                let _ = answer.send(ok);
+            });
+        probe.is_ok() && answered.recv_timeout(READY_TIMEOUT).unwrap_or(false)
+    }
+}
