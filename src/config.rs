@@ -1,6 +1,7 @@
 //! Service settings: every one is a `serve` flag with a `RIDGELINE_*`
 //! environment variable and a safe default.
 
+use crate::jobs::DatabaseUrl;
 use clap::builder::BoolishValueParser;
 use clap::Args;
 use std::net::SocketAddr;
@@ -49,6 +50,8 @@ pub const DEFAULT_WEBHOOK_QUEUE_LENGTH: usize = 1024;
 // ---- store: durable store, shutdown, idempotency, retention ----
 /// Where the embedded SQLite store lives by default.
 pub const DEFAULT_DATABASE: &str = "data/ridgeline.db";
+/// Connections the PostgreSQL store opens at most.
+pub const DEFAULT_DATABASE_POOL_SIZE: u32 = crate::jobs::store::DEFAULT_POOL_SIZE;
 /// How long SIGTERM waits for running jobs (and open connections).
 pub const DEFAULT_SHUTDOWN_GRACE_SECONDS: u64 = 30;
 /// How long an Idempotency-Key is remembered (one day).
@@ -81,6 +84,8 @@ pub enum StoreKind {
     Sqlite,
     /// Process memory: lost on restart (tests, throwaway runs).
     Memory,
+    /// A PostgreSQL database (`--database-url`): survives restarts.
+    Postgres,
 }
 
 /// `ridgeline serve` settings.
@@ -180,6 +185,16 @@ pub struct Config {
     /// The SQLite database file of `--store sqlite` (its directory is created).
     #[arg(long, env = "RIDGELINE_DATABASE", default_value = DEFAULT_DATABASE)]
     pub database: PathBuf,
+    /// The PostgreSQL database of `--store postgres`, as a URL
+    /// (postgres://user:password@host:5432/db) or key=value pairs; its
+    /// schema is created and migrated at start. Never logged with its password.
+    #[arg(long, env = "RIDGELINE_DATABASE_URL", hide_env_values = true)]
+    pub database_url: Option<DatabaseUrl>,
+    /// Most connections `--store postgres` opens (each with a 5 s connect
+    /// and a 30 s statement timeout).
+    #[arg(long, env = "RIDGELINE_DATABASE_POOL_SIZE", default_value_t = DEFAULT_DATABASE_POOL_SIZE,
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub database_pool_size: u32,
     /// On SIGTERM/SIGINT: seconds to let running jobs finish (and
     /// connections close) before exiting; unfinished jobs run again on the
     /// next start.
@@ -255,6 +270,8 @@ impl Default for Config {
             // ---- store ----
             store: StoreKind::Sqlite,
             database: PathBuf::from(DEFAULT_DATABASE),
+            database_url: None,
+            database_pool_size: DEFAULT_DATABASE_POOL_SIZE,
             shutdown_grace_seconds: DEFAULT_SHUTDOWN_GRACE_SECONDS,
             idempotency_window_seconds: DEFAULT_IDEMPOTENCY_WINDOW_SECONDS,
             retention_seconds: DEFAULT_RETENTION_SECONDS,
@@ -319,5 +336,34 @@ impl Config {
             max_terrains: self.max_terrains,
             max_terrain_bytes: self.max_terrain_bytes,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_database_password_stays_out_of_debug_output() {
+        use clap::Parser;
+        let parsed = EnvOnly::try_parse_from([
+            "ridgeline",
+            "--store",
+            "postgres",
+            "--database-url",
+            "postgres://ridge:hunter2-secret@db.internal:5432/plans",
+        ])
+        .expect("parses");
+        let config = parsed.config;
+        assert_eq!(config.store, StoreKind::Postgres);
+        assert_eq!(config.database_pool_size, DEFAULT_DATABASE_POOL_SIZE);
+        let url = config.database_url.as_ref().expect("url");
+        assert_eq!(url.config().get_password(), Some(&b"hunter2-secret"[..]));
+        let shown = format!("{config:?}");
+        assert!(!shown.contains("hunter2"), "{shown}");
+        assert!(
+            shown.contains("postgres://ridge:***@db.internal:5432/plans"),
+            "{shown}"
+        );
     }
 }

@@ -2,7 +2,9 @@ use clap::{Parser, Subcommand};
 use ridgeline::api::{self, startup};
 use ridgeline::cli::{execute, Cli, Command};
 use ridgeline::config::{Config, StoreKind};
-use ridgeline::jobs::{JobService, MemoryStore, SolverPool, SqliteStore, Store};
+use ridgeline::jobs::{
+    JobService, MemoryStore, PgOptions, PgStore, SolverPool, SqliteStore, Store,
+};
 use std::process::ExitCode;
 use std::sync::Arc;
 
@@ -79,6 +81,21 @@ fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
             let store = SqliteStore::open(&config.database)
                 .map_err(|e| format!("cannot open the store {}: {e}", config.database.display()))?;
             tracing::info!(database = %config.database.display(), "sqlite store opened");
+            Arc::new(store)
+        }
+        StoreKind::Postgres => {
+            let url = config
+                .database_url
+                .as_ref()
+                .ok_or("--store postgres needs --database-url (or RIDGELINE_DATABASE_URL)")?;
+            let options = PgOptions {
+                pool_size: config.database_pool_size,
+                ..PgOptions::default()
+            };
+            // `url` shows itself without its password.
+            let store = PgStore::open(url, &options)
+                .map_err(|e| format!("cannot open the store {url:?}: {e}"))?;
+            tracing::info!(database = ?url, pool_size = options.pool_size, "postgres store opened");
             Arc::new(store)
         }
     };
