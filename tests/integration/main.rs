@@ -21,6 +21,7 @@ mod metrics;
 mod objective;
 mod paper_scenarios;
 mod pictures;
+mod postgres;
 mod real_terrain;
 mod restart;
 mod shutdown;

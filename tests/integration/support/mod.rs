@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod openmetrics;
+pub mod postgres;
 pub mod process;
 pub mod server;
 

@@ -1,5 +1,5 @@
 //! Running the real `ridgeline` binary on a SQLite database in a temp
-//! directory, and talking to it over HTTP.
+//! directory (or on a store of the caller's), and talking to it over HTTP.
 
 use super::header;
 use reqwest::{Client, Response, StatusCode};
@@ -54,14 +54,31 @@ pub struct Service {
 impl Service {
     /// Starts the binary and waits until it answers `/livez`.
     pub async fn start(db: &Path, port: u16, extra: &[&str]) -> Service {
+        let store = [
+            "--store".as_ref(),
+            "sqlite".as_ref(),
+            "--database".as_ref(),
+            db.as_os_str(),
+        ];
+        Service::start_with(&store, &db.with_extension("log"), port, extra).await
+    }
+
+    /// Starts the binary on `store` (its `--store` flags), logging to
+    /// `log`, and waits until it answers `/livez`.
+    pub async fn start_with(
+        store: &[&std::ffi::OsStr],
+        log: &Path,
+        port: u16,
+        extra: &[&str],
+    ) -> Service {
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
-            .open(db.with_extension("log"))
+            .open(log)
             .expect("log file");
         let child = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
-            .args(["serve", "--store", "sqlite", "--database"])
-            .arg(db)
+            .arg("serve")
+            .args(store)
             .args([
                 "--bind",
                 &format!("127.0.0.1:{port}"),
@@ -75,7 +92,7 @@ impl Service {
             .stderr(log)
             .spawn()
             .expect("spawn ridgeline");
-        let service = Service {
+        let mut service = Service {
             child,
             base: format!("http://127.0.0.1:{port}"),
             client: Client::builder()
@@ -89,6 +106,9 @@ impl Service {
                 if r.status() == StatusCode::OK {
                     return service;
                 }
+            }
+            if let Ok(Some(status)) = service.child.try_wait() {
+                panic!("the service exited ({status}) before it answered: see its log");
             }
             assert!(Instant::now() < until, "the service did not come up");
             tokio::time::sleep(Duration::from_millis(50)).await;
