@@ -7,7 +7,7 @@
 use super::server::{serve, ConnectionLimits};
 use super::startup::{self, retention_sweep, MIN_CONNECTION_GRACE};
 use crate::config::{Config, StoreKind};
-use crate::jobs::{JobService, MemoryStore, SolverPool, SqliteStore, Store};
+use crate::jobs::{JobService, MemoryStore, PgOptions, PgStore, SolverPool, SqliteStore, Store};
 use axum::Router;
 use std::future::Future;
 use std::net::SocketAddr;
@@ -179,6 +179,21 @@ fn open_store(config: &Config) -> Result<Arc<dyn Store>, AppError> {
             let store = SqliteStore::open(&config.database)
                 .map_err(|e| format!("cannot open the store {}: {e}", config.database.display()))?;
             tracing::info!(database = %config.database.display(), "sqlite store opened");
+            Arc::new(store)
+        }
+        StoreKind::Postgres => {
+            let url = config
+                .database_url
+                .as_ref()
+                .ok_or("--store postgres needs --database-url (or RIDGELINE_DATABASE_URL)")?;
+            let options = PgOptions {
+                pool_size: config.database_pool_size,
+                ..PgOptions::default()
+            };
+            // `url` shows itself without its password.
+            let store = PgStore::open(url, &options)
+                .map_err(|e| format!("cannot open the store {url:?}: {e}"))?;
+            tracing::info!(database = ?url, pool_size = options.pool_size, "postgres store opened");
             Arc::new(store)
         }
     })

@@ -2,8 +2,8 @@
 //!
 //! [`Store`] is the one seam: [`MemoryStore`] keeps everything in process
 //! (tests, `--store memory`), [`SqliteStore`] persists it in an embedded
-//! SQLite file so a restart loses no accepted job. A shared PostgreSQL store
-//! would be a third implementation of the same trait.
+//! SQLite file so a restart loses no accepted job, and [`PgStore`] keeps it
+//! in a PostgreSQL database (`--store postgres`).
 //!
 //! Every method is short and never blocks on computation, so HTTP reads
 //! stay fast while the solver pool works; the one exception,
@@ -13,13 +13,18 @@
 //! in memory and writes state changes only.
 
 mod collection;
+mod encoding;
 mod lock;
 mod memory;
+mod postgres;
 mod sqlite;
+#[cfg(test)]
+mod test_db;
 #[cfg(test)]
 mod tests;
 
 pub use memory::MemoryStore;
+pub use postgres::{BadDatabaseUrl, DatabaseUrl, PgOptions, PgStore, DEFAULT_POOL_SIZE};
 pub use sqlite::SqliteStore;
 
 use super::ids::{JobId, StudyId, TerrainId};
@@ -139,6 +144,10 @@ pub struct Retention {
 }
 
 /// Storage of everything the service knows.
+///
+/// The closures a store is handed (`build`, `change`) are `Send`: a store
+/// may run them on a thread of its own, inside its transaction (the
+/// PostgreSQL store does when it is called from async code).
 pub trait Store: Send + Sync {
     /// Stores a new job built from its id (durably, before it returns),
     /// with what it takes to run it again and, in the same transaction, the
@@ -146,7 +155,7 @@ pub trait Store: Send + Sync {
     /// new id), so a crash cannot keep one without the other.
     fn insert_job(
         &self,
-        build: &mut dyn FnMut(JobId) -> Job,
+        build: &mut (dyn FnMut(JobId) -> Job + Send),
         recipe: &JobRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Job>;
@@ -154,7 +163,11 @@ pub trait Store: Send + Sync {
     /// Forgets a job (one the queue refused).
     fn remove_job(&self, id: JobId) -> StoreResult<()>;
     /// Applies `change` to a job atomically and returns the result.
-    fn update_job(&self, id: JobId, change: &mut dyn FnMut(&mut Job)) -> StoreResult<Option<Job>>;
+    fn update_job(
+        &self,
+        id: JobId,
+        change: &mut (dyn FnMut(&mut Job) + Send),
+    ) -> StoreResult<Option<Job>>;
     /// Jobs newest first (without results), optionally with one status, after `cursor`.
     fn list_jobs(
         &self,
@@ -171,7 +184,7 @@ pub trait Store: Send + Sync {
     /// [`Store::insert_job`] for a study.
     fn insert_study(
         &self,
-        build: &mut dyn FnMut(StudyId) -> Study,
+        build: &mut (dyn FnMut(StudyId) -> Study + Send),
         recipe: &StudyRecipe,
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study>;
@@ -187,7 +200,7 @@ pub trait Store: Send + Sync {
     fn update_study(
         &self,
         id: StudyId,
-        change: &mut dyn FnMut(&mut Study),
+        change: &mut (dyn FnMut(&mut Study) + Send),
     ) -> StoreResult<Option<Study>>;
     /// Queued and running studies with their recipes, oldest first.
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;
