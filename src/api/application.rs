@@ -37,20 +37,22 @@ impl Application {
         // The app first: it sets the listeners (metrics, webhooks) that must
         // hear about recovered work, which may finish at once.
         let app = startup::app(Arc::clone(&service), &config);
+        // Bound before recovery: a start that cannot listen has started no
+        // recovered run (each start counts against a run's attempts).
+        let listener = TcpListener::bind(config.bind)
+            .await
+            .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
         let recovering = Arc::clone(&service);
         let (jobs, studies) = tokio::task::spawn_blocking(move || {
-            let recovered = recovering.recover();
+            let recovered = recovering.recover()?;
             recovering.apply_retention();
-            recovered
+            Ok::<_, crate::jobs::StoreError>(recovered)
         })
         .await?
         .map_err(|e| format!("cannot recover unfinished jobs: {e}"))?;
         if jobs + studies > 0 {
             tracing::info!(jobs, studies, "queued again after a restart");
         }
-        let listener = TcpListener::bind(config.bind)
-            .await
-            .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
         Ok(Application {
             config,
             service,

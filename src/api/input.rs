@@ -73,23 +73,31 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
 }
 
 /// Plan validations that may search a grid at the same time.
-static PLAN_VALIDATIONS: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(4);
+static PLAN_VALIDATIONS: std::sync::LazyLock<Arc<tokio::sync::Semaphore>> =
+    std::sync::LazyLock::new(|| Arc::new(tokio::sync::Semaphore::new(4)));
 
 /// [`scenario`] for a plan (a job or a study), which must also be possible
 /// on its face: a goal no route can reach inside the band and around the
 /// no-fly zones is a 422 here, not a job that runs and fails. Runs off the
 /// async runtime: it reads the terrain and searches its grid.
-pub async fn plan_scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
-    // A submission that would be refused is refused before the work, and
-    // at most a few validations search a grid at once (each is bounded,
-    // ≤ MAX_NODES cells); the rest wait their turn.
-    state.service.check_accepting()?;
-    let _permit = PLAN_VALIDATIONS
-        .acquire()
+///
+/// A submission that would be refused (draining, a full queue) is refused
+/// before the work, unless it carries an `Idempotency-Key` (`keyed`): a
+/// repeated one is answered with what it made whatever the queue. At most
+/// four validations search a grid at once (each is bounded, ≤ MAX_NODES
+/// cells); the rest wait their turn, and a permit lasts as long as its
+/// search, even when the client has gone.
+pub async fn plan_scenario(state: &AppState, value: Value, keyed: bool) -> ApiResult<Resolved> {
+    if !keyed {
+        state.service.check_accepting()?;
+    }
+    let permit = Arc::clone(&PLAN_VALIDATIONS)
+        .acquire_owned()
         .await
         .map_err(|e| ApiError::internal(format!("scenario validation stopped: {e}")))?;
     let state = state.clone();
     let resolved = tokio::task::spawn_blocking(move || {
+        let _permit = permit;
         let resolved = scenario(&state, value)?;
         if !crate::planning::guided::reachable(&resolved.scenario) {
             return Err(ApiError::invalid(

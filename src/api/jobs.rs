@@ -63,7 +63,7 @@ pub async fn create_job(
     body: KeyedJson<JobRequest>,
 ) -> ApiResult<Response> {
     let req = body.value;
-    let resolved = input::plan_scenario(&state, req.scenario).await?;
+    let resolved = input::plan_scenario(&state, req.scenario, body.key.is_some()).await?;
     let algorithm = input::algorithm(req.algorithm, "/algorithm")?;
     let callback_url = input::callback_url(&state, req.callback_url)?;
     let mut new = NewJob {

@@ -55,7 +55,9 @@ impl AppState {
         tokio::task::spawn_blocking(move || work(&state).map_err(Into::into))
             .await
             .map_err(|e| {
-                error::ApiError::internal(format!("the request's store work stopped: {e}"))
+                // A panic's message is for the log, not for the client.
+                tracing::error!(error = %e, "a request's blocking work panicked");
+                error::ApiError::internal("the request could not be handled")
             })?
     }
 

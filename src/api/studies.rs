@@ -47,7 +47,7 @@ pub async fn create_study(
     body: KeyedJson<StudyRequest>,
 ) -> ApiResult<Response> {
     let req = body.value;
-    let resolved = input::plan_scenario(&state, req.scenario).await?;
+    let resolved = input::plan_scenario(&state, req.scenario, body.key.is_some()).await?;
     let algorithms = match req.algorithms {
         None => AlgorithmSpec::PAPER_NAMES
             .iter()

@@ -759,11 +759,14 @@ impl JobService {
         };
         let problem = &problem;
         // Queued → running under the store's lock, unless a DELETE got there first.
+        // Started only when the write that says so went through (a failed
+        // attempt may have run the closure).
         let mut start = false;
-        self.persist("a job's start", || {
+        let written = self.persist("a job's start", || {
+            start = false;
             self.store.update_job(id, &mut |j| start = j.run.start())
         });
-        if !start {
+        if written.is_none() || !start {
             self.live_map().remove(&id);
             return;
         }
@@ -1129,10 +1132,11 @@ impl JobService {
             self.study_stops().remove(&id);
         });
         let mut start = false;
-        self.persist("a study's start", || {
+        let written = self.persist("a study's start", || {
+            start = false;
             self.store.update_study(id, &mut |s| start = s.run.start())
         });
-        if start {
+        if written.is_some() && start {
             self.run_started_study(id, problem, name, spec, reference, &stop);
         }
         drop(registered);

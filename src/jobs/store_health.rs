@@ -48,10 +48,16 @@ impl StoreHealth {
                     }
                     return Some(value);
                 }
+                // A permanent error is that record's (it cannot be
+                // encoded or read), not the store's: readiness ignores it.
+                Err(e) if !e.transient => {
+                    tracing::error!(what, error = %e, "a store write failed for good; given up");
+                    return None;
+                }
                 Err(e) => {
                     self.unwritable.store(true, Ordering::Release);
-                    if !e.transient || give_up() {
-                        tracing::error!(what, error = %e, "a store write failed; given up");
+                    if give_up() {
+                        tracing::error!(what, error = %e, "a store write failed; given up at shutdown");
                         return None;
                     }
                     tracing::warn!(what, error = %e, retry_in_ms = wait.as_millis() as u64,
@@ -95,7 +101,7 @@ mod tests {
         let permanent: Option<()> =
             health.persist("test", &|| false, || Err(StoreError::permanent("corrupt")));
         assert_eq!(permanent, None);
-        assert!(!health.is_writable());
+        assert!(health.is_writable(), "a bad record is not a bad store");
         let told: Option<()> =
             health.persist("test", &|| true, || Err(StoreError::transient("locked")));
         assert_eq!(told, None);
