@@ -195,6 +195,9 @@ fn open_store(config: &Config) -> Result<Arc<dyn Store>, AppError> {
             // `url` shows itself without its password.
             let store = PgStore::open(url, &options)
                 .map_err(|e| format!("cannot open the store {url:?}: {e}"))?;
+            store
+                .hold_exclusively()
+                .map_err(|e| format!("cannot open the store {url:?}: {e}"))?;
             tracing::info!(database = ?url, pool_size = options.pool_size, "postgres store opened");
             Arc::new(store)
         }

@@ -91,3 +91,47 @@ async fn a_killed_service_on_postgres_finishes_its_job_after_a_restart() {
     assert_same_result(&finished, &expected);
     service.kill();
 }
+
+/// One server per database until replicas claim runs: a second `serve` on
+/// the same database refuses to start and says why, and the first keeps
+/// working.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_second_server_on_the_same_database_refuses_to_start() {
+    use std::process::{Command, Stdio};
+    let db = TestDatabase::new();
+    let dir = TempDir::new("postgres-second");
+    let first = start(&db, &dir.path().join("first.log")).await;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
+        .args(["serve", "--store", "postgres", "--database-url", db.url()])
+        .args(["--bind", &format!("127.0.0.1:{}", free_port())])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn the second server");
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            break status;
+        }
+        if std::time::Instant::now() > until {
+            let _ = child.kill();
+            panic!("the second server did not stop within 30 s");
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    };
+    let mut stderr = String::new();
+    if let Some(mut pipe) = child.stderr.take() {
+        use std::io::Read;
+        let _ = pipe.read_to_string(&mut stderr);
+    }
+    assert!(!status.success(), "{stderr}");
+    assert!(
+        stderr.contains("another ridgeline server is using the database")
+            && stderr.contains("one server per database"),
+        "{stderr}"
+    );
+    let id = first.submit(&job_body(5, "gwo", QUICK), None).await;
+    first.wait_for(&id, 60, |s| s == "succeeded").await;
+    first.kill();
+}

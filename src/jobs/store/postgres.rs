@@ -47,7 +47,7 @@ use r2d2_postgres::PostgresConnectionManager;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::sync::{Arc, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use std::sync::{Arc, Mutex, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::Duration;
 
 type Pool = r2d2::Pool<PostgresConnectionManager<NoTls>>;
@@ -61,6 +61,12 @@ pub const DEFAULT_CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
 pub const DEFAULT_STATEMENT_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long a readiness probe waits for `SELECT 1`.
 const READY_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// The session advisory lock key a serving process holds ("RIDGESRV" in
+/// ASCII; the migrations' key differs).
+pub const SERVER_LOCK: i64 = 0x5249_4447_4553_5256;
+/// How long a start waits for [`SERVER_LOCK`] before it refuses.
+const SERVER_LOCK_WAIT: Duration = Duration::from_secs(3);
 
 /// How the store connects: the bounds on its connections.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,6 +113,11 @@ struct Builtin {
 }
 
 pub struct PgStore {
+    /// The connection holding [`SERVER_LOCK`] (see
+    /// [`PgStore::hold_exclusively`]); dropped before the pool.
+    exclusive: Mutex<Option<DropOffRuntime<Client>>>,
+    /// How to open a connection of its own (the lock's).
+    session: postgres::Config,
     pool: DropOffRuntime<Pool>,
     url: DatabaseUrl,
     options: PgOptions,
@@ -362,8 +373,10 @@ impl PgStore {
             .min_idle(Some(0))
             .connection_timeout(options.connect_timeout.max(Duration::from_millis(1)))
             .error_handler(Box::new(LogConnectErrors))
-            .build_unchecked(PostgresConnectionManager::new(config, NoTls));
+            .build_unchecked(PostgresConnectionManager::new(config.clone(), NoTls));
         let store = PgStore {
+            exclusive: Mutex::new(None),
+            session: config,
             pool: DropOffRuntime::new(pool),
             url: url.clone(),
             options: *options,
@@ -371,6 +384,48 @@ impl PgStore {
         };
         store.client(schema::migrate)?;
         Ok(store)
+    }
+
+    /// Holds the database for this process alone, as the SQLite store's
+    /// flock holds its file: a session advisory lock ([`SERVER_LOCK`]) on a
+    /// connection of its own, outside the pool, kept while the store lives
+    /// (the server drops it when the process dies, however it dies). Until
+    /// replicas claim runs, two servers on one database would each recover,
+    /// and run, every unfinished job, and send its webhooks twice.
+    pub fn hold_exclusively(&self) -> StoreResult<()> {
+        let session = self.session.clone();
+        let client = off_runtime(move || {
+            let mut client = session.connect(NoTls).map_err(db_error)?;
+            // A server killed a moment ago may still hold it until its
+            // backend sees the closed socket: wait a little before refusing.
+            let until = std::time::Instant::now() + SERVER_LOCK_WAIT;
+            loop {
+                let held: bool = client
+                    .query_one("SELECT pg_try_advisory_lock($1)", &[&SERVER_LOCK])
+                    .map_err(db_error)?
+                    .try_get(0)
+                    .map_err(db_error)?;
+                if held {
+                    return Ok(Some(client));
+                }
+                if std::time::Instant::now() >= until {
+                    return Ok(None);
+                }
+                std::thread::sleep(Duration::from_millis(200));
+            }
+        })?;
+        let Some(client) = client else {
+            return Err(StoreError::permanent(format!(
+                "another ridgeline server is using the database {:?} (it holds the advisory \
+                 lock {SERVER_LOCK}): run one server per database until replicas claim runs",
+                self.url
+            )));
+        };
+        *self
+            .exclusive
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = Some(DropOffRuntime::new(client));
+        Ok(())
     }
 
     // A panic while holding the lock leaves plain data behind, still usable.
