@@ -97,11 +97,12 @@ async fn a_killed_service_on_postgres_finishes_its_job_after_a_restart() {
 /// working.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_second_server_on_the_same_database_refuses_to_start() {
+    use crate::support::process::exit_within;
     use std::process::{Command, Stdio};
     let db = TestDatabase::new();
     let dir = TempDir::new("postgres-second");
     let first = start(&db, &dir.path().join("first.log")).await;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
+    let child = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
         .args(["serve", "--store", "postgres", "--database-url", db.url()])
         .args(["--bind", &format!("127.0.0.1:{}", free_port())])
         .stdin(Stdio::null())
@@ -109,22 +110,7 @@ async fn a_second_server_on_the_same_database_refuses_to_start() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn the second server");
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(30);
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("try_wait") {
-            break status;
-        }
-        if std::time::Instant::now() > until {
-            let _ = child.kill();
-            panic!("the second server did not stop within 30 s");
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
-    };
-    let mut stderr = String::new();
-    if let Some(mut pipe) = child.stderr.take() {
-        use std::io::Read;
-        let _ = pipe.read_to_string(&mut stderr);
-    }
+    let (status, stderr) = exit_within(child, 30).await;
     assert!(!status.success(), "{stderr}");
     assert!(
         stderr.contains("another ridgeline server is using the database")

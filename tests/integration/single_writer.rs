@@ -2,9 +2,8 @@
 //! to start and says why; once the first is gone (even killed), the lock
 //! is free again.
 
-use crate::support::process::{free_port, Service, TempDir};
+use crate::support::process::{exit_within, free_port, Service, TempDir};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_second_server_on_the_same_database_refuses_to_start() {
@@ -12,7 +11,7 @@ async fn a_second_server_on_the_same_database_refuses_to_start() {
     let db = dir.path().join("r.db");
     let first = Service::start(&db, free_port(), &[]).await;
 
-    let mut second = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
+    let second = Command::new(env!("CARGO_BIN_EXE_ridgeline"))
         .args(["serve", "--store", "sqlite", "--database"])
         .arg(&db)
         .args(["--bind", &format!("127.0.0.1:{}", free_port())])
@@ -21,22 +20,7 @@ async fn a_second_server_on_the_same_database_refuses_to_start() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn the second server");
-    let until = Instant::now() + Duration::from_secs(30);
-    let status = loop {
-        if let Some(status) = second.try_wait().expect("try_wait") {
-            break status;
-        }
-        if Instant::now() > until {
-            let _ = second.kill();
-            panic!("the second server did not stop within 30 s");
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
-    let mut stderr = String::new();
-    if let Some(mut pipe) = second.stderr.take() {
-        use std::io::Read;
-        let _ = pipe.read_to_string(&mut stderr);
-    }
+    let (status, stderr) = exit_within(second, 30).await;
     assert!(!status.success(), "{stderr}");
     let lock = format!("{}.lock", db.display());
     for needle in [

@@ -8,6 +8,7 @@
 //! (obstacles widened by half a diagonal; for an absolute band, the
 //! highest ground of the square).
 
+use super::farthest::farthest_good;
 use super::tube::Tube;
 use crate::planning::limits::AltitudeReference;
 use crate::planning::scenario::Scenario;
@@ -356,26 +357,7 @@ fn smooth(grid: &Grid<'_>, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let mut kept = vec![points[0]];
     let mut i = 0;
     while i < last {
-        let (mut ok, mut stride) = (i + 1, 1);
-        let mut bad = last + 1;
-        while ok < last {
-            let probe = (i + 2 * stride).min(last);
-            if good(i, probe) {
-                ok = probe;
-                stride *= 2;
-            } else {
-                bad = probe;
-                break;
-            }
-        }
-        while bad - ok > 1 {
-            let mid = ok + (bad - ok) / 2;
-            if good(i, mid) {
-                ok = mid;
-            } else {
-                bad = mid;
-            }
-        }
+        let ok = farthest_good(i, last, good);
         kept.push(points[ok]);
         i = ok;
     }

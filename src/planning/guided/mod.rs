@@ -15,6 +15,7 @@
 //! flown over where the band allows, and flown around. Everything here is
 //! sequential and deterministic.
 
+mod farthest;
 mod grid_search;
 mod simplify;
 mod taut_string;

@@ -1,6 +1,7 @@
 //! From a dense route to waypoints: keep as few points as the exact
 //! constraint checks allow, then add or drop points to reach a count.
 
+use super::farthest::farthest_good;
 use crate::planning::dynamics::climb_angle_deg;
 use crate::planning::geometry::Point;
 use crate::planning::sampling::sampled_violations;
@@ -36,27 +37,7 @@ pub fn fewest_points(scenario: &Scenario, dense: &[Point]) -> (Vec<Point>, bool)
             kept.push(dense[i]);
             continue;
         }
-        // Doubling: `good` is clear, `bad` (if ≤ last) is not.
-        let (mut good, mut stride) = (i + 1, 1);
-        let mut bad = last + 1;
-        while good < last {
-            let probe = (i + 2 * stride).min(last);
-            if clear(i, probe) {
-                good = probe;
-                stride *= 2;
-            } else {
-                bad = probe;
-                break;
-            }
-        }
-        while bad - good > 1 {
-            let mid = good + (bad - good) / 2;
-            if clear(i, mid) {
-                good = mid;
-            } else {
-                bad = mid;
-            }
-        }
+        let good = farthest_good(i, last, clear);
         kept.push(dense[good]);
         i = good;
     }

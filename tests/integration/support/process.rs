@@ -203,6 +203,29 @@ impl Drop for Service {
 
 /// Iterations of a job that takes a second or two on one solver thread
 /// (population 60: 72,000 evaluations).
+/// Waits up to `secs` for `child` (spawned with piped stderr) to exit, and
+/// returns its status and stderr; a child still running then is killed
+/// and the test fails.
+pub async fn exit_within(mut child: Child, secs: u64) -> (ExitStatus, String) {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            break status;
+        }
+        if std::time::Instant::now() > until {
+            let _ = child.kill();
+            panic!("the process did not stop within {secs} s");
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    };
+    let mut stderr = String::new();
+    if let Some(mut pipe) = child.stderr.take() {
+        use std::io::Read;
+        let _ = pipe.read_to_string(&mut stderr);
+    }
+    (status, stderr)
+}
+
 pub const QUICK: usize = 1200;
 
 /// A paper-s1 job body: the paper's scenario with population 60.
