@@ -75,6 +75,11 @@ pub const DEFAULT_MAX_TERRAINS: usize = 100;
 pub const DEFAULT_MAX_TERRAIN_BYTES: u64 = 512 * 1024 * 1024;
 /// Times the service may stop while a job runs before the job fails.
 pub const DEFAULT_MAX_ATTEMPTS: u32 = 2;
+/// A quarter of the queue, of the terrain count and of the terrain bytes:
+/// one API key cannot take all of a shared service.
+pub const DEFAULT_MAX_QUEUED_PER_KEY: usize = DEFAULT_QUEUE_LENGTH / 4;
+pub const DEFAULT_MAX_TERRAINS_PER_KEY: usize = DEFAULT_MAX_TERRAINS / 4;
+pub const DEFAULT_MAX_TERRAIN_BYTES_PER_KEY: u64 = DEFAULT_MAX_TERRAIN_BYTES / 4;
 /// Seconds a claim on a running run holds unrenewed (`--lease-seconds`).
 pub const DEFAULT_LEASE_SECONDS: u64 = 10;
 
@@ -190,6 +195,24 @@ pub struct Config {
     /// File of API keys, one a line (`#` starts a comment).
     #[arg(long, env = "RIDGELINE_API_KEYS_FILE")]
     pub api_keys_file: Option<PathBuf>,
+    /// Admin API keys, comma-separated: they see and cancel every key's
+    /// jobs, studies and terrains, and no per-key quota holds them.
+    #[arg(
+        long,
+        env = "RIDGELINE_ADMIN_API_KEYS",
+        value_delimiter = ',',
+        hide_env_values = true
+    )]
+    pub admin_api_keys: Vec<Secret>,
+    /// Jobs and studies one API key may have waiting to start; more get 429.
+    #[arg(long, env = "RIDGELINE_MAX_QUEUED_PER_KEY", default_value_t = DEFAULT_MAX_QUEUED_PER_KEY)]
+    pub max_queued_per_key: usize,
+    /// Uploaded terrains one API key may keep; more get 507.
+    #[arg(long, env = "RIDGELINE_MAX_TERRAINS_PER_KEY", default_value_t = DEFAULT_MAX_TERRAINS_PER_KEY)]
+    pub max_terrains_per_key: usize,
+    /// Bytes of heights one API key's uploaded terrains may take; more get 507.
+    #[arg(long, env = "RIDGELINE_MAX_TERRAIN_BYTES_PER_KEY", default_value_t = DEFAULT_MAX_TERRAIN_BYTES_PER_KEY)]
+    pub max_terrain_bytes_per_key: u64,
     /// Serve without API keys on a non-loopback address (otherwise refused).
     #[arg(long, env = "RIDGELINE_ALLOW_UNAUTHENTICATED", value_parser = BoolishValueParser::new())]
     pub allow_unauthenticated: bool,
@@ -308,6 +331,10 @@ impl Default for Config {
             // ops
             api_keys: Vec::new(),
             api_keys_file: None,
+            admin_api_keys: Vec::new(),
+            max_queued_per_key: DEFAULT_MAX_QUEUED_PER_KEY,
+            max_terrains_per_key: DEFAULT_MAX_TERRAINS_PER_KEY,
+            max_terrain_bytes_per_key: DEFAULT_MAX_TERRAIN_BYTES_PER_KEY,
             allow_unauthenticated: false,
             metrics_require_key: false,
             webhook_secret: None,
@@ -440,6 +467,9 @@ impl Config {
             terrain_cache_bytes: self.terrain_cache_mb.saturating_mul(MIB),
             max_terrains: self.max_terrains,
             max_terrain_bytes: self.max_terrain_bytes,
+            max_queued_per_key: self.max_queued_per_key,
+            max_terrains_per_key: self.max_terrains_per_key,
+            max_terrain_bytes_per_key: self.max_terrain_bytes_per_key,
         }
     }
 }

@@ -53,6 +53,13 @@ spec:
                 secretKeyRef:
                   name: ridgeline
                   key: api-keys
+            # Optional: keys that see every key's jobs, studies and terrains.
+            - name: RIDGELINE_ADMIN_API_KEYS
+              valueFrom:
+                secretKeyRef:
+                  name: ridgeline
+                  key: admin-api-keys
+                  optional: true
             - name: RIDGELINE_WEBHOOK_SECRET
               valueFrom:
                 secretKeyRef:

@@ -16,4 +16,7 @@ type: Opaque
 stringData:
   # Comma-separated bearer tokens, each at least 16 characters.
   api-keys: ""
+  # Optional admin keys (comma-separated): they see and cancel every key's
+  # jobs, studies and terrains. Each other key sees only its own.
+  admin-api-keys: ""
   webhook-secret: ""

@@ -4,16 +4,20 @@
 //! Keys are kept only as SHA-256 digests. A presented token is hashed and
 //! compared with every digest in constant time, without stopping at a
 //! match, so neither the key's content nor its length shows in the timing.
+//! The key that matched becomes the request's [`Caller`]: what it makes is
+//! owned by the key's id ([`key_id`]), and it sees only that.
 
 use super::error::ApiError;
 use crate::config::Config;
-use axum::extract::{Request, State};
+use crate::jobs::{Caller, Owner};
+use axum::extract::{FromRequestParts, Request, State};
+use axum::http::request::Parts;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use sha2::{Digest, Sha256};
 use std::sync::Arc;
-use subtle::{Choice, ConstantTimeEq};
+use subtle::{ConditionallySelectable, ConstantTimeEq};
 
 /// Shortest key accepted: a guessable key is no key.
 pub const MIN_KEY_CHARS: usize = 16;
@@ -21,20 +25,41 @@ pub const MIN_KEY_CHARS: usize = 16;
 /// The `WWW-Authenticate` challenge of a 401.
 pub const CHALLENGE: &str = "Bearer realm=\"ridgeline\"";
 
-/// The configured keys, as digests.
+/// A configured key, as its digest.
+#[derive(Clone)]
+struct KeyEntry {
+    digest: [u8; 32],
+    admin: bool,
+}
+
+/// The configured keys.
 #[derive(Clone, Default)]
 pub struct ApiKeys {
-    digests: Vec<[u8; 32]>,
+    entries: Vec<KeyEntry>,
 }
 
 impl std::fmt::Debug for ApiKeys {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "ApiKeys({} keys)", self.digests.len())
+        let admins = self.entries.iter().filter(|e| e.admin).count();
+        write!(f, "ApiKeys({} keys, {admins} admin)", self.entries.len())
     }
 }
 
+/// The id of the key whose digest is `digest`: `key-` and the digest's
+/// first 16 hex digits (`printf %s "$KEY" | sha256sum | cut -c1-16`).
+fn id_of_digest(digest: &[u8; 32]) -> Owner {
+    let hex: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
+    Owner::new(format!("key-{hex}"))
+}
+
+/// The id a key's jobs, studies and terrains are owned by.
+pub fn key_id(key: &str) -> Owner {
+    id_of_digest(&Sha256::digest(key.trim().as_bytes()).into())
+}
+
 impl ApiKeys {
-    /// Keys from `--api-keys` / `RIDGELINE_API_KEYS` and `--api-keys-file`.
+    /// Keys from `--api-keys` / `RIDGELINE_API_KEYS` and `--api-keys-file`,
+    /// and the admin keys of `--admin-api-keys`.
     pub fn load(config: &Config) -> Result<ApiKeys, String> {
         let mut keys: Vec<String> = config
             .api_keys
@@ -46,13 +71,23 @@ impl ApiKeys {
                 .map_err(|e| format!("cannot read --api-keys-file {}: {e}", path.display()))?;
             keys.extend(parse_key_file(&text));
         }
-        ApiKeys::new(keys.iter().map(String::as_str))
+        let mut loaded = ApiKeys::new(keys.iter().map(String::as_str))?;
+        let admins = ApiKeys::new(config.admin_api_keys.iter().map(|k| k.expose()))
+            .map_err(|e| format!("admin {e}"))?;
+        // Last, so a key listed both ways is an admin's.
+        loaded.entries.extend(
+            admins
+                .entries
+                .into_iter()
+                .map(|e| KeyEntry { admin: true, ..e }),
+        );
+        Ok(loaded)
     }
 
     /// Digests of `keys` (surrounding whitespace ignored, blank ones skipped);
     /// refuses keys shorter than [`MIN_KEY_CHARS`].
     pub fn new<'a>(keys: impl IntoIterator<Item = &'a str>) -> Result<ApiKeys, String> {
-        let mut digests = Vec::new();
+        let mut entries = Vec::new();
         for (i, key) in keys.into_iter().map(str::trim).enumerate() {
             if key.is_empty() {
                 continue;
@@ -64,33 +99,48 @@ impl ApiKeys {
                     i + 1
                 ));
             }
-            digests.push(Sha256::digest(key.as_bytes()).into());
+            entries.push(KeyEntry {
+                digest: Sha256::digest(key.as_bytes()).into(),
+                admin: false,
+            });
         }
-        Ok(ApiKeys { digests })
+        Ok(ApiKeys { entries })
     }
 
     /// True when at least one key is configured (authentication is on).
     pub fn is_enabled(&self) -> bool {
-        !self.digests.is_empty()
+        !self.entries.is_empty()
     }
 
     pub fn len(&self) -> usize {
-        self.digests.len()
+        self.entries.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.digests.is_empty()
+        self.entries.is_empty()
     }
 
-    /// Whether `token` is one of the keys; the time taken does not depend
-    /// on which key matched, whether any did, or the token's length.
+    /// Whether `token` is one of the keys (see [`ApiKeys::caller`]).
     pub fn accepts(&self, token: &[u8]) -> bool {
+        self.caller(token).is_some()
+    }
+
+    /// Who `token` is, if it is one of the keys; the time taken does not
+    /// depend on which key matched, whether any did, or the token's length.
+    pub fn caller(&self, token: &[u8]) -> Option<Caller> {
         let presented: [u8; 32] = Sha256::digest(token).into();
-        let mut matched = Choice::from(0);
-        for digest in &self.digests {
-            matched |= digest.ct_eq(&presented);
+        let mut matched = u32::MAX;
+        for (i, entry) in self.entries.iter().enumerate() {
+            let index = u32::try_from(i).unwrap_or(u32::MAX);
+            matched.conditional_assign(&index, entry.digest.ct_eq(&presented));
         }
-        matched.into()
+        let entry = self.entries.get(usize::try_from(matched).ok()?)?;
+        let owner = id_of_digest(&entry.digest);
+        Some(if entry.admin {
+            Caller::Admin(owner)
+        } else {
+            Caller::Key(owner)
+        })
     }
 }
 
@@ -200,22 +250,48 @@ fn bearer_token(request: &Request) -> Option<&[u8]> {
     Some(token.trim_ascii())
 }
 
-/// Middleware: protected paths need a configured key.
+/// Middleware: protected paths need a configured key, which becomes the
+/// request's [`Caller`]; on an open service every request is
+/// [`Caller::Open`].
 pub async fn require_key(
     State(policy): State<Arc<AuthPolicy>>,
-    request: Request,
+    mut request: Request,
     next: Next,
 ) -> Response {
-    if !policy.protects(request.uri().path()) {
-        return next.run(request).await;
-    }
-    match bearer_token(&request) {
-        None => unauthorized(
-            "this route needs an API key: send `Authorization: Bearer <key>`",
-            false,
-        ),
-        Some(token) if policy.keys.accepts(token) => next.run(request).await,
-        Some(_) => unauthorized("the API key is not valid", true),
+    let caller = if policy.protects(request.uri().path()) {
+        match bearer_token(&request).map(|token| policy.keys.caller(token)) {
+            None => {
+                return unauthorized(
+                    "this route needs an API key: send `Authorization: Bearer <key>`",
+                    false,
+                )
+            }
+            Some(None) => return unauthorized("the API key is not valid", true),
+            Some(Some(caller)) => caller,
+        }
+    } else {
+        Caller::Open
+    };
+    request.extensions_mut().insert(caller);
+    next.run(request).await
+}
+
+/// The request's [`Caller`], as [`require_key`] found it. A route the
+/// middleware did not run on has none, and gets a 500 rather than an open
+/// door.
+#[derive(Clone, Debug)]
+pub struct Authenticated(pub Caller);
+
+impl<S: Send + Sync> FromRequestParts<S> for Authenticated {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, ApiError> {
+        parts
+            .extensions
+            .get::<Caller>()
+            .cloned()
+            .map(Authenticated)
+            .ok_or_else(|| ApiError::internal("the request was not authenticated"))
     }
 }
 
@@ -306,6 +382,27 @@ mod tests {
         assert!(!keys.accepts(b"k-0123456789abcde"));
         assert!(!keys.accepts(b""));
         assert!(!ApiKeys::default().accepts(b""));
+    }
+
+    #[test]
+    fn a_key_is_its_owner_and_an_admin_key_an_admin() {
+        let config = Config {
+            api_keys: vec![KEY.into()],
+            admin_api_keys: vec!["admin-0123456789abcdef".into()],
+            ..Config::default()
+        };
+        let keys = ApiKeys::load(&config).expect("keys");
+        assert_eq!(keys.caller(KEY.as_bytes()), Some(Caller::Key(key_id(KEY))));
+        assert_eq!(
+            keys.caller(b"admin-0123456789abcdef"),
+            Some(Caller::Admin(key_id("admin-0123456789abcdef")))
+        );
+        assert_eq!(keys.caller(b"nobody-0123456789abcdef"), None);
+        // `printf %s k-0123456789abcdef | sha256sum | cut -c1-16`
+        let digest: [u8; 32] = Sha256::digest(KEY.as_bytes()).into();
+        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+        assert_eq!(key_id(KEY).as_str(), format!("key-{}", &hex[..16]));
+        assert_ne!(key_id(KEY), key_id("admin-0123456789abcdef"));
     }
 
     #[test]

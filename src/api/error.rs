@@ -205,6 +205,21 @@ impl From<ServiceError> for ApiError {
                 e.0.retry_after = Some(RETRY_AFTER_SECONDS);
                 e
             }
+            ServiceError::Quota {
+                limit,
+                value,
+                detail,
+            } => {
+                let mut e = ApiError::new(
+                    StatusCode::TOO_MANY_REQUESTS,
+                    "quota-exceeded",
+                    "Quota exceeded",
+                    detail,
+                )
+                .with_limit(limit, value);
+                e.0.retry_after = Some(RETRY_AFTER_SECONDS);
+                e
+            }
             ServiceError::Full {
                 limit,
                 value,
@@ -302,6 +317,13 @@ pub enum SubmitProblems {
         content_type = "application/problem+json"
     )]
     Invalid(Problem),
+    #[response(
+        status = 429,
+        description = "The API key has its limit of queued runs waiting (`quota-exceeded`, limit `max_queued_per_key`)",
+        content_type = "application/problem+json",
+        headers(("Retry-After" = u64, description = "Seconds to wait before retrying"))
+    )]
+    Quota(Problem),
     #[response(
         status = 503,
         description = "The queue is full (`queue-full`), the service is shutting down (`shutting-down`), or the store is unavailable (`store-unavailable`)",

@@ -1,5 +1,6 @@
 //! `POST /v1/evaluations`: score a given path without optimizing.
 
+use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, SubmitProblems};
 use super::extract::ApiJson;
 use super::input;
@@ -43,12 +44,13 @@ pub struct EvaluationRequest {
 )]
 pub async fn evaluate(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     ApiJson(req): ApiJson<EvaluationRequest>,
 ) -> ApiResult<Json<PathReport>> {
     // Reading the terrain and walking the path are blocking work.
     let report = state
         .blocking(move |state| {
-            let resolved = input::scenario(state, req.scenario)?;
+            let resolved = input::scenario(state, &caller, req.scenario)?;
             evaluate_given_path(&resolved.scenario, &req.path).map_err(ApiError::validation)
         })
         .await?;

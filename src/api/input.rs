@@ -5,7 +5,7 @@ use super::error::{ApiError, ApiResult};
 use super::extract::from_value;
 use super::AppState;
 use crate::geo;
-use crate::jobs::{LoadedTerrain, NewRun, ServiceError, TerrainId};
+use crate::jobs::{Caller, LoadedTerrain, NewRun, ServiceError, TerrainId};
 use crate::optim::{AlgorithmSpec, OptimError};
 use crate::planning::presets::{preset, DEFAULT_ITERATIONS, DEFAULT_POPULATION, PRESET_NAMES};
 use crate::planning::{Scenario, ScenarioSpec, ValidationErrors};
@@ -29,7 +29,7 @@ pub struct Resolved {
 }
 
 /// `"paper-s1"` or a scenario object (pointer `/scenario`).
-pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
+pub fn scenario(state: &AppState, caller: &Caller, value: Value) -> ApiResult<Resolved> {
     let (name, spec, population, iterations) = match value {
         Value::String(name) => {
             let p = preset(&name).ok_or_else(|| {
@@ -44,7 +44,7 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
             (p.name.to_string(), p.scenario, p.population, p.iterations)
         }
         value @ Value::Object(_) => {
-            let value = localize(state, value)?;
+            let value = localize(state, caller, value)?;
             let spec: ScenarioSpec = from_value(value, "/scenario")?;
             (
                 "custom".to_string(),
@@ -60,7 +60,7 @@ pub fn scenario(state: &AppState, value: Value) -> ApiResult<Resolved> {
             ))
         }
     };
-    let (terrain, loaded) = known_terrain(state, &spec.terrain)?;
+    let (terrain, loaded) = known_terrain(state, caller, &spec.terrain)?;
     let scenario = Scenario::new(spec, loaded.grid)
         .map_err(|errors| ApiError::validation(errors).under("/scenario"))?;
     Ok(Resolved {
@@ -87,18 +87,24 @@ static PLAN_VALIDATIONS: std::sync::LazyLock<Arc<tokio::sync::Semaphore>> =
 /// four validations search a grid at once (each is bounded, ≤ MAX_NODES
 /// cells); the rest wait their turn, and a permit lasts as long as its
 /// search, even when the client has gone.
-pub async fn plan_scenario(state: &AppState, value: Value, keyed: bool) -> ApiResult<Resolved> {
+pub async fn plan_scenario(
+    state: &AppState,
+    caller: &Caller,
+    value: Value,
+    keyed: bool,
+) -> ApiResult<Resolved> {
     if !keyed {
-        state.service.check_accepting()?;
+        state.service.check_accepting(caller)?;
     }
     let permit = Arc::clone(&PLAN_VALIDATIONS)
         .acquire_owned()
         .await
         .map_err(|e| ApiError::internal(format!("scenario validation stopped: {e}")))?;
     let state = state.clone();
+    let caller = caller.clone();
     let resolved = tokio::task::spawn_blocking(move || {
         let _permit = permit;
-        let resolved = scenario(&state, value)?;
+        let resolved = scenario(&state, &caller, value)?;
         if !crate::planning::guided::reachable(&resolved.scenario) {
             return Err(ApiError::invalid(
                 "/scenario/goal",
@@ -115,7 +121,7 @@ pub async fn plan_scenario(state: &AppState, value: Value, keyed: bool) -> ApiRe
 /// A scenario object with `coordinates: "wgs84"` or `point_altitudes`
 /// rewritten in local metres with absolute altitudes (see
 /// [`crate::geo::scenario`]); any other object is returned as it is.
-fn localize(state: &AppState, mut value: Value) -> ApiResult<Value> {
+fn localize(state: &AppState, caller: &Caller, mut value: Value) -> ApiResult<Value> {
     if !geo::scenario::wants_localizing(&value) {
         return Ok(value);
     }
@@ -124,7 +130,7 @@ fn localize(state: &AppState, mut value: Value) -> ApiResult<Value> {
         .and_then(Value::as_str)
         .unwrap_or_default()
         .to_string();
-    let (_, loaded) = known_terrain(state, &id)?;
+    let (_, loaded) = known_terrain(state, caller, &id)?;
     let frame = loaded.record.geo.as_ref();
     geo::scenario::localize(&mut value, &loaded.grid, frame).map_err(|errs| {
         let mut errors = ValidationErrors::default();
@@ -137,9 +143,13 @@ fn localize(state: &AppState, mut value: Value) -> ApiResult<Value> {
 }
 
 /// The terrain a scenario names: 422 at `/scenario/terrain` unless `id` is
-/// the id of a registered terrain, spelt exactly (`terrain-03` is not
-/// `terrain-3`).
-fn known_terrain(state: &AppState, id: &str) -> ApiResult<(TerrainId, LoadedTerrain)> {
+/// the id of a registered terrain `caller` may see, spelt exactly
+/// (`terrain-03` is not `terrain-3`).
+fn known_terrain(
+    state: &AppState,
+    caller: &Caller,
+    id: &str,
+) -> ApiResult<(TerrainId, LoadedTerrain)> {
     let unknown = || {
         ApiError::invalid(
             "/scenario/terrain",
@@ -147,7 +157,7 @@ fn known_terrain(state: &AppState, id: &str) -> ApiResult<(TerrainId, LoadedTerr
         )
     };
     let parsed: TerrainId = id.parse().map_err(|_| unknown())?;
-    match state.service.load_terrain(&parsed) {
+    match state.service.load_terrain(caller, &parsed) {
         Ok(record) => Ok((parsed, record)),
         Err(ServiceError::NotFound { .. }) => Err(unknown()),
         Err(e) => Err(e.into()),
@@ -174,6 +184,7 @@ pub fn new_run(
         callback_url: None,
         initialization: Default::default(),
         polish: false,
+        owner: None,
     })
 }
 

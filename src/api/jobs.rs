@@ -1,5 +1,6 @@
 //! `/v1/jobs`: submit, read, list, cancel, path, convergence, events.
 
+use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems};
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
@@ -8,7 +9,7 @@ use super::types::{
 };
 use super::AppState;
 use crate::export::{ExportFormat, Mission};
-use crate::jobs::{Job, JobId, NewJob, Page};
+use crate::jobs::{Caller, Job, JobId, NewJob, Page};
 use axum::extract::State;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -60,10 +61,11 @@ pub fn created<T: serde::Serialize>(status: StatusCode, location: String, body: 
 )]
 pub async fn create_job(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     body: KeyedJson<JobRequest>,
 ) -> ApiResult<Response> {
     let req = body.value;
-    let resolved = input::plan_scenario(&state, req.scenario, body.key.is_some()).await?;
+    let resolved = input::plan_scenario(&state, &caller, req.scenario, body.key.is_some()).await?;
     let algorithm = input::algorithm(req.algorithm, "/algorithm")?;
     let callback_url = input::callback_url(&state, req.callback_url)?;
     let mut new = NewJob {
@@ -83,7 +85,7 @@ pub async fn create_job(
     let (job, replayed) = state
         .blocking(move |state| {
             let key = key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
-            state.service.submit_job_once(key, new)
+            state.service.submit_job_once(&caller, key, new)
         })
         .await?;
     if replayed {
@@ -108,12 +110,13 @@ pub async fn create_job(
 )]
 pub async fn list_jobs(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<ListQuery>,
 ) -> ApiResult<Json<Page<Job>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
     let status = q.status;
     let page = state
-        .blocking(move |state| state.service.list_jobs(status, cursor, limit))
+        .blocking(move |state| state.service.list_jobs(&caller, status, cursor, limit))
         .await?;
     Ok(Json(page))
 }
@@ -133,16 +136,17 @@ pub async fn list_jobs(
 )]
 pub async fn get_job(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Json<JobView>> {
     let view = state
         .blocking(move |state| {
-            let job = state.service.job(id)?;
+            let job = state.service.job(&caller, id)?;
             let path_wgs84 = job.result.as_ref().and_then(|result| {
                 // The metadata says whether there are coordinates before any
                 // heights are loaded.
-                state.service.terrain(&job.run.terrain).ok()?.geo?;
-                let loaded = state.service.load_terrain(&job.run.terrain).ok()?;
+                state.service.terrain(&caller, &job.run.terrain).ok()?.geo?;
+                let loaded = state.service.load_terrain(&caller, &job.run.terrain).ok()?;
                 let frame = loaded.record.geo.as_ref()?;
                 Mission::new(&job.id.to_string(), result, Some(&loaded.grid), Some(frame))
                     .ok()?
@@ -170,10 +174,11 @@ pub async fn get_job(
 )]
 pub async fn cancel_job(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
     let job = state
-        .blocking(move |state| state.service.cancel_job(id))
+        .blocking(move |state| state.service.cancel_job(&caller, id))
         .await?;
     tracing::info!(job = %job.id, "job cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(job)))
@@ -181,9 +186,13 @@ pub async fn cancel_job(
 
 async fn finished_job(
     state: &AppState,
+    caller: &Caller,
     id: JobId,
 ) -> ApiResult<(Job, crate::planning::plan::PlanResult)> {
-    let mut job = state.blocking(move |state| state.service.job(id)).await?;
+    let caller = caller.clone();
+    let mut job = state
+        .blocking(move |state| state.service.job(&caller, id))
+        .await?;
     match job.result.take() {
         Some(result) => Ok((job, result)),
         None => Err(ApiError::conflict(format!(
@@ -228,6 +237,7 @@ async fn finished_job(
 )]
 pub async fn job_path(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
     ApiQuery(q): ApiQuery<PathQuery>,
 ) -> ApiResult<Response> {
@@ -240,10 +250,10 @@ pub async fn job_path(
             )
         })?,
     };
-    let (job, result) = finished_job(&state, id).await?;
+    let (job, result) = finished_job(&state, &caller, id).await?;
     let terrain = job.run.terrain.clone();
     let record = state
-        .blocking(move |state| state.service.load_terrain(&terrain))
+        .blocking(move |state| state.service.load_terrain(&caller, &terrain))
         .await
         .ok();
     let mission = Mission::new(
@@ -302,9 +312,10 @@ pub async fn job_path(
 )]
 pub async fn job_convergence(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Json<ConvergenceResponse>> {
-    let (job, result) = finished_job(&state, id).await?;
+    let (job, result) = finished_job(&state, &caller, id).await?;
     Ok(Json(ConvergenceResponse {
         job: job.id,
         status: job.run.status,
@@ -327,6 +338,7 @@ fn progress_event(p: crate::jobs::JobProgress) -> Event {
 /// `Err` once the client has gone. `last` is what was sent last.
 async fn follow_live(
     state: &AppState,
+    caller: &Caller,
     id: JobId,
     mut updates: tokio::sync::watch::Receiver<crate::jobs::LiveState>,
     tx: &mpsc::Sender<Event>,
@@ -340,7 +352,11 @@ async fn follow_live(
         }
         if live.status != last.0 {
             last.0 = live.status;
-            if let Ok(job) = state.blocking(move |state| state.service.job(id)).await {
+            let caller = caller.clone();
+            if let Ok(job) = state
+                .blocking(move |state| state.service.job(&caller, id))
+                .await
+            {
                 tx.send(status_event(&job)).await.map_err(|_| ())?;
             }
         }
@@ -374,9 +390,13 @@ fn status_event(job: &Job) -> Event {
 )]
 pub async fn job_events(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
-    let job = state.blocking(move |state| state.service.job(id)).await?;
+    let asker = caller.clone();
+    let job = state
+        .blocking(move |state| state.service.job(&asker, id))
+        .await?;
     let (tx, rx) = mpsc::channel::<Event>(16);
     tokio::spawn(async move {
         if tx.send(status_event(&job)).await.is_err() || job.run.status.is_finished() {
@@ -386,7 +406,7 @@ pub async fn job_events(
         loop {
             // Running here: follow it live until its channel says it ended.
             if let Some(updates) = state.service.subscribe(id) {
-                if follow_live(&state, id, updates, &tx, &mut last)
+                if follow_live(&state, &caller, id, updates, &tx, &mut last)
                     .await
                     .is_err()
                 {
@@ -396,7 +416,11 @@ pub async fn job_events(
             // Queued, running on another replica (which writes its progress
             // every heartbeat), or just ended: read the store.
             tokio::time::sleep(STORE_POLL).await;
-            let Ok(job) = state.blocking(move |state| state.service.job(id)).await else {
+            let asker = caller.clone();
+            let Ok(job) = state
+                .blocking(move |state| state.service.job(&asker, id))
+                .await
+            else {
                 return;
             };
             if job.run.status != last.0 {

@@ -2,10 +2,11 @@
 //! `convergence.svg`, `/v1/studies/{id}/convergence.svg` and
 //! `/v1/terrains/{id}/preview.svg`. Drawing runs off the async runtime.
 
+use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, Problem, ResultProblems};
 use super::extract::IdPath;
 use super::AppState;
-use crate::jobs::{Job, JobId, StudyId, TerrainId};
+use crate::jobs::{Caller, Job, JobId, StudyId, TerrainId};
 use crate::planning::plan::PlanResult;
 use crate::planning::presets::preset;
 use crate::planning::Scenario;
@@ -38,11 +39,15 @@ async fn draw(
 
 /// A job and the scenario it flew (see [`job_scenario`]), read off the
 /// async workers.
-async fn job_with_scenario(state: &AppState, id: JobId) -> ApiResult<(Job, Arc<Scenario>)> {
+async fn job_with_scenario(
+    state: &AppState,
+    caller: Caller,
+    id: JobId,
+) -> ApiResult<(Job, Arc<Scenario>)> {
     state
         .blocking(move |state| {
-            let job = state.service.job(id)?;
-            let scenario = job_scenario(state, &job)?;
+            let job = state.service.job(&caller, id)?;
+            let scenario = job_scenario(state, &caller, &job)?;
             Ok::<_, ApiError>((job, scenario))
         })
         .await
@@ -50,7 +55,7 @@ async fn job_with_scenario(state: &AppState, id: JobId) -> ApiResult<(Job, Arc<S
 
 /// The scenario a job flew, rebuilt from its recipe in the store (over its
 /// terrain, while that is registered), or else its preset.
-fn job_scenario(state: &AppState, job: &Job) -> ApiResult<Arc<Scenario>> {
+fn job_scenario(state: &AppState, caller: &Caller, job: &Job) -> ApiResult<Arc<Scenario>> {
     if let Ok(Some(scenario)) = state.service.stored_scenario(job.id) {
         return Ok(scenario);
     }
@@ -64,7 +69,7 @@ fn job_scenario(state: &AppState, job: &Job) -> ApiResult<Arc<Scenario>> {
     let id: TerrainId = p.scenario.terrain.parse().map_err(|_| unavailable())?;
     let terrain = state
         .service
-        .load_terrain(&id)
+        .load_terrain(caller, &id)
         .map_err(|_| unavailable())?
         .grid;
     Scenario::new(p.scenario, terrain)
@@ -111,9 +116,10 @@ fn job_title(job: &Job, what: &str) -> String {
 )]
 pub async fn job_map(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let (mut job, scenario) = job_with_scenario(&state, id).await?;
+    let (mut job, scenario) = job_with_scenario(&state, caller, id).await?;
     let path = job.result.take().map(|r| r.path);
     let title = job_title(&job, "Map");
     draw(move || plot::map_svg(&scenario, path.as_deref(), &title)).await
@@ -135,9 +141,10 @@ pub async fn job_map(
 )]
 pub async fn job_profile(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let (mut job, scenario) = job_with_scenario(&state, id).await?;
+    let (mut job, scenario) = job_with_scenario(&state, caller, id).await?;
     let result = result_of(&mut job)?;
     let title = job_title(&job, "Profile");
     draw(move || plot::profile_svg(&scenario, &result.path, &title)).await
@@ -157,9 +164,12 @@ pub async fn job_profile(
 )]
 pub async fn job_convergence_svg(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
 ) -> ApiResult<Response> {
-    let mut job = state.blocking(move |state| state.service.job(id)).await?;
+    let mut job = state
+        .blocking(move |state| state.service.job(&caller, id))
+        .await?;
     let result = result_of(&mut job)?;
     let title = job_title(&job, "Convergence");
     let curve = Curve::of_plan(&result);
@@ -181,9 +191,12 @@ pub async fn job_convergence_svg(
 )]
 pub async fn study_convergence_svg(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<Response> {
-    let study = state.blocking(move |state| state.service.study(id)).await?;
+    let study = state
+        .blocking(move |state| state.service.study(&caller, id))
+        .await?;
     let Some(report) = study.result else {
         return Err(ApiError::conflict(format!(
             "study {id} has no result yet (status {})",
@@ -209,10 +222,11 @@ pub async fn study_convergence_svg(
 )]
 pub async fn terrain_preview(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Response> {
     let loaded = state
-        .blocking(move |state| state.service.load_terrain(&id))
+        .blocking(move |state| state.service.load_terrain(&caller, &id))
         .await?;
     let title = format!("Terrain {} ({})", loaded.record.id, loaded.grid.name());
     draw(move || plot::terrain_svg(&loaded.grid, &title)).await

@@ -1,5 +1,6 @@
 //! `/v1/studies`: algorithms × seeded runs on one scenario.
 
+use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, Problem, SubmitProblems};
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
@@ -44,10 +45,11 @@ pub const DEFAULT_RUNS: usize = 10;
 )]
 pub async fn create_study(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     body: KeyedJson<StudyRequest>,
 ) -> ApiResult<Response> {
     let req = body.value;
-    let resolved = input::plan_scenario(&state, req.scenario, body.key.is_some()).await?;
+    let resolved = input::plan_scenario(&state, &caller, req.scenario, body.key.is_some()).await?;
     let algorithms = match req.algorithms {
         None => AlgorithmSpec::PAPER_NAMES
             .iter()
@@ -90,7 +92,7 @@ pub async fn create_study(
     let (study, replayed) = state
         .blocking(move |state| {
             let key = key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
-            state.service.submit_study_once(key, new)
+            state.service.submit_study_once(&caller, key, new)
         })
         .await?;
     if replayed {
@@ -115,12 +117,13 @@ pub async fn create_study(
 )]
 pub async fn list_studies(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<ListQuery>,
 ) -> ApiResult<Json<Page<Study>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
     let status = q.status;
     let page = state
-        .blocking(move |state| state.service.list_studies(status, cursor, limit))
+        .blocking(move |state| state.service.list_studies(&caller, status, cursor, limit))
         .await?;
     Ok(Json(page))
 }
@@ -136,10 +139,13 @@ pub async fn list_studies(
 )]
 pub async fn get_study(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<Json<Study>> {
     Ok(Json(
-        state.blocking(move |state| state.service.study(id)).await?,
+        state
+            .blocking(move |state| state.service.study(&caller, id))
+            .await?,
     ))
 }
 
@@ -159,10 +165,11 @@ pub async fn get_study(
 )]
 pub async fn cancel_study(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<StudyId>,
 ) -> ApiResult<(StatusCode, Json<Study>)> {
     let study = state
-        .blocking(move |state| state.service.cancel_study(id))
+        .blocking(move |state| state.service.cancel_study(&caller, id))
         .await?;
     tracing::info!(study = %study.id, "study cancellation requested");
     Ok((StatusCode::ACCEPTED, Json(study)))

@@ -1,6 +1,7 @@
 //! `/v1/terrains`: register (JSON or a DEM file body), list, read, delete,
 //! sample elevations.
 
+use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, Problem};
 use super::extract::{is_json, media_type, parse_json, ApiBytes, ApiQuery, IdPath};
 use super::input;
@@ -79,6 +80,7 @@ pub const DEFAULT_LINE_SAMPLES: usize = 100;
 )]
 pub async fn create_terrain(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<TerrainUploadQuery>,
     headers: HeaderMap,
     ApiBytes(body): ApiBytes,
@@ -89,7 +91,10 @@ pub async fn create_terrain(
     let upload = upload_options(q)?;
     // A full quota is refused before the body is parsed.
     state
-        .blocking(|state| state.service.check_terrain_room())
+        .blocking({
+            let caller = caller.clone();
+            move |state| state.service.check_terrain_room(&caller)
+        })
         .await?;
     let media = media_type(&headers).unwrap_or_default();
     let max_cells = state.service.limits().max_dem_cells.min(MAX_CELLS_HARD);
@@ -181,7 +186,7 @@ pub async fn create_terrain(
         .blocking(move |state| {
             state
                 .service
-                .register_geo_terrain(built.terrain, built.frame)
+                .register_geo_terrain(&caller, built.terrain, built.frame)
         })
         .await?;
     tracing::info!(terrain = %view.id, cols = view.info.cols, rows = view.info.rows,
@@ -314,11 +319,12 @@ fn too_many_cells(cells: f64, max_cells: usize) -> ApiError {
 )]
 pub async fn list_terrains(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<PageQuery>,
 ) -> ApiResult<Json<Page<TerrainView>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
     let page = state
-        .blocking(move |state| state.service.list_terrains(cursor, limit))
+        .blocking(move |state| state.service.list_terrains(&caller, cursor, limit))
         .await?;
     Ok(Json(page))
 }
@@ -334,10 +340,11 @@ pub async fn list_terrains(
 )]
 pub async fn get_terrain(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Json<TerrainView>> {
     let record = state
-        .blocking(move |state| state.service.terrain(&id))
+        .blocking(move |state| state.service.terrain(&caller, &id))
         .await?;
     Ok(Json(record.view()))
 }
@@ -354,10 +361,11 @@ pub async fn get_terrain(
 )]
 pub async fn delete_terrain(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<StatusCode> {
     state
-        .blocking(move |state| state.service.delete_terrain(&id))
+        .blocking(move |state| state.service.delete_terrain(&caller, &id))
         .await?;
     Ok(StatusCode::NO_CONTENT)
 }
@@ -375,11 +383,12 @@ pub async fn delete_terrain(
 )]
 pub async fn elevation(
     State(state): State<AppState>,
+    Authenticated(caller): Authenticated,
     IdPath(id): IdPath<TerrainId>,
     ApiQuery(q): ApiQuery<ElevationQuery>,
 ) -> ApiResult<Json<ElevationResponse>> {
     let loaded = state
-        .blocking(move |state| state.service.load_terrain(&id))
+        .blocking(move |state| state.service.load_terrain(&caller, &id))
         .await?;
     let max = state.service.limits().max_elevation_samples;
     let points = match (q.points.as_deref(), q.line.as_deref()) {

@@ -6,6 +6,7 @@
 pub mod events;
 pub mod ids;
 pub mod model;
+pub mod owner;
 pub mod pool;
 pub mod runner;
 pub mod service;
@@ -20,6 +21,7 @@ pub use model::{
     Job, JobProgress, JobStatus, Lease, LoadedTerrain, Page, RunInfo, Study, StudyProgress,
     TerrainRecord, TerrainView, Timestamps,
 };
+pub use owner::{Caller, Owner};
 pub use pool::{PoolStats, QueueFull, SolverPool};
 pub use runner::{LiveState, Reaped, ReplicaSettings};
 pub use service::{JobService, Limits, NewJob, NewRun, NewStudy, ServiceError, ServiceResult};

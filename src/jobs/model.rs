@@ -1,6 +1,7 @@
 //! What the service keeps about jobs, studies and terrains.
 
 use super::ids::{JobId, StudyId, TerrainId};
+use super::owner::Owner;
 use super::time::now_rfc3339;
 use crate::optim::{AlgorithmSpec, StopReason};
 use crate::planning::plan::PlanResult;
@@ -101,6 +102,9 @@ pub struct RunInfo {
     /// runs only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lease: Option<Lease>,
+    /// The id of the API key that submitted it (absent without keys).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub owner: Option<Owner>,
     #[serde(flatten)]
     pub timestamps: Timestamps,
 }
@@ -136,6 +140,7 @@ impl RunInfo {
             initialization: Initialization::default(),
             polish: false,
             lease: None,
+            owner: None,
             timestamps: Timestamps {
                 created_at: now_rfc3339(),
                 ..Timestamps::default()
@@ -297,6 +302,9 @@ pub struct TerrainRecord {
     pub info: TerrainInfo,
     /// The terrain's CRS and WGS 84 footprint; `None` for local-only terrains.
     pub geo: Option<GeoFrame>,
+    /// The id of the API key that uploaded it (none for built-ins, or
+    /// without keys).
+    pub owner: Option<Owner>,
 }
 
 /// Terrain metadata as the API shows it.
@@ -312,6 +320,10 @@ pub struct TerrainView {
     /// bounding box; absent for local-only terrains.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub crs: Option<GeoFrame>,
+    /// The id of the API key that uploaded it (absent for built-ins, and
+    /// without keys).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub owner: Option<Owner>,
 }
 
 impl TerrainRecord {
@@ -322,7 +334,14 @@ impl TerrainRecord {
             created_at: self.created_at.clone(),
             info: self.info.clone(),
             crs: self.geo.clone(),
+            owner: self.owner.clone(),
         }
+    }
+
+    /// Whether a listing of `owner`'s terrains (of every terrain, for
+    /// `None`) shows it: built-ins are everyone's.
+    pub fn is_visible_in(&self, owner: Option<&Owner>) -> bool {
+        self.builtin || owner.is_none_or(|o| self.owner.as_ref() == Some(o))
     }
 
     /// Bytes its heights take in the store: 4 a cell (f32).

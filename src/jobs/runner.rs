@@ -540,8 +540,10 @@ impl Runner {
                 && (all || run.lease_expired(now) || run.is_claimed_by(&self.replica.id))
         };
         let mut reaped = Reaped::default();
-        for job in every_page(|cursor| self.store.list_jobs(Some(JobStatus::Running), cursor, 100))?
-        {
+        for job in every_page(|cursor| {
+            self.store
+                .list_jobs(Some(JobStatus::Running), None, cursor, 100)
+        })? {
             let local = local_jobs.get(&job.id);
             if !orphaned(&job.run, local) {
                 continue;
@@ -561,7 +563,7 @@ impl Runner {
         }
         for study in every_page(|cursor| {
             self.store
-                .list_studies(Some(JobStatus::Running), cursor, 100)
+                .list_studies(Some(JobStatus::Running), None, cursor, 100)
         })? {
             let local = local_studies.get(&study.id);
             if !orphaned(&study.run, local) {

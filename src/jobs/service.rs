@@ -18,6 +18,7 @@ use super::model::{
     stored_bytes, Job, JobStatus, LoadedTerrain, Page, RunInfo, Study, StudyProgress,
     TerrainRecord, TerrainView,
 };
+use super::owner::{Caller, Owner};
 use super::pool::{PoolStats, QueueFull, SolverPool};
 use super::runner::{LiveState, Reaped, ReplicaSettings, Runner};
 use super::store::{
@@ -31,6 +32,7 @@ use crate::planning::budget::{self, BudgetLimits, BudgetRefusal, RunShape};
 use crate::planning::{Initialization, Scenario, ValidationErrors};
 use crate::terrain::GeoFrame;
 use crate::terrain::{self, Terrain};
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 use tokio::sync::watch;
@@ -58,6 +60,11 @@ pub struct Limits {
     /// Uploaded terrains kept, in number and in bytes of heights.
     pub max_terrains: usize,
     pub max_terrain_bytes: u64,
+    /// What one API key may hold: runs waiting to be claimed, and uploaded
+    /// terrains in number and bytes (admin keys are not held to these).
+    pub max_queued_per_key: usize,
+    pub max_terrains_per_key: usize,
+    pub max_terrain_bytes_per_key: u64,
 }
 
 impl From<BudgetRefusal> for ServiceError {
@@ -88,6 +95,13 @@ pub enum ServiceError {
     },
     /// The queue is full; try again later.
     QueueFull(QueueFull),
+    /// The caller's key holds its share (`limit`, of `value`) of a
+    /// resource that frees itself (queued runs); try again later (429).
+    Quota {
+        limit: &'static str,
+        value: u64,
+        detail: String,
+    },
     /// A quota of stored data (`limit`, of `value`) is used up (507).
     Full {
         limit: &'static str,
@@ -128,6 +142,8 @@ pub struct NewRun {
     pub initialization: Initialization,
     /// Whether the optimizer's path is polished.
     pub polish: bool,
+    /// The API key submitting it (see [`Caller::owner`]).
+    pub owner: Option<Owner>,
 }
 
 impl NewRun {
@@ -140,6 +156,7 @@ impl NewRun {
             callback_url: self.callback_url.clone(),
             initialization: self.initialization,
             polish: self.polish,
+            owner: self.owner.clone(),
             ..RunInfo::queued(
                 self.label.clone(),
                 self.scenario_name.clone(),
@@ -174,6 +191,9 @@ pub struct JobService {
     limits: Limits,
     /// Serialises submissions that carry an idempotency key.
     keyed_submissions: Mutex<()>,
+    /// Serialises each API key's submissions (its quota check and its
+    /// insert), one lock per configured key.
+    owner_submissions: Mutex<HashMap<Owner, Arc<Mutex<()>>>>,
 }
 
 impl JobService {
@@ -197,6 +217,7 @@ impl JobService {
                     created_at: now_rfc3339(),
                     info: grid.info(),
                     geo: None,
+                    owner: None,
                 };
                 if let Err(e) = store.put_builtin_terrain(&record, Arc::new(grid)) {
                     tracing::error!(terrain = %record.id, error = %e, "cannot register a built-in terrain");
@@ -214,6 +235,7 @@ impl JobService {
             runner,
             limits,
             keyed_submissions: Mutex::new(()),
+            owner_submissions: Mutex::new(HashMap::new()),
         })
     }
 
@@ -257,7 +279,7 @@ impl JobService {
 
     /// What the uploaded terrains take in the store (metrics).
     pub fn terrain_usage(&self) -> ServiceResult<TerrainUsage> {
-        Ok(self.store.terrain_usage()?)
+        Ok(self.store.terrain_usage(None)?)
     }
 
     /// Refuses new submissions (503) and starts no queued run from now on.
@@ -274,16 +296,44 @@ impl JobService {
         self.runner.is_idle()
     }
 
-    /// Whether a submission would be taken now: not while draining (503),
-    /// not with the queue full (503). Asked before the expensive part of
-    /// validating a plan; the submission itself asks again.
-    pub fn check_accepting(&self) -> ServiceResult<()> {
+    /// Whether a submission by `caller` would be taken now: not while
+    /// draining (503), not with the queue full (503), not with the
+    /// caller's key at its share of the queue (429). Asked before the
+    /// expensive part of validating a plan; the submission itself asks
+    /// again.
+    pub fn check_accepting(&self, caller: &Caller) -> ServiceResult<()> {
         self.refuse_when_draining()?;
         let queue_length = self.runner.pool_stats().queue_length;
-        if self.store.queued_runs()? >= queue_length {
+        if self.store.queued_runs(None)? >= queue_length {
             return Err(ServiceError::QueueFull(QueueFull { queue_length }));
         }
+        if let Caller::Key(owner) = caller {
+            let limit = self.limits.max_queued_per_key;
+            let queued = self.store.queued_runs(Some(owner))?;
+            if queued >= limit {
+                return Err(ServiceError::Quota {
+                    limit: "max_queued_per_key",
+                    value: limit as u64,
+                    detail: format!(
+                        "this API key has {queued} runs waiting to start, its limit \
+                         max_queued_per_key = {limit}; retry once some have started"
+                    ),
+                });
+            }
+        }
         Ok(())
+    }
+
+    /// The lock of `caller`'s submissions (see [`JobService::admitted`]).
+    fn submission_lock(&self, caller: &Caller) -> Option<Arc<Mutex<()>>> {
+        let Caller::Key(owner) = caller else {
+            return None;
+        };
+        let mut locks = self
+            .owner_submissions
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        Some(Arc::clone(locks.entry(owner.clone()).or_default()))
     }
 
     fn refuse_when_draining(&self) -> ServiceResult<()> {
@@ -308,7 +358,7 @@ impl JobService {
     /// store (what an autoscaler scales on).
     pub fn pool_stats(&self) -> PoolStats {
         let mut stats = self.runner.pool_stats();
-        match self.store.queued_runs() {
+        match self.store.queued_runs(None) {
             Ok(queued) => stats.queued = queued,
             Err(e) => tracing::warn!(error = %e, "cannot count the queued runs"),
         }
@@ -354,17 +404,19 @@ impl JobService {
     /// under the key is refused.
     pub fn submit_job_once(
         self: &Arc<Self>,
+        caller: &Caller,
         key: Option<(&str, &str)>,
         new: NewJob,
     ) -> ServiceResult<(Job, bool)> {
         self.submit_once(
             KeyScope::Jobs,
+            caller,
             key,
             |id| match id.parse() {
                 Ok(id) => self.find_job(id),
                 Err(_) => Ok(None),
             },
-            |key| self.submit_job_keyed(new, key),
+            |key| self.submit_job_keyed(caller, new, key),
         )
     }
 
@@ -372,25 +424,29 @@ impl JobService {
     /// [`JobService::submit_job_once`]).
     pub fn submit_study_once(
         self: &Arc<Self>,
+        caller: &Caller,
         key: Option<(&str, &str)>,
         new: NewStudy,
     ) -> ServiceResult<(Study, bool)> {
         self.submit_once(
             KeyScope::Studies,
+            caller,
             key,
             |id| match id.parse() {
                 Ok(id) => Ok(self.store.study(id)?),
                 Err(_) => Ok(None),
             },
-            |key| self.submit_study_keyed(new, key),
+            |key| self.submit_study_keyed(caller, new, key),
         )
     }
 
-    /// Submits once per (scope, key) within the idempotency window. A key
-    /// whose job or study has been forgotten (retention) is free again.
+    /// Submits once per (scope, API key, idempotency key) within the
+    /// idempotency window: two API keys' idempotency keys never meet. A
+    /// key whose job or study has been forgotten (retention) is free again.
     fn submit_once<T>(
         &self,
         scope: KeyScope,
+        caller: &Caller,
         key: Option<(&str, &str)>,
         find: impl Fn(&str) -> ServiceResult<Option<T>>,
         submit: impl FnOnce(Option<&KeyRecord>) -> ServiceResult<T>,
@@ -398,6 +454,12 @@ impl JobService {
         let Some((key, fingerprint)) = key else {
             return submit(None).map(|made| (made, false));
         };
+        // Stored under the owner's id; shown to the client as it sent it.
+        let stored_key = match caller.owner() {
+            Some(owner) => format!("{owner}/{key}"),
+            None => key.to_string(),
+        };
+        let (shown, key) = (key, stored_key.as_str());
         // Serialised here; across replicas the store refuses a second use
         // made meanwhile (`replaces`), and the request replays the first.
         let _serial = self
@@ -412,7 +474,7 @@ impl JobService {
                 return Err(ServiceError::Invalid(ValidationErrors::single(
                     "Idempotency-Key",
                     format!(
-                        "{key:?} was used for a different request ({})",
+                        "{shown:?} was used for a different request ({})",
                         used.resource
                     ),
                 )));
@@ -442,7 +504,7 @@ impl JobService {
                 match used.as_ref().map(&replay).transpose()?.flatten() {
                     Some(found) => Ok((found, true)),
                     None => Err(ServiceError::Conflict(format!(
-                        "the idempotency key {key:?} is being used by another request; retry"
+                        "the idempotency key {shown:?} is being used by another request; retry"
                     ))),
                 }
             }
@@ -453,18 +515,39 @@ impl JobService {
     /// Queues a job; 503-style [`ServiceError::QueueFull`] when the queue
     /// is full. The job is in the store (durably, for a persistent store)
     /// before this returns.
-    pub fn submit_job(self: &Arc<Self>, new: NewJob) -> ServiceResult<Job> {
-        self.submit_job_keyed(new, None)
+    pub fn submit_job(self: &Arc<Self>, caller: &Caller, new: NewJob) -> ServiceResult<Job> {
+        self.submit_job_keyed(caller, new, None)
     }
 
     fn submit_job_keyed(
         self: &Arc<Self>,
-        new: NewJob,
+        caller: &Caller,
+        mut new: NewJob,
         key: Option<&KeyRecord>,
     ) -> ServiceResult<Job> {
-        // The queue is the store's, shared by every replica: a bound
-        // passed by at most the submissions in flight at this moment.
-        self.check_accepting()?;
+        new.run.owner = caller.owner().cloned();
+        self.admitted(caller, || self.queue_job(new, key))
+    }
+
+    /// Runs `queue` if the queue takes a submission by `caller` now
+    /// ([`JobService::check_accepting`]), under the caller's key's lock:
+    /// a key's concurrent requests cannot all pass its quota. The queue is
+    /// the store's, shared by every replica: its bounds may be passed by
+    /// the submissions in flight on other replicas at that moment.
+    fn admitted<T>(
+        &self,
+        caller: &Caller,
+        queue: impl FnOnce() -> ServiceResult<T>,
+    ) -> ServiceResult<T> {
+        let lock = self.submission_lock(caller);
+        let _serial = lock
+            .as_deref()
+            .map(|l| l.lock().unwrap_or_else(PoisonError::into_inner));
+        self.check_accepting(caller)?;
+        queue()
+    }
+
+    fn queue_job(self: &Arc<Self>, new: NewJob, key: Option<&KeyRecord>) -> ServiceResult<Job> {
         self.check_budget(&RunShape {
             algorithms: std::slice::from_ref(&new.algorithm),
             population: new.run.population,
@@ -521,17 +604,24 @@ impl JobService {
         Ok(self.runner.rebuild(&recipe.scenario)?.ok())
     }
 
-    pub fn job(&self, id: JobId) -> ServiceResult<Job> {
-        self.find_job(id)?.ok_or_else(|| not_found("job", id))
+    /// A job `caller` may see; 404 for one it may not, as for an unknown id.
+    pub fn job(&self, caller: &Caller, id: JobId) -> ServiceResult<Job> {
+        self.find_job(id)?
+            .filter(|job| caller.sees(job.run.owner.as_ref()))
+            .ok_or_else(|| not_found("job", id))
     }
 
+    /// The jobs `caller` may see, newest first.
     pub fn list_jobs(
         &self,
+        caller: &Caller,
         status: Option<JobStatus>,
         cursor: Option<u64>,
         limit: usize,
     ) -> ServiceResult<Page<Job>> {
-        let mut page = self.store.list_jobs(status, cursor, limit)?;
+        let mut page = self
+            .store
+            .list_jobs(status, caller.scope(), cursor, limit)?;
         for job in &mut page.items {
             self.with_live_progress(job);
         }
@@ -540,8 +630,8 @@ impl JobService {
 
     /// Asks a job to stop. A queued job is cancelled at once; a running one
     /// stops after its current iteration and keeps its best path.
-    pub fn cancel_job(&self, id: JobId) -> ServiceResult<Job> {
-        let job = self.job(id)?;
+    pub fn cancel_job(&self, caller: &Caller, id: JobId) -> ServiceResult<Job> {
+        let job = self.job(caller, id)?;
         if job.run.status.is_finished() {
             return Err(ServiceError::Conflict(format!(
                 "job {id} has already finished ({})",
@@ -579,16 +669,25 @@ impl JobService {
     // ---- studies --------------------------------------------------------
 
     /// Queues a study (in the store before this returns).
-    pub fn submit_study(self: &Arc<Self>, new: NewStudy) -> ServiceResult<Study> {
-        self.submit_study_keyed(new, None)
+    pub fn submit_study(self: &Arc<Self>, caller: &Caller, new: NewStudy) -> ServiceResult<Study> {
+        self.submit_study_keyed(caller, new, None)
     }
 
     fn submit_study_keyed(
         self: &Arc<Self>,
+        caller: &Caller,
         mut new: NewStudy,
         key: Option<&KeyRecord>,
     ) -> ServiceResult<Study> {
-        self.check_accepting()?;
+        new.run.owner = caller.owner().cloned();
+        self.admitted(caller, || self.queue_study(new, key))
+    }
+
+    fn queue_study(
+        self: &Arc<Self>,
+        mut new: NewStudy,
+        key: Option<&KeyRecord>,
+    ) -> ServiceResult<Study> {
         if let Some(e) = new.evaluations {
             let limit = self.limits.max_evaluations;
             if e == 0 || e > limit {
@@ -684,8 +783,8 @@ impl JobService {
     /// Cancels a study: a queued one at once, a running one as soon as
     /// each of its runs has finished its current iteration (the runs done
     /// so far are not reported: a study's table compares complete runs).
-    pub fn cancel_study(&self, id: StudyId) -> ServiceResult<Study> {
-        let study = self.study(id)?;
+    pub fn cancel_study(&self, caller: &Caller, id: StudyId) -> ServiceResult<Study> {
+        let study = self.study(caller, id)?;
         if study.run.status.is_finished() {
             return Err(ServiceError::Conflict(format!(
                 "study {id} has already finished ({})",
@@ -715,26 +814,33 @@ impl JobService {
         Ok(study)
     }
 
-    /// Studies newest first, without their tables.
+    /// The studies `caller` may see, newest first, without their tables.
     pub fn list_studies(
         &self,
+        caller: &Caller,
         status: Option<JobStatus>,
         cursor: Option<u64>,
         limit: usize,
     ) -> ServiceResult<Page<Study>> {
-        Ok(self.store.list_studies(status, cursor, limit)?)
+        Ok(self
+            .store
+            .list_studies(status, caller.scope(), cursor, limit)?)
     }
 
-    /// A study; 404 once it is unknown (never made, or forgotten by retention).
-    pub fn study(&self, id: StudyId) -> ServiceResult<Study> {
-        self.store.study(id)?.ok_or_else(|| not_found("study", id))
+    /// A study `caller` may see; 404 once it is unknown (never made, or
+    /// forgotten by retention) and for one it may not see.
+    pub fn study(&self, caller: &Caller, id: StudyId) -> ServiceResult<Study> {
+        self.store
+            .study(id)?
+            .filter(|study| caller.sees(study.run.owner.as_ref()))
+            .ok_or_else(|| not_found("study", id))
     }
 
     // ---- terrains -------------------------------------------------------
 
     /// Registers a terrain under a new id.
-    pub fn register_terrain(&self, grid: Terrain) -> ServiceResult<TerrainView> {
-        self.register_geo_terrain(grid, None)
+    pub fn register_terrain(&self, caller: &Caller, grid: Terrain) -> ServiceResult<TerrainView> {
+        self.register_geo_terrain(caller, grid, None)
     }
 
     /// Registers a terrain with its geo-reference (if any) under a new id,
@@ -743,21 +849,34 @@ impl JobService {
     /// as a full store (507).
     pub fn register_geo_terrain(
         &self,
+        caller: &Caller,
         grid: Terrain,
         geo: Option<GeoFrame>,
     ) -> ServiceResult<TerrainView> {
-        let quota = self.terrain_quota();
+        let quota = self.terrain_quota(caller);
         let bytes = stored_bytes(&grid.info());
-        if bytes > quota.max_bytes {
+        // Larger than a whole quota on its own: no deletion makes room.
+        let whole = [
+            (
+                "max_terrain_bytes_per_key",
+                quota.max_bytes_per_key,
+                "for all of this API key's uploaded terrains together",
+            ),
+            (
+                "max_terrain_bytes",
+                quota.max_bytes,
+                "for all uploaded terrains together",
+            ),
+        ];
+        if let Some((limit, value, scope)) = whole.into_iter().find(|(_, v, _)| bytes > *v) {
             return Err(ServiceError::Limit {
-                limit: "max_terrain_bytes",
-                value: quota.max_bytes,
+                limit,
+                value,
                 errors: ValidationErrors::single(
                     "",
                     format!(
                         "the terrain's heights take {bytes} bytes, more than the limit \
-                         max_terrain_bytes = {} for all uploaded terrains together",
-                        quota.max_bytes
+                         {limit} = {value} {scope}"
                     ),
                 ),
             });
@@ -766,20 +885,26 @@ impl JobService {
             grid: Arc::new(grid),
             geo,
             created_at: now_rfc3339(),
+            owner: caller.owner().cloned(),
         };
         match self.store.insert_terrain(&new, &quota) {
             Ok(record) => Ok(record.view()),
             Err(InsertTerrainError::Store(e)) => Err(ServiceError::Store(e)),
             Err(InsertTerrainError::Full { limit, value, used }) => {
+                let whose = terrains_of(limit);
                 let detail = match limit {
                     "max_terrains" => format!(
-                        "{used} uploaded terrains are stored, the limit max_terrains = {value}; \
+                        "{used} uploaded terrains are stored, the limit {limit} = {value}; \
                          delete one (DELETE /v1/terrains/{{id}}) to make room"
                     ),
+                    "max_terrains_per_key" => format!(
+                        "this API key has {used} uploaded terrains stored, the limit {limit} = \
+                         {value}; delete one (DELETE /v1/terrains/{{id}}) to make room"
+                    ),
                     _ => format!(
-                        "the uploaded terrains take {used} bytes; this one's {bytes} more would \
-                         exceed the limit max_terrain_bytes = {value}; delete some \
-                         (DELETE /v1/terrains/{{id}}) to make room"
+                        "{whose} take {used} bytes; this one's {bytes} more would exceed the \
+                         limit {limit} = {value}; delete some (DELETE /v1/terrains/{{id}}) to \
+                         make room"
                     ),
                 };
                 Err(ServiceError::Full {
@@ -793,39 +918,60 @@ impl JobService {
 
     /// Stop uploads early when the quota is already used up (the store
     /// checks it again, atomically, when the terrain is stored).
-    pub fn check_terrain_room(&self) -> ServiceResult<()> {
-        let usage = self.store.terrain_usage()?;
-        let quota = self.terrain_quota();
-        match quota.refuses(usage, 0) {
+    pub fn check_terrain_room(&self, caller: &Caller) -> ServiceResult<()> {
+        let usage = self.store.terrain_usage(None)?;
+        let quota = self.terrain_quota(caller);
+        let owned = match caller {
+            Caller::Key(owner) => Some(self.store.terrain_usage(Some(owner))?),
+            _ => None,
+        };
+        match quota.refuses(usage, owned, 0) {
             Some(InsertTerrainError::Full { limit, value, used }) => Err(ServiceError::Full {
                 limit,
                 value,
                 detail: format!(
-                    "the uploaded terrains are at the limit {limit} = {value} ({used} stored); \
-                     delete some (DELETE /v1/terrains/{{id}}) to make room"
+                    "{} are at the limit {limit} = {value} ({used} stored); delete some \
+                     (DELETE /v1/terrains/{{id}}) to make room",
+                    terrains_of(limit)
                 ),
             }),
             _ => Ok(()),
         }
     }
 
-    fn terrain_quota(&self) -> TerrainQuota {
+    /// The quota `caller`'s uploads are held to: an ordinary key's has its
+    /// per-key limits, an admin's and an open service's only the totals.
+    fn terrain_quota(&self, caller: &Caller) -> TerrainQuota {
+        let per_key = matches!(caller, Caller::Key(_));
         TerrainQuota {
             max_terrains: self.limits.max_terrains,
             max_bytes: self.limits.max_terrain_bytes,
+            max_terrains_per_key: if per_key {
+                self.limits.max_terrains_per_key
+            } else {
+                usize::MAX
+            },
+            max_bytes_per_key: if per_key {
+                self.limits.max_terrain_bytes_per_key
+            } else {
+                u64::MAX
+            },
         }
     }
 
-    /// A terrain's metadata (never its heights).
-    pub fn terrain(&self, id: &TerrainId) -> ServiceResult<TerrainRecord> {
+    /// A terrain's metadata (never its heights), if `caller` may see it:
+    /// built-ins are everyone's.
+    pub fn terrain(&self, caller: &Caller, id: &TerrainId) -> ServiceResult<TerrainRecord> {
         self.store
             .terrain(id)?
+            .filter(|t| t.builtin || caller.sees(t.owner.as_ref()))
             .ok_or_else(|| not_found("terrain", id))
     }
 
-    /// A terrain with its grid, decoded through the cache if need be.
-    pub fn load_terrain(&self, id: &TerrainId) -> ServiceResult<LoadedTerrain> {
-        let record = self.terrain(id)?;
+    /// A terrain `caller` may see with its grid, decoded through the cache
+    /// if need be.
+    pub fn load_terrain(&self, caller: &Caller, id: &TerrainId) -> ServiceResult<LoadedTerrain> {
+        let record = self.terrain(caller, id)?;
         let grid = self
             .runner
             .terrain_grid(id)?
@@ -833,19 +979,23 @@ impl JobService {
         Ok(LoadedTerrain { record, grid })
     }
 
+    /// The built-ins and the uploads `caller` may see, newest first.
     pub fn list_terrains(
         &self,
+        caller: &Caller,
         cursor: Option<u64>,
         limit: usize,
     ) -> ServiceResult<Page<TerrainView>> {
-        let page = self.store.list_terrains(cursor, limit)?;
+        let page = self.store.list_terrains(caller.scope(), cursor, limit)?;
         Ok(Page {
             items: page.items.iter().map(TerrainRecord::view).collect(),
             next_cursor: page.next_cursor,
         })
     }
 
-    pub fn delete_terrain(&self, id: &TerrainId) -> ServiceResult<()> {
+    /// Deletes an upload `caller` may see (built-ins are read-only).
+    pub fn delete_terrain(&self, caller: &Caller, id: &TerrainId) -> ServiceResult<()> {
+        self.terrain(caller, id)?;
         let deleted = self.store.delete_terrain(id);
         if deleted.is_ok() {
             self.runner.forget_terrain(id);
@@ -855,11 +1005,40 @@ impl JobService {
             DeleteError::Builtin => {
                 ServiceError::Conflict(format!("terrain {id} is built in and read-only"))
             }
-            DeleteError::InUse(user) => ServiceError::Conflict(format!(
-                "terrain {id} is used by {user}, which has not finished"
+            DeleteError::InUse(user) if self.run_is_visible(caller, &user) => {
+                ServiceError::Conflict(format!(
+                    "terrain {id} is used by {user}, which has not finished"
+                ))
+            }
+            // Another key's run: named, it would tell that it exists.
+            DeleteError::InUse(_) => ServiceError::Conflict(format!(
+                "terrain {id} is used by a job or study that has not finished"
             )),
             DeleteError::Store(e) => ServiceError::Store(e),
         })
+    }
+}
+
+impl JobService {
+    /// Whether `caller` may see the job or study `id` names.
+    fn run_is_visible(&self, caller: &Caller, id: &str) -> bool {
+        if caller.scope().is_none() {
+            return true;
+        }
+        if let Ok(job) = id.parse::<JobId>() {
+            return self.job(caller, job).is_ok();
+        }
+        id.parse::<StudyId>()
+            .is_ok_and(|study| self.study(caller, study).is_ok())
+    }
+}
+
+/// Whose uploaded terrains a terrain quota's `limit` counts.
+fn terrains_of(limit: &str) -> &'static str {
+    if limit.ends_with("_per_key") {
+        "this API key's uploaded terrains"
+    } else {
+        "the uploaded terrains"
     }
 }
 

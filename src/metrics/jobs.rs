@@ -2,7 +2,7 @@
 //! store's jobs by state counted when scraped.
 
 use super::{KindLabels, Metrics, StateLabels};
-use crate::jobs::{Job, JobEvents, JobService, JobStatus, RunInfo, Study};
+use crate::jobs::{Caller, Job, JobEvents, JobService, JobStatus, RunInfo, Study};
 
 /// Page size when counting the store's jobs.
 const COUNT_PAGE: usize = 500;
@@ -27,7 +27,7 @@ pub fn count_jobs(service: &JobService) -> JobCounts {
     let mut running_evaluations = 0;
     let mut cursor = None;
     // A store error leaves the counts partial until the next scrape.
-    while let Ok(page) = service.list_jobs(None, cursor, COUNT_PAGE) {
+    while let Ok(page) = service.list_jobs(&Caller::Open, None, cursor, COUNT_PAGE) {
         for job in &page.items {
             if let Some(i) = STATES.iter().position(|s| *s == job.run.status) {
                 counts[i] += 1;

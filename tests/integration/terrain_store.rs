@@ -56,6 +56,7 @@ fn fill(db: &Path) -> TerrainId {
             grid: Arc::new(grid),
             geo: None,
             created_at: "2026-12-15T00:00:00.000Z".into(),
+            owner: None,
         };
         last = store
             .insert_terrain(&new, &TerrainQuota::NONE)

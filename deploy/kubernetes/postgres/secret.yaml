@@ -19,6 +19,9 @@ stringData:
   # Comma-separated bearer tokens, each at least 16 characters. Every
   # replica takes the same keys.
   api-keys: ""
+  # Optional admin keys (comma-separated): they see and cancel every key's
+  # jobs, studies and terrains. Each other key sees only its own.
+  admin-api-keys: ""
   webhook-secret: ""
   # postgres://USER:PASSWORD@HOST:5432/DATABASE (percent-encode a password
   # with URL-special characters) or libpq key=value pairs. The client speaks

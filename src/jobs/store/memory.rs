@@ -11,6 +11,7 @@ use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{
     stored_bytes, Job, JobStatus, Lease, Page, RunInfo, Study, TerrainRecord,
 };
+use crate::jobs::owner::Owner;
 use crate::jobs::time::unix_ms;
 use crate::terrain::Terrain;
 use std::collections::{BTreeMap, HashMap};
@@ -67,9 +68,11 @@ impl Default for MemoryStore {
 }
 
 impl Inner {
-    /// The uploaded terrains' count and bytes.
-    fn usage(&self) -> TerrainUsage {
-        let uploaded = self.terrains.items.values().filter(|t| !t.record.builtin);
+    /// The uploaded terrains' count and bytes (of `owner` only, if given).
+    fn usage(&self, owner: Option<&Owner>) -> TerrainUsage {
+        let uploaded = self.terrains.items.values().filter(|t| {
+            !t.record.builtin && owner.is_none_or(|o| t.record.owner.as_ref() == Some(o))
+        });
         let mut usage = TerrainUsage::default();
         for t in uploaded {
             usage.count += 1;
@@ -191,11 +194,15 @@ impl Store for MemoryStore {
     fn list_jobs(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Job>> {
         let page = self.read().jobs.page(
-            |e| status.is_none_or(|s| e.record.run.status == s),
+            |e| {
+                status.is_none_or(|s| e.record.run.status == s)
+                    && owner.is_none_or(|o| e.record.run.owner.as_ref() == Some(o))
+            },
             |e| e.record.summary(),
             cursor,
             limit,
@@ -247,9 +254,11 @@ impl Store for MemoryStore {
         Ok(claimed)
     }
 
-    fn queued_runs(&self) -> StoreResult<usize> {
+    fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
         let inner = self.read();
-        let queued = |run: &RunInfo| run.status == JobStatus::Queued;
+        let queued = |run: &RunInfo| {
+            run.status == JobStatus::Queued && owner.is_none_or(|o| run.owner.as_ref() == Some(o))
+        };
         Ok(inner
             .jobs
             .items
@@ -291,11 +300,15 @@ impl Store for MemoryStore {
     fn list_studies(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Study>> {
         let page = self.read().studies.page(
-            |e| status.is_none_or(|s| e.record.run.status == s),
+            |e| {
+                status.is_none_or(|s| e.record.run.status == s)
+                    && owner.is_none_or(|o| e.record.run.owner.as_ref() == Some(o))
+            },
             |e| e.record.summary(),
             cursor,
             limit,
@@ -338,7 +351,8 @@ impl Store for MemoryStore {
     ) -> Result<TerrainRecord, InsertTerrainError> {
         let mut inner = self.write();
         let info = new.grid.info();
-        if let Some(full) = quota.refuses(inner.usage(), stored_bytes(&info)) {
+        let owned = new.owner.as_ref().map(|o| inner.usage(Some(o)));
+        if let Some(full) = quota.refuses(inner.usage(None), owned, stored_bytes(&info)) {
             return Err(full);
         }
         let stored = inner.terrains.insert(|seq| StoredTerrain {
@@ -348,6 +362,7 @@ impl Store for MemoryStore {
                 created_at: new.created_at.clone(),
                 info,
                 geo: new.geo.clone(),
+                owner: new.owner.clone(),
             },
             grid: Arc::clone(&new.grid),
         });
@@ -385,15 +400,22 @@ impl Store for MemoryStore {
             .map(|t| Arc::clone(&t.grid)))
     }
 
-    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>> {
-        Ok(self
-            .read()
-            .terrains
-            .page(|_| true, |t| t.record.clone(), cursor, limit))
+    fn list_terrains(
+        &self,
+        owner: Option<&Owner>,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> StoreResult<Page<TerrainRecord>> {
+        Ok(self.read().terrains.page(
+            |t| t.record.is_visible_in(owner),
+            |t| t.record.clone(),
+            cursor,
+            limit,
+        ))
     }
 
-    fn terrain_usage(&self) -> StoreResult<TerrainUsage> {
-        Ok(self.read().usage())
+    fn terrain_usage(&self, owner: Option<&Owner>) -> StoreResult<TerrainUsage> {
+        Ok(self.read().usage(owner))
     }
 
     fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {

@@ -29,6 +29,7 @@ pub use sqlite::SqliteStore;
 
 use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
+use super::owner::Owner;
 use crate::optim::AlgorithmSpec;
 use crate::planning::ScenarioSpec;
 use crate::terrain::GeoFrame;
@@ -197,10 +198,12 @@ pub trait Store: Send + Sync {
         id: JobId,
         change: &mut (dyn FnMut(&mut Job) + Send),
     ) -> StoreResult<Option<Job>>;
-    /// Jobs newest first (without results), optionally with one status, after `cursor`.
+    /// Jobs newest first (without results), optionally with one status
+    /// and one owner only, after `cursor`.
     fn list_jobs(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Job>>;
@@ -215,8 +218,9 @@ pub trait Store: Send + Sync {
     /// ([`crate::jobs::RunInfo::claim`]) in one step, so replicas claiming
     /// at the same moment take different runs, or none.
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>>;
-    /// How many jobs and studies wait to be claimed (every replica's).
-    fn queued_runs(&self) -> StoreResult<usize>;
+    /// How many jobs and studies wait to be claimed (every replica's), of
+    /// one owner only or of all.
+    fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize>;
 
     /// [`Store::insert_job`] for a study.
     fn insert_study(
@@ -226,10 +230,12 @@ pub trait Store: Send + Sync {
         key: Option<&KeyRecord>,
     ) -> StoreResult<Study>;
     fn study(&self, id: StudyId) -> StoreResult<Option<Study>>;
-    /// Studies newest first (without results), optionally with one status, after `cursor`.
+    /// Studies newest first (without results), optionally with one status
+    /// and one owner only, after `cursor`.
     fn list_studies(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Study>>;
@@ -243,8 +249,9 @@ pub trait Store: Send + Sync {
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;
 
     /// Stores an uploaded terrain under a new `terrain-N` id, unless the
-    /// uploaded terrains would then exceed `quota` (checked and stored in
-    /// one step, so concurrent uploads cannot overshoot it).
+    /// uploaded terrains, or its owner's, would then exceed `quota`
+    /// (checked and stored in one step, so concurrent uploads cannot
+    /// overshoot it).
     fn insert_terrain(
         &self,
         new: &NewTerrain,
@@ -259,10 +266,17 @@ pub trait Store: Send + Sync {
     /// A terrain's grid: a persistent store decodes it from its heights on
     /// every call (the service caches it), others share what they hold.
     fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>>;
-    /// Metadata only, newest first.
-    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>>;
-    /// How many uploaded terrains are stored, and their heights' bytes.
-    fn terrain_usage(&self) -> StoreResult<TerrainUsage>;
+    /// Metadata only, newest first: the built-ins and the uploads (of one
+    /// owner only, or of all).
+    fn list_terrains(
+        &self,
+        owner: Option<&Owner>,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> StoreResult<Page<TerrainRecord>>;
+    /// How many uploaded terrains are stored, and their heights' bytes
+    /// (of one owner only, or of all).
+    fn terrain_usage(&self, owner: Option<&Owner>) -> StoreResult<TerrainUsage>;
     /// Removes a terrain unless a queued or running job or study uses it.
     fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError>;
 
@@ -308,14 +322,20 @@ pub struct NewTerrain {
     /// Its CRS and WGS 84 footprint; `None` for local-only terrains.
     pub geo: Option<GeoFrame>,
     pub created_at: String,
+    /// The API key that uploads it, if keys are on.
+    pub owner: Option<Owner>,
 }
 
-/// Most uploaded terrains a store keeps (built-ins are not counted).
+/// Most uploaded terrains a store keeps (built-ins are not counted), in
+/// all and of one owner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TerrainQuota {
     pub max_terrains: usize,
     /// Of heights, 4 bytes a cell (`TerrainRecord::stored_bytes`).
     pub max_bytes: u64,
+    /// The same two limits for the terrains of one owner (API key).
+    pub max_terrains_per_key: usize,
+    pub max_bytes_per_key: u64,
 }
 
 impl TerrainQuota {
@@ -323,25 +343,50 @@ impl TerrainQuota {
     pub const NONE: TerrainQuota = TerrainQuota {
         max_terrains: usize::MAX,
         max_bytes: u64::MAX,
+        max_terrains_per_key: usize::MAX,
+        max_bytes_per_key: u64::MAX,
     };
 
-    /// The limit `usage` plus a terrain of `bytes` would exceed, if any.
-    pub fn refuses(&self, usage: TerrainUsage, bytes: u64) -> Option<InsertTerrainError> {
-        if usage.count >= self.max_terrains {
-            Some(InsertTerrainError::Full {
-                limit: "max_terrains",
-                value: self.max_terrains as u64,
-                used: usage.count as u64,
-            })
-        } else if usage.bytes.saturating_add(bytes) > self.max_bytes {
-            Some(InsertTerrainError::Full {
-                limit: "max_terrain_bytes",
-                value: self.max_bytes,
-                used: usage.bytes,
-            })
-        } else {
-            None
-        }
+    /// The limit a terrain of `bytes` would exceed, if any, on top of what
+    /// all uploads take (`usage`) and what its owner's take (`owned`; none
+    /// for a terrain without owner).
+    pub fn refuses(
+        &self,
+        usage: TerrainUsage,
+        owned: Option<TerrainUsage>,
+        bytes: u64,
+    ) -> Option<InsertTerrainError> {
+        let over = |used: TerrainUsage, limits: [(&'static str, u64); 2]| {
+            let [(count_limit, max_count), (bytes_limit, max_bytes)] = limits;
+            if used.count as u64 >= max_count {
+                Some(InsertTerrainError::Full {
+                    limit: count_limit,
+                    value: max_count,
+                    used: used.count as u64,
+                })
+            } else if used.bytes.saturating_add(bytes) > max_bytes {
+                Some(InsertTerrainError::Full {
+                    limit: bytes_limit,
+                    value: max_bytes,
+                    used: used.bytes,
+                })
+            } else {
+                None
+            }
+        };
+        let per_key = [
+            ("max_terrains_per_key", self.max_terrains_per_key as u64),
+            ("max_terrain_bytes_per_key", self.max_bytes_per_key),
+        ];
+        owned.and_then(|owned| over(owned, per_key)).or_else(|| {
+            over(
+                usage,
+                [
+                    ("max_terrains", self.max_terrains as u64),
+                    ("max_terrain_bytes", self.max_bytes),
+                ],
+            )
+        })
     }
 }
 

@@ -36,6 +36,7 @@ use super::{
 };
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
+use crate::jobs::owner::Owner;
 use crate::jobs::time::unix_ms;
 use crate::planning::plan::PlanResult;
 use crate::planning::study::StudyReport;
@@ -100,6 +101,8 @@ struct TerrainMeta {
     info: TerrainInfo,
     #[serde(default)]
     geo: Option<GeoFrame>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    owner: Option<Owner>,
 }
 
 /// A built-in terrain this process registered, with its grid.
@@ -171,12 +174,14 @@ fn to_page<T>(mut items: Vec<(u64, T)>, limit: usize) -> Page<T> {
 }
 
 /// One page of `sql` (`seq, record` rows, newest first, with parameters
-/// `$1` the cursor, `$2` the status or NULL, `$3` the row limit).
+/// `$1` the cursor, `$2` the status or NULL, `$3` the row limit, `$4` the
+/// owner or NULL).
 fn read_page<T: DeserializeOwned>(
     client: &mut Client,
     sql: &str,
     what: &str,
     status: Option<JobStatus>,
+    owner: Option<&Owner>,
     cursor: Option<u64>,
     limit: usize,
 ) -> StoreResult<Page<T>> {
@@ -187,6 +192,7 @@ fn read_page<T: DeserializeOwned>(
                 &page_upper(cursor),
                 &status.map(status_name),
                 &page_limit(limit),
+                &owner.map(Owner::as_str),
             ],
         )
         .map_err(db_error)?;
@@ -368,6 +374,7 @@ fn user_terrain(seq: u64, created_at: String, meta: &str) -> StoreResult<Terrain
         created_at,
         info: meta.info,
         geo: meta.geo,
+        owner: meta.owner,
     })
 }
 
@@ -533,14 +540,16 @@ impl Store for PgStore {
             let job = build(JobId(seq));
             let id = job.id.to_string();
             tx.execute(
-                "INSERT INTO jobs (seq, id, status, terrain, finished_at, record, result, recipe)
-                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5)",
+                "INSERT INTO jobs
+                 (seq, id, status, terrain, finished_at, record, result, recipe, owner)
+                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5, $6)",
                 &[
                     &seq_param(seq),
                     &id,
                     &status_name(job.run.status),
                     &job.run.terrain.to_string(),
                     &recipe,
+                    &job.run.owner.as_ref().map(Owner::as_str),
                 ],
             )
             .map_err(db_error)?;
@@ -605,6 +614,7 @@ impl Store for PgStore {
     fn list_jobs(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Job>> {
@@ -613,9 +623,11 @@ impl Store for PgStore {
                 client,
                 "SELECT seq, record FROM jobs
                  WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
+                     AND ($4::text IS NULL OR owner = $4)
                  ORDER BY seq DESC LIMIT $3",
                 "a job",
                 status,
+                owner,
                 cursor,
                 limit,
             )
@@ -651,13 +663,15 @@ impl Store for PgStore {
         })
     }
 
-    fn queued_runs(&self) -> StoreResult<usize> {
+    fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
         self.client(|client| {
             let row = client
                 .query_one(
-                    "SELECT (SELECT count(*) FROM jobs WHERE status = 'queued')
-                          + (SELECT count(*) FROM studies WHERE status = 'queued')",
-                    &[],
+                    "SELECT (SELECT count(*) FROM jobs
+                             WHERE status = 'queued' AND ($1::text IS NULL OR owner = $1))
+                          + (SELECT count(*) FROM studies
+                             WHERE status = 'queued' AND ($1::text IS NULL OR owner = $1))",
+                    &[&owner.map(Owner::as_str)],
                 )
                 .map_err(db_error)?;
             Ok(unsigned(&row, 0)? as usize)
@@ -676,14 +690,16 @@ impl Store for PgStore {
             let study = build(StudyId(seq));
             let id = study.id.to_string();
             tx.execute(
-                "INSERT INTO studies (seq, id, status, terrain, finished_at, record, result, recipe)
-                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5)",
+                "INSERT INTO studies
+                 (seq, id, status, terrain, finished_at, record, result, recipe, owner)
+                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5, $6)",
                 &[
                     &seq_param(seq),
                     &id,
                     &status_name(study.run.status),
                     &study.run.terrain.to_string(),
                     &recipe,
+                    &study.run.owner.as_ref().map(Owner::as_str),
                 ],
             )
             .map_err(db_error)?;
@@ -704,6 +720,7 @@ impl Store for PgStore {
     fn list_studies(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Study>> {
@@ -712,9 +729,11 @@ impl Store for PgStore {
                 client,
                 "SELECT seq, record FROM studies
                  WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
+                     AND ($4::text IS NULL OR owner = $4)
                  ORDER BY seq DESC LIMIT $3",
                 "a study",
                 status,
+                owner,
                 cursor,
                 limit,
             )
@@ -765,6 +784,7 @@ impl Store for PgStore {
         let meta = to_json(&TerrainMeta {
             info: info.clone(),
             geo: new.geo.clone(),
+            owner: new.owner.clone(),
         })?;
         let heights = heights_blob(new.grid.heights());
         let bytes = heights.len() as u64;
@@ -784,7 +804,23 @@ impl Store for PgStore {
                 count: unsigned(&row, 0)? as usize,
                 bytes: unsigned(&row, 1)?,
             };
-            if let Some(full) = quota.refuses(usage, bytes) {
+            let owned = match &new.owner {
+                Some(owner) => {
+                    let row = tx
+                        .query_one(
+                            "SELECT count(*), coalesce(sum(bytes), 0)::bigint FROM terrains
+                             WHERE NOT builtin AND owner = $1",
+                            &[&owner.as_str()],
+                        )
+                        .map_err(db_error)?;
+                    Some(TerrainUsage {
+                        count: unsigned(&row, 0)? as usize,
+                        bytes: unsigned(&row, 1)?,
+                    })
+                }
+                None => None,
+            };
+            if let Some(full) = quota.refuses(usage, owned, bytes) {
                 return Ok(Err(full));
             }
             let seq = next_seq(tx, "terrain_numbers")?;
@@ -794,10 +830,11 @@ impl Store for PgStore {
                 created_at: new.created_at.clone(),
                 info: info.clone(),
                 geo: new.geo.clone(),
+                owner: new.owner.clone(),
             };
             tx.execute(
-                "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights, bytes)
-                 VALUES ($1, $2, false, $3, $4, $5, $6)",
+                "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights, bytes, owner)
+                 VALUES ($1, $2, false, $3, $4, $5, $6, $7)",
                 &[
                     &seq_param(seq),
                     &record.id.to_string(),
@@ -805,6 +842,7 @@ impl Store for PgStore {
                     &meta,
                     &heights,
                     &seq_param(bytes),
+                    &record.owner.as_ref().map(Owner::as_str),
                 ],
             )
             .map_err(db_error)?;
@@ -867,7 +905,12 @@ impl Store for PgStore {
         }
     }
 
-    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>> {
+    fn list_terrains(
+        &self,
+        owner: Option<&Owner>,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> StoreResult<Page<TerrainRecord>> {
         // Built-ins show where their rows stand, once this process has them.
         let builtins: HashMap<String, TerrainRecord> = self
             .builtins()
@@ -879,9 +922,16 @@ impl Store for PgStore {
             client
                 .query(
                     "SELECT seq, id, builtin, created_at, meta FROM terrains
-                     WHERE seq < $1 AND (NOT builtin OR id = ANY($2))
+                     WHERE seq < $1
+                         AND (builtin OR $4::text IS NULL OR owner = $4)
+                         AND (NOT builtin OR id = ANY($2))
                      ORDER BY seq DESC LIMIT $3",
-                    &[&page_upper(cursor), &names, &page_limit(limit)],
+                    &[
+                        &page_upper(cursor),
+                        &names,
+                        &page_limit(limit),
+                        &owner.map(Owner::as_str),
+                    ],
                 )
                 .map_err(db_error)
         })?;
@@ -901,13 +951,13 @@ impl Store for PgStore {
         Ok(to_page(items, limit))
     }
 
-    fn terrain_usage(&self) -> StoreResult<TerrainUsage> {
+    fn terrain_usage(&self, owner: Option<&Owner>) -> StoreResult<TerrainUsage> {
         self.client(|client| {
             let row = client
                 .query_one(
                     "SELECT count(*), coalesce(sum(bytes), 0)::bigint FROM terrains
-                     WHERE NOT builtin",
-                    &[],
+                     WHERE NOT builtin AND ($1::text IS NULL OR owner = $1)",
+                    &[&owner.map(Owner::as_str)],
                 )
                 .map_err(db_error)?;
             Ok(TerrainUsage {

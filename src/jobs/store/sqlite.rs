@@ -30,6 +30,7 @@ use super::{
 };
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
+use crate::jobs::owner::Owner;
 use crate::jobs::time::unix_ms;
 use crate::planning::plan::PlanResult;
 use crate::terrain::Terrain;
@@ -69,9 +70,11 @@ impl Terrains {
         }
     }
 
-    fn usage(&self) -> TerrainUsage {
+    /// The uploaded terrains' count and bytes (of `owner` only, if given).
+    fn usage(&self, owner: Option<&Owner>) -> TerrainUsage {
         let mut usage = TerrainUsage::default();
-        for t in self.records.items.values().filter(|t| !t.builtin) {
+        let counted = |t: &&TerrainRecord| !t.builtin && t.is_visible_in(owner);
+        for t in self.records.items.values().filter(counted) {
             usage.count += 1;
             usage.bytes += t.stored_bytes();
         }
@@ -130,13 +133,15 @@ fn next_seq(tx: &Transaction<'_>, name: &str) -> StoreResult<u64> {
 }
 
 /// One page of `sql` (`seq, record` rows, newest first, with parameters
-/// `?1` the cursor, `?2` the status or NULL, `?3` the row limit): one row
-/// more than `limit` is read to know whether another page follows.
+/// `?1` the cursor, `?2` the status or NULL, `?3` the row limit, `?4` the
+/// owner or NULL): one row more than `limit` is read to know whether
+/// another page follows.
 fn read_page<T: DeserializeOwned>(
     conn: &Connection,
     sql: &str,
     what: &str,
     status: Option<JobStatus>,
+    owner: Option<&Owner>,
     cursor: Option<u64>,
     limit: usize,
 ) -> StoreResult<Page<T>> {
@@ -147,7 +152,8 @@ fn read_page<T: DeserializeOwned>(
             params![
                 upper,
                 status.map(status_name),
-                (limit as i64).saturating_add(1)
+                (limit as i64).saturating_add(1),
+                owner.map(Owner::as_str)
             ],
             |row| Ok((row.get::<_, i64>(0)?, row.get::<_, String>(1)?)),
         )
@@ -459,6 +465,7 @@ fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
                 created_at,
                 info: meta.info,
                 geo: meta.geo,
+                owner: meta.owner,
             },
         );
     }
@@ -478,14 +485,16 @@ impl Store for SqliteStore {
             let job = build(JobId(seq));
             let id = job.id.to_string();
             tx.execute(
-                "INSERT INTO jobs (seq, id, status, terrain, finished_at, record, result, recipe)
-                 VALUES (?1, ?2, ?3, ?4, NULL, '{}', NULL, ?5)",
+                "INSERT INTO jobs
+                 (seq, id, status, terrain, finished_at, record, result, recipe, owner)
+                 VALUES (?1, ?2, ?3, ?4, NULL, '{}', NULL, ?5, ?6)",
                 params![
                     seq_param(seq),
                     id,
                     status_name(job.run.status),
                     job.run.terrain.to_string(),
-                    recipe
+                    recipe,
+                    job.run.owner.as_ref().map(Owner::as_str)
                 ],
             )
             .map_err(db_error)?;
@@ -540,16 +549,18 @@ impl Store for SqliteStore {
     fn list_jobs(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Job>> {
         read_page(
             &self.reader(),
             "SELECT seq, json_set(record, '$.attempts', attempts) FROM jobs
-             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2)
+             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2) AND (?4 IS NULL OR owner = ?4)
              ORDER BY seq DESC LIMIT ?3",
             "a job",
             status,
+            owner,
             cursor,
             limit,
         )
@@ -595,12 +606,14 @@ impl Store for SqliteStore {
         })
     }
 
-    fn queued_runs(&self) -> StoreResult<usize> {
+    fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
         self.reader()
             .query_row(
-                "SELECT (SELECT count(*) FROM jobs WHERE status = 'queued')
-                      + (SELECT count(*) FROM studies WHERE status = 'queued')",
-                [],
+                "SELECT (SELECT count(*) FROM jobs
+                         WHERE status = 'queued' AND (?1 IS NULL OR owner = ?1))
+                      + (SELECT count(*) FROM studies
+                         WHERE status = 'queued' AND (?1 IS NULL OR owner = ?1))",
+                [owner.map(Owner::as_str)],
                 |row| row.get::<_, i64>(0),
             )
             .map(|n| n as usize)
@@ -620,8 +633,8 @@ impl Store for SqliteStore {
             let id = study.id.to_string();
             tx.execute(
                 "INSERT INTO studies
-                 (seq, id, status, terrain, finished_at, record, recipe, attempts)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                 (seq, id, status, terrain, finished_at, record, recipe, attempts, owner)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
                 params![
                     seq_param(seq),
                     id,
@@ -630,7 +643,8 @@ impl Store for SqliteStore {
                     finished_at(&study.run),
                     to_json(&study)?,
                     recipe,
-                    study.run.attempts
+                    study.run.attempts,
+                    study.run.owner.as_ref().map(Owner::as_str)
                 ],
             )
             .map_err(db_error)?;
@@ -648,6 +662,7 @@ impl Store for SqliteStore {
     fn list_studies(
         &self,
         status: Option<JobStatus>,
+        owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Study>> {
@@ -655,10 +670,11 @@ impl Store for SqliteStore {
         read_page(
             &self.reader(),
             "SELECT seq, json_set(json_remove(record, '$.result'), '$.attempts', attempts) FROM studies
-             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2)
+             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2) AND (?4 IS NULL OR owner = ?4)
              ORDER BY seq DESC LIMIT ?3",
             "a study",
             status,
+            owner,
             cursor,
             limit,
         )
@@ -700,6 +716,7 @@ impl Store for SqliteStore {
         let meta = to_json(&TerrainMeta {
             info: info.clone(),
             geo: new.geo.clone(),
+            owner: new.owner.clone(),
         })?;
         let heights = heights_blob(new.grid.heights());
         // The lock is held across the write so listings never see a
@@ -718,7 +735,9 @@ impl Store for SqliteStore {
                 count: count as usize,
                 bytes: bytes as u64,
             };
-            if let Some(full) = quota.refuses(usage, heights.len() as u64) {
+            // The lock held makes the metadata in memory what the file has.
+            let owned = new.owner.as_ref().map(|o| terrains.usage(Some(o)));
+            if let Some(full) = quota.refuses(usage, owned, heights.len() as u64) {
                 return Ok(Err(full));
             }
             let seq = next_seq(tx, "terrains")?;
@@ -728,6 +747,7 @@ impl Store for SqliteStore {
                 created_at: new.created_at.clone(),
                 info,
                 geo: new.geo.clone(),
+                owner: new.owner.clone(),
             };
             tx.execute(
                 "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights, bytes)
@@ -801,15 +821,22 @@ impl Store for SqliteStore {
         Ok(self.decode_terrain(seq, &record)?.map(Arc::new))
     }
 
-    fn list_terrains(&self, cursor: Option<u64>, limit: usize) -> StoreResult<Page<TerrainRecord>> {
-        Ok(self
-            .terrains()
-            .records
-            .page(|_| true, TerrainRecord::clone, cursor, limit))
+    fn list_terrains(
+        &self,
+        owner: Option<&Owner>,
+        cursor: Option<u64>,
+        limit: usize,
+    ) -> StoreResult<Page<TerrainRecord>> {
+        Ok(self.terrains().records.page(
+            |t| t.is_visible_in(owner),
+            TerrainRecord::clone,
+            cursor,
+            limit,
+        ))
     }
 
-    fn terrain_usage(&self) -> StoreResult<TerrainUsage> {
-        Ok(self.terrains().usage())
+    fn terrain_usage(&self, owner: Option<&Owner>) -> StoreResult<TerrainUsage> {
+        Ok(self.terrains().usage(owner))
     }
 
     fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {

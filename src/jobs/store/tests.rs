@@ -6,6 +6,7 @@ use super::test_db::TestDatabase;
 use super::*;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{RunInfo, StudyProgress};
+use crate::jobs::owner::Owner;
 use crate::optim::{AlgorithmSpec, Budget, NoObserver};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::presets::preset;
@@ -157,19 +158,23 @@ fn pages_newest_first_with_a_cursor_and_a_filter() {
                 .insert_job(&mut |id| job(id, status), &recipe(), None)
                 .expect("insert");
         }
-        let first = store.list_jobs(None, None, 2).expect("list");
+        let first = store.list_jobs(None, None, None, 2).expect("list");
         assert_eq!(ids(&first), ["job-5", "job-4"]);
-        let second = store.list_jobs(None, cursor(&first), 2).expect("list");
+        let second = store
+            .list_jobs(None, None, cursor(&first), 2)
+            .expect("list");
         assert_eq!(ids(&second), ["job-3", "job-2"]);
-        let last = store.list_jobs(None, cursor(&second), 2).expect("list");
+        let last = store
+            .list_jobs(None, None, cursor(&second), 2)
+            .expect("list");
         assert_eq!(ids(&last), ["job-1"]);
         assert!(last.next_cursor.is_none());
         let done = store
-            .list_jobs(Some(JobStatus::Succeeded), None, 10)
+            .list_jobs(Some(JobStatus::Succeeded), None, None, 10)
             .expect("list");
         assert_eq!(ids(&done), ["job-5", "job-3", "job-1"]);
         let exact = store
-            .list_jobs(Some(JobStatus::Queued), None, 2)
+            .list_jobs(Some(JobStatus::Queued), None, None, 2)
             .expect("list");
         assert_eq!(ids(&exact), ["job-4", "job-2"]);
         assert!(exact.next_cursor.is_none());
@@ -210,17 +215,17 @@ fn studies_page_newest_first_without_their_tables() {
         let study_ids = |page: &Page<Study>| -> Vec<String> {
             page.items.iter().map(|s| s.id.to_string()).collect()
         };
-        let first = store.list_studies(None, None, 2).expect("list");
+        let first = store.list_studies(None, None, None, 2).expect("list");
         assert_eq!(study_ids(&first), ["study-3", "study-2"]);
         let cursor = first
             .next_cursor
             .as_deref()
             .map(|c| c.parse().expect("seq"));
-        let rest = store.list_studies(None, cursor, 2).expect("list");
+        let rest = store.list_studies(None, None, cursor, 2).expect("list");
         assert_eq!(study_ids(&rest), ["study-1"]);
         assert!(rest.next_cursor.is_none());
         let done = store
-            .list_studies(Some(JobStatus::Succeeded), None, 10)
+            .list_studies(Some(JobStatus::Succeeded), None, None, 10)
             .expect("list");
         assert_eq!(study_ids(&done), ["study-3", "study-1"]);
         assert!(done.items.iter().all(|s| s.result.is_none()), "no tables");
@@ -248,7 +253,7 @@ fn every_record_round_trips() {
             .expect("update")
             .expect("exists");
         assert_eq!(store.job(made.id).expect("read"), Some(finished.clone()));
-        let listed = store.list_jobs(None, None, 10).expect("list");
+        let listed = store.list_jobs(None, None, None, 10).expect("list");
         assert_eq!(listed.items, vec![finished.summary()]);
 
         let s = store
@@ -385,7 +390,7 @@ fn a_key_used_meanwhile_is_kept_and_nothing_else_is_stored() {
             )
             .expect_err("taken");
         assert!(refused.key_taken, "{refused:?}");
-        let jobs = store.list_jobs(None, None, 10).expect("list");
+        let jobs = store.list_jobs(None, None, None, 10).expect("list");
         assert_eq!(ids(&jobs), [made.id.to_string()], "no second job");
         let kept = store
             .idempotency_key(KeyScope::Jobs, "race")
@@ -487,7 +492,7 @@ fn prunes_the_oldest_finished_and_the_expired() {
             })
             .expect("prune");
         assert_eq!(forgotten, 3);
-        let left = store.list_jobs(None, None, 10).expect("list");
+        let left = store.list_jobs(None, None, None, 10).expect("list");
         assert_eq!(ids(&left), ["job-4", "job-2"]);
         assert!(store.job(JobId(1)).expect("read").is_none());
         assert_eq!(
@@ -515,6 +520,15 @@ fn new_terrain(grid: &Arc<Terrain>) -> NewTerrain {
         grid: Arc::clone(grid),
         geo: None,
         created_at: "2026-01-01T00:00:00.000Z".into(),
+        owner: None,
+    }
+}
+
+/// [`new_terrain`] uploaded by the key `key-kept`.
+fn owned_terrain(grid: &Arc<Terrain>) -> NewTerrain {
+    NewTerrain {
+        owner: Some(Owner::new("key-kept")),
+        ..new_terrain(grid)
     }
 }
 
@@ -525,6 +539,7 @@ fn builtin_record(name: &str, grid: &Terrain) -> TerrainRecord {
         created_at: String::new(),
         info: grid.info(),
         geo: None,
+        owner: None,
     }
 }
 
@@ -590,7 +605,7 @@ fn terrains_in_use_or_built_in_stay() {
         store
             .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
-        let page = store.list_terrains(None, 10).expect("list");
+        let page = store.list_terrains(None, None, 10).expect("list");
         let listed: Vec<String> = page.items.iter().map(|t| t.id.to_string()).collect();
         assert_eq!(listed, ["builtin:flat"]);
         let builtin = store
@@ -645,6 +660,7 @@ fn uploaded_terrains_stay_within_their_quota() {
         let quota = TerrainQuota {
             max_terrains: 2,
             max_bytes: 3 * bytes,
+            ..TerrainQuota::NONE
         };
         for _ in 0..2 {
             store
@@ -652,7 +668,7 @@ fn uploaded_terrains_stay_within_their_quota() {
                 .expect("within the quota");
         }
         assert_eq!(
-            store.terrain_usage().expect("usage"),
+            store.terrain_usage(None).expect("usage"),
             TerrainUsage {
                 count: 2,
                 bytes: 2 * bytes
@@ -686,7 +702,123 @@ fn uploaded_terrains_stay_within_their_quota() {
         store
             .insert_terrain(&new_terrain(&grid), &roomy)
             .expect("room again");
-        assert_eq!(store.terrain_usage().expect("usage").count, 3);
+        assert_eq!(store.terrain_usage(None).expect("usage").count, 3);
+    });
+}
+
+#[test]
+fn each_owner_lists_counts_and_fills_its_own_share() {
+    let a = Owner::new("key-aaaa");
+    let b = Owner::new("key-bbbb");
+    each_store(|store| {
+        let owned = |owner: Option<&Owner>, status: JobStatus| {
+            let mut template = job(JobId(0), status);
+            template.run.owner = owner.cloned();
+            store
+                .insert_job(
+                    &mut |id| Job {
+                        id,
+                        ..template.clone()
+                    },
+                    &recipe(),
+                    None,
+                )
+                .expect("insert")
+        };
+        owned(Some(&a), JobStatus::Queued);
+        owned(None, JobStatus::Queued);
+        owned(Some(&b), JobStatus::Queued);
+        owned(Some(&a), JobStatus::Succeeded);
+        let mut s = study(StudyId(0), JobStatus::Queued);
+        s.run.owner = Some(b.clone());
+        store
+            .insert_study(&mut |id| Study { id, ..s.clone() }, &study_recipe(), None)
+            .expect("study");
+        let listed =
+            |owner: Option<&Owner>| ids(&store.list_jobs(None, owner, None, 10).expect("list"));
+        assert_eq!(listed(Some(&a)), ["job-4", "job-1"]);
+        assert_eq!(listed(Some(&b)), ["job-3"]);
+        assert_eq!(listed(None), ["job-4", "job-3", "job-2", "job-1"]);
+        let a_succeeded = store
+            .list_jobs(Some(JobStatus::Succeeded), Some(&a), None, 10)
+            .expect("list");
+        assert_eq!(ids(&a_succeeded), ["job-4"]);
+        // A page of one owner's runs pages on through that owner's only.
+        let first = store.list_jobs(None, Some(&a), None, 1).expect("list");
+        let rest = store
+            .list_jobs(None, Some(&a), cursor(&first), 1)
+            .expect("list");
+        assert_eq!(
+            (ids(&first), ids(&rest)),
+            (vec!["job-4".into()], vec!["job-1".into()])
+        );
+        assert_eq!(rest.next_cursor, None);
+        let studies = |owner: Option<&Owner>| {
+            store
+                .list_studies(None, owner, None, 10)
+                .expect("list")
+                .items
+                .len()
+        };
+        assert_eq!(
+            (studies(Some(&a)), studies(Some(&b)), studies(None)),
+            (0, 1, 1)
+        );
+        assert_eq!(store.queued_runs(Some(&a)).expect("count"), 1);
+        assert_eq!(store.queued_runs(Some(&b)).expect("count"), 2);
+        assert_eq!(store.queued_runs(None).expect("count"), 4);
+
+        // Terrains: the built-ins are everyone's, uploads their owner's,
+        // and the per-key quota holds each key to its share.
+        let grid = Arc::new(crate::terrain::flat(10, 10, 1.0, 0.0).expect("flat"));
+        store
+            .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
+            .expect("builtin");
+        let quota = TerrainQuota {
+            max_terrains_per_key: 2,
+            ..TerrainQuota::NONE
+        };
+        let upload = |owner: &Owner| {
+            let new = NewTerrain {
+                owner: Some(owner.clone()),
+                ..new_terrain(&grid)
+            };
+            store.insert_terrain(&new, &quota)
+        };
+        let first = upload(&a).expect("a's first");
+        assert_eq!(first.owner.as_ref(), Some(&a));
+        upload(&a).expect("a's second");
+        assert_eq!(
+            upload(&a),
+            Err(InsertTerrainError::Full {
+                limit: "max_terrains_per_key",
+                value: 2,
+                used: 2
+            })
+        );
+        upload(&b).expect("b has room of its own");
+        store
+            .insert_terrain(&new_terrain(&grid), &quota)
+            .expect("no owner, no per-key share");
+        let terrains = |owner: Option<&Owner>| -> Vec<String> {
+            let page = store.list_terrains(owner, None, 10).expect("list");
+            page.items.iter().map(|t| t.id.to_string()).collect()
+        };
+        let flat = "builtin:flat".to_string();
+        let a_sees = terrains(Some(&a));
+        assert_eq!(a_sees.len(), 3, "{a_sees:?}");
+        assert!(a_sees.contains(&flat) && a_sees.contains(&first.id.to_string()));
+        assert_eq!(terrains(Some(&b)).len(), 2);
+        assert_eq!(terrains(None).len(), 5);
+        assert_eq!(store.terrain_usage(Some(&a)).expect("usage").count, 2);
+        assert_eq!(store.terrain_usage(None).expect("usage").count, 4);
+        assert_eq!(
+            store
+                .terrain(&first.id)
+                .expect("read")
+                .and_then(|t| t.owner),
+            Some(a.clone())
+        );
     });
 }
 
@@ -707,7 +839,7 @@ fn attempts_are_kept_with_the_run() {
         let (back, _) = store.unfinished_jobs().expect("unfinished").remove(0);
         assert_eq!(back.run.attempts, 1);
         assert_eq!(
-            store.list_jobs(None, None, 1).expect("list").items[0]
+            store.list_jobs(None, None, None, 1).expect("list").items[0]
                 .run
                 .attempts,
             1
@@ -739,7 +871,7 @@ fn attempts_are_kept_with_the_run() {
                 .attempts,
             2
         );
-        let listed = store.list_studies(None, None, 1).expect("list");
+        let listed = store.list_studies(None, None, None, 1).expect("list");
         assert_eq!(listed.items[0].run.attempts, 2);
     });
 }
@@ -789,6 +921,8 @@ fn sqlite_migrates_a_version_1_file_to_the_outbox() {
         let conn = rusqlite::Connection::open(&path).expect("conn");
         conn.execute_batch(
             "DROP TABLE webhooks; ALTER TABLE jobs DROP COLUMN attempts;
+             DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
+             ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
              ALTER TABLE studies DROP COLUMN attempts; ALTER TABLE terrains DROP COLUMN bytes;
              PRAGMA user_version = 1;",
         )
@@ -825,6 +959,8 @@ fn sqlite_migrates_a_version_2_file() {
         conn.execute_batch(
             r#"ALTER TABLE jobs DROP COLUMN attempts;
                ALTER TABLE studies DROP COLUMN attempts;
+               DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
+               ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
                ALTER TABLE terrains DROP COLUMN bytes;
                ALTER TABLE webhooks DROP COLUMN held_until;
                UPDATE terrains SET meta = '{"name":"flat","cols":5,"rows":4,"cell_size":2.0,"origin":[0.0,0.0],"filled_cells":0}';
@@ -856,7 +992,7 @@ fn sqlite_migrates_a_version_2_file() {
         grid.info(),
         "statistics computed from the heights"
     );
-    assert_eq!(store.terrain_usage().expect("usage").bytes, 5 * 4 * 4);
+    assert_eq!(store.terrain_usage(None).expect("usage").bytes, 5 * 4 * 4);
 }
 
 #[test]
@@ -877,7 +1013,14 @@ fn sqlite_opens_without_reading_any_heights() {
             .expect("damage");
     }
     let store = SqliteStore::open(&path).expect("open without decoding");
-    assert_eq!(store.list_terrains(None, 10).expect("list").items.len(), 2);
+    assert_eq!(
+        store
+            .list_terrains(None, None, 10)
+            .expect("list")
+            .items
+            .len(),
+        2
+    );
     let damaged = TerrainId::User(1);
     assert_eq!(
         store.terrain(&damaged).expect("metadata").map(|t| t.info),
@@ -901,7 +1044,7 @@ fn sqlite_keeps_everything_across_a_reopen() {
             .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
         store
-            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+            .insert_terrain(&owned_terrain(&grid), &TerrainQuota::NONE)
             .expect("terrain");
         store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
@@ -926,6 +1069,14 @@ fn sqlite_keeps_everything_across_a_reopen() {
         .expect("read")
         .expect("kept");
     assert_eq!(t.info, grid.info());
+    assert_eq!(t.owner, Some(Owner::new("key-kept")));
+    assert_eq!(
+        store
+            .terrain_usage(Some(&Owner::new("key-kept")))
+            .expect("usage")
+            .count,
+        1
+    );
     let heights = store.terrain_grid(&t.id).expect("read").expect("kept");
     assert_eq!(heights.heights(), grid.heights());
     // Built-ins are not kept (they come from the code) until registered again.
@@ -966,7 +1117,7 @@ fn postgres_keeps_everything_across_a_reopen() {
             .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
         store
-            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+            .insert_terrain(&owned_terrain(&grid), &TerrainQuota::NONE)
             .expect("terrain");
         store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
@@ -1001,6 +1152,14 @@ fn postgres_keeps_everything_across_a_reopen() {
         .expect("read")
         .expect("kept");
     assert_eq!(t.info, grid.info());
+    assert_eq!(t.owner, Some(Owner::new("key-kept")));
+    assert_eq!(
+        store
+            .terrain_usage(Some(&Owner::new("key-kept")))
+            .expect("usage")
+            .count,
+        1
+    );
     let heights = store.terrain_grid(&t.id).expect("read").expect("kept");
     assert_eq!(heights.heights(), grid.heights());
     let key = store
@@ -1018,7 +1177,7 @@ fn postgres_keeps_everything_across_a_reopen() {
         .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
         .expect("builtin");
     let listed: Vec<String> = store
-        .list_terrains(None, 10)
+        .list_terrains(None, None, 10)
         .expect("list")
         .items
         .iter()
@@ -1101,7 +1260,7 @@ fn postgres_uploads_from_two_stores_stay_within_the_quota() {
     let grid = Arc::new(crate::terrain::flat(10, 10, 1.0, 0.0).expect("flat"));
     let quota = TerrainQuota {
         max_terrains: 5,
-        max_bytes: u64::MAX,
+        ..TerrainQuota::NONE
     };
     let stored: usize = std::thread::scope(|scope| {
         let uploaders: Vec<_> = (0..6)
@@ -1125,7 +1284,7 @@ fn postgres_uploads_from_two_stores_stay_within_the_quota() {
             .sum()
     });
     assert_eq!(stored, 5);
-    assert_eq!(stores[0].terrain_usage().expect("usage").count, 5);
+    assert_eq!(stores[0].terrain_usage(None).expect("usage").count, 5);
 }
 
 #[test]
@@ -1163,7 +1322,14 @@ fn postgres_lists_and_reads_terrains_without_their_heights() {
     }
     // Heights no grid can be made of: reading them would fail.
     db.execute("UPDATE terrains SET heights = '\\x00' WHERE seq = 1");
-    assert_eq!(store.list_terrains(None, 10).expect("list").items.len(), 2);
+    assert_eq!(
+        store
+            .list_terrains(None, None, 10)
+            .expect("list")
+            .items
+            .len(),
+        2
+    );
     let damaged = TerrainId::User(1);
     assert_eq!(
         store.terrain(&damaged).expect("metadata").map(|t| t.info),
@@ -1206,7 +1372,7 @@ async fn use_postgres_from_async_code() {
         .expect("exists");
     assert_eq!(started.run.attempts, 1);
     assert_eq!(
-        ids(&store.list_jobs(None, None, 10).expect("list")),
+        ids(&store.list_jobs(None, None, None, 10).expect("list")),
         ["job-1"]
     );
     let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
@@ -1272,7 +1438,7 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
         let third = store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("job");
-        assert_eq!(store.queued_runs().expect("count"), 3);
+        assert_eq!(store.queued_runs(None).expect("count"), 3);
 
         let a = lease("a", 1_000);
         let Some(Claimed::Job(claimed, with)) = store.claim(&a).expect("claim") else {
@@ -1309,7 +1475,7 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
             None,
             "a finished job is never claimed"
         );
-        assert_eq!(store.queued_runs().expect("count"), 0);
+        assert_eq!(store.queued_runs(None).expect("count"), 0);
 
         // Its end ends the lease.
         let ended = store

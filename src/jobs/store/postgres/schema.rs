@@ -16,6 +16,7 @@ use postgres::Client;
 const MIGRATIONS: &[&str] = &[
     include_str!("migrations/0001_initial.sql"),
     include_str!("migrations/0002_leases.sql"),
+    include_str!("migrations/0003_owners.sql"),
 ];
 
 /// The schema this code writes.

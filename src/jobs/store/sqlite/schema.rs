@@ -8,7 +8,7 @@ use rusqlite::{params, Connection, Transaction, TransactionBehavior};
 use serde::{Deserialize, Serialize};
 
 /// The schema this code writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 4;
+pub const SCHEMA_VERSION: i64 = 5;
 
 /// Takes the schema from one version to the next.
 enum Step {
@@ -54,6 +54,15 @@ const MIGRATIONS: &[Step] = &[
     Step::Code(to_version_3),
     // 3 → 4: which replica holds a pending webhook, until when (Unix ms).
     Step::Sql("ALTER TABLE webhooks ADD COLUMN held_until INTEGER;"),
+    // 4 → 5: the API key that owns each job and study (NULL: made without
+    // keys), for listings and quotas of one key. A terrain's owner is in
+    // its `meta`.
+    Step::Sql(
+        "ALTER TABLE jobs ADD COLUMN owner TEXT;
+         ALTER TABLE studies ADD COLUMN owner TEXT;
+         CREATE INDEX jobs_by_owner ON jobs (owner, seq) WHERE owner IS NOT NULL;
+         CREATE INDEX studies_by_owner ON studies (owner, seq) WHERE owner IS NOT NULL;",
+    ),
 ];
 
 /// A terrain's metadata as stored beside its heights: everything a listing
@@ -64,6 +73,9 @@ pub struct TerrainMeta {
     /// Its coordinate reference system, if it has one.
     #[serde(default)]
     pub geo: Option<crate::terrain::GeoFrame>,
+    /// The API key that uploaded it (none in files from before owners).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub owner: Option<crate::jobs::owner::Owner>,
 }
 
 /// `meta` as versions 1 and 2 wrote it: no statistics.
@@ -167,6 +179,7 @@ fn add_terrain_statistics(tx: &Transaction<'_>) -> StoreResult<()> {
         let meta = TerrainMeta {
             info: grid.info(),
             geo: old.geo,
+            owner: None,
         };
         tx.execute(
             "UPDATE terrains SET meta = ?2, bytes = ?3 WHERE seq = ?1",
