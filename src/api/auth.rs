@@ -120,11 +120,6 @@ impl ApiKeys {
         self.entries.is_empty()
     }
 
-    /// Whether `token` is one of the keys (see [`ApiKeys::caller`]).
-    pub fn accepts(&self, token: &[u8]) -> bool {
-        self.caller(token).is_some()
-    }
-
     /// Who `token` is, if it is one of the keys; the time taken does not
     /// depend on which key matched, whether any did, or the token's length.
     pub fn caller(&self, token: &[u8]) -> Option<Caller> {
@@ -377,11 +372,11 @@ mod tests {
     fn accepts_only_configured_keys() {
         let keys = ApiKeys::new([KEY, "  second-key-0123456789  ", ""]).expect("keys");
         assert_eq!(keys.len(), 2);
-        assert!(keys.accepts(KEY.as_bytes()));
-        assert!(keys.accepts(b"second-key-0123456789"));
-        assert!(!keys.accepts(b"k-0123456789abcde"));
-        assert!(!keys.accepts(b""));
-        assert!(!ApiKeys::default().accepts(b""));
+        assert!(keys.caller(KEY.as_bytes()).is_some());
+        assert!(keys.caller(b"second-key-0123456789").is_some());
+        assert!(keys.caller(b"k-0123456789abcde").is_none());
+        assert!(keys.caller(b"").is_none());
+        assert!(ApiKeys::default().caller(b"").is_none());
     }
 
     #[test]

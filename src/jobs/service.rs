@@ -964,7 +964,7 @@ impl JobService {
     pub fn terrain(&self, caller: &Caller, id: &TerrainId) -> ServiceResult<TerrainRecord> {
         self.store
             .terrain(id)?
-            .filter(|t| t.builtin || caller.sees(t.owner.as_ref()))
+            .filter(|t| t.is_visible_in(caller.scope()))
             .ok_or_else(|| not_found("terrain", id))
     }
 

@@ -70,9 +70,11 @@ impl Default for MemoryStore {
 impl Inner {
     /// The uploaded terrains' count and bytes (of `owner` only, if given).
     fn usage(&self, owner: Option<&Owner>) -> TerrainUsage {
-        let uploaded = self.terrains.items.values().filter(|t| {
-            !t.record.builtin && owner.is_none_or(|o| t.record.owner.as_ref() == Some(o))
-        });
+        let uploaded = self
+            .terrains
+            .items
+            .values()
+            .filter(|t| !t.record.builtin && t.record.is_visible_in(owner));
         let mut usage = TerrainUsage::default();
         for t in uploaded {
             usage.count += 1;
