@@ -105,9 +105,9 @@ fn document_response(
 /// Where a created resource of `path`'s collection lives.
 fn location_example(path: &str) -> String {
     match path {
-        "/v1/jobs" => "/v1/jobs/job-1".into(),
-        "/v1/studies" => "/v1/studies/study-1".into(),
-        "/v1/terrains" => "/v1/terrains/terrain-1".into(),
+        "/v1/jobs" => "/v1/jobs/job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51".into(),
+        "/v1/studies" => "/v1/studies/study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62".into(),
+        "/v1/terrains" => "/v1/terrains/terrain-0193d5e1-f2c4-7e58-a61b-9d3c7b5e2f04".into(),
         other => other.into(),
     }
 }

@@ -33,7 +33,7 @@ impl From<PathRejection> for ApiError {
 }
 
 /// A resource's `{id}` path segment, parsed into its typed id. Any text
-/// that is not an id of the kind (`job-01`, `terrain-+3`, `nonsense`) is
+/// that is not an id of the kind (`job-01`, an upper-cased UUID, `nonsense`) is
 /// 404 like an id that is unknown: ids have one spelling, no aliases.
 #[derive(Debug)]
 pub struct IdPath<T>(pub T);

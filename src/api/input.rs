@@ -144,7 +144,7 @@ fn localize(state: &AppState, caller: &Caller, mut value: Value) -> ApiResult<Va
 
 /// The terrain a scenario names: 422 at `/scenario/terrain` unless `id` is
 /// the id of a registered terrain `caller` may see, spelt exactly
-/// (`terrain-03` is not `terrain-3`).
+/// (an upper-cased id is not the id).
 fn known_terrain(
     state: &AppState,
     caller: &Caller,

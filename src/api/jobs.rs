@@ -128,7 +128,7 @@ pub async fn list_jobs(
 /// the DEM gives it), next to the result's local `path`.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "The job", body = JobView),
         (status = 404, description = "No such job: never submitted, or finished longer ago than the retention (`--retention-seconds`, `--retained-jobs`) and removed", body = Problem, content_type = "application/problem+json"),
@@ -165,7 +165,7 @@ pub async fn get_job(
 /// reason `cancelled`).
 #[utoipa::path(
     delete, path = "/v1/jobs/{id}", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 202, description = "Cancellation requested (or done, for a queued job)", body = Job),
         (status = 404, description = "No such job (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
@@ -207,16 +207,16 @@ async fn finished_job(
 /// `format=json` (default): the path in local coordinates and, for a
 /// geo-referenced terrain, in WGS 84 too. `geojson`, `qgc` (QGroundControl
 /// `.plan`), `kml` and `csv` are downloads (`Content-Disposition:
-/// attachment; filename="job-N.plan"` etc., so `curl -OJ` saves them);
+/// attachment; filename="ID.plan"` with ID the job id, etc., so `curl -OJ` saves them);
 /// geojson, qgc and kml need longitude/latitude and answer 409 for a
 /// local-only terrain. Every altitude is absolute, above mean sea level as
 /// the DEM gives it (orthometric, not ellipsoidal).
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/path", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-1"), PathQuery),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"), PathQuery),
     responses(
         (status = 200, description = "The best path (JSON), or a mission file",
-         headers(("Content-Disposition" = String, description = "attachment; filename=\"job-N.EXT\" for the file formats")),
+         headers(("Content-Disposition" = String, description = "attachment; filename=\"ID.EXT\" (ID: the job id) for the file formats")),
          content(
             (PathResponse = "application/json"),
             (String = "application/geo+json"),
@@ -304,7 +304,7 @@ pub async fn job_path(
 /// The convergence curve of a finished job.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/convergence", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "Best cost per iteration", body = ConvergenceResponse),
         ResultProblems,
@@ -382,7 +382,7 @@ fn status_event(job: &Job) -> Event {
 /// ends after the `status` event of the final status.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/events", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = JobEvent),
         (status = 404, description = "No such job (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),

@@ -106,7 +106,7 @@ fn job_title(job: &Job, what: &str) -> String {
 /// point). A queued or running job's map shows the scenario alone.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/map.svg", tag = "pictures",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "The map", content_type = "image/svg+xml", body = String,
          example = json!("<svg xmlns=\"http://www.w3.org/2000/svg\" …>…</svg>")),
@@ -132,7 +132,7 @@ pub async fn job_map(
 /// clearance and the altitude limits (absolute lines or above-ground curves).
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/profile.svg", tag = "pictures",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "The altitude profile", content_type = "image/svg+xml", body = String,
          example = json!("<svg xmlns=\"http://www.w3.org/2000/svg\" …>…</svg>")),
@@ -155,7 +155,7 @@ pub async fn job_profile(
 /// A log cost axis when the costs span more than a factor of ten.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/convergence.svg", tag = "pictures",
-    params(("id" = String, Path, description = "Job id", example = "job-1")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "The convergence curve", content_type = "image/svg+xml", body = String,
          example = json!("<svg xmlns=\"http://www.w3.org/2000/svg\" …>…</svg>")),
@@ -181,7 +181,7 @@ pub async fn job_convergence_svg(
 /// A log cost axis when the costs span more than a factor of ten.
 #[utoipa::path(
     get, path = "/v1/studies/{id}/convergence.svg", tag = "pictures",
-    params(("id" = String, Path, description = "Study id", example = "study-1")),
+    params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62")),
     responses(
         (status = 200, description = "Mean best cost per iteration of each algorithm", content_type = "image/svg+xml", body = String,
          example = json!("<svg xmlns=\"http://www.w3.org/2000/svg\" …>…</svg>")),

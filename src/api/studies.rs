@@ -131,7 +131,7 @@ pub async fn list_studies(
 /// A study: status, progress (finished runs) and, when done, the table.
 #[utoipa::path(
     get, path = "/v1/studies/{id}", tag = "studies",
-    params(("id" = String, Path, description = "Study id", example = "study-1")),
+    params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62")),
     responses(
         (status = 200, description = "The study", body = Study),
         (status = 404, description = "No such study: never submitted, or finished longer ago than the retention (`--retention-seconds`, `--retained-jobs`) and removed", body = Problem, content_type = "application/problem+json"),
@@ -156,7 +156,7 @@ pub async fn get_study(
 /// without a table (the table compares complete runs only).
 #[utoipa::path(
     delete, path = "/v1/studies/{id}", tag = "studies",
-    params(("id" = String, Path, description = "Study id", example = "study-1")),
+    params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62")),
     responses(
         (status = 202, description = "Cancellation requested (or done, for a queued study)", body = Study),
         (status = 404, description = "No such study (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),

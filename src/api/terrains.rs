@@ -352,7 +352,7 @@ pub async fn get_terrain(
 /// Delete a terrain (not a built-in, not one a queued or running job uses).
 #[utoipa::path(
     delete, path = "/v1/terrains/{id}", tag = "terrains",
-    params(("id" = String, Path, description = "Terrain id", example = "terrain-1")),
+    params(("id" = String, Path, description = "Terrain id", example = "terrain-0193d5e1-f2c4-7e58-a61b-9d3c7b5e2f04")),
     responses(
         (status = 204, description = "Deleted"),
         (status = 404, description = "No such terrain", body = Problem, content_type = "application/problem+json"),

@@ -16,7 +16,7 @@ pub mod terrain_cache;
 pub mod time;
 
 pub use events::{EventFanout, JobEvents};
-pub use ids::{BadId, JobId, StudyId, TerrainId};
+pub use ids::{BadId, JobId, StudyId, TerrainId, Token};
 pub use model::{
     Job, JobProgress, JobStatus, Lease, LoadedTerrain, Page, RunInfo, Study, StudyProgress,
     TerrainRecord, TerrainView, Timestamps,

@@ -310,7 +310,7 @@ pub struct TerrainRecord {
 /// Terrain metadata as the API shows it.
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
 pub struct TerrainView {
-    /// `terrain-N`, or `builtin:NAME` for the read-only built-ins.
+    /// `terrain-` and a UUIDv7, or `builtin:NAME` for the read-only built-ins.
     pub id: TerrainId,
     pub builtin: bool,
     pub created_at: String,

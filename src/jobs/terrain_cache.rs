@@ -157,6 +157,7 @@ impl Inner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::jobs::ids::Token;
 
     fn grid(cols: usize) -> Arc<Terrain> {
         Arc::new(crate::terrain::flat(cols, cols, 1.0, 0.0).expect("flat"))
@@ -167,9 +168,9 @@ mod tests {
         let one = grid(100).heap_bytes() as u64;
         let cache = TerrainCache::new(2 * one);
         let decode = |cols| move || Ok(Some(grid(cols)));
-        let a = TerrainId::User(1);
-        let b = TerrainId::User(2);
-        let c = TerrainId::User(3);
+        let a = TerrainId::User(Token::Serial(1));
+        let b = TerrainId::User(Token::Serial(2));
+        let c = TerrainId::User(Token::Serial(3));
         drop(cache.get(&a, decode(100)));
         drop(cache.get(&b, decode(100)));
         // a is used again, so b is the one to go when c comes.
@@ -182,7 +183,7 @@ mod tests {
         drop(cache.get(&b, decode(100)));
         assert_eq!(cache.stats().decoded, 4, "b was evicted, so decoded again");
         assert!(cache
-            .get(&TerrainId::User(9), || Ok(None))
+            .get(&TerrainId::User(Token::Serial(9)), || Ok(None))
             .expect("ok")
             .is_none());
     }
@@ -190,7 +191,7 @@ mod tests {
     #[test]
     fn a_grid_in_use_is_shared_not_decoded_twice() {
         let cache = TerrainCache::new(0);
-        let id = TerrainId::User(1);
+        let id = TerrainId::User(Token::Serial(1));
         let held = cache
             .get(&id, || Ok(Some(grid(50))))
             .expect("ok")

@@ -1,6 +1,7 @@
-//! Canonical ids over HTTP, on both stores: `job-01`, `job-+1` and
-//! `terrain-03` are 404 (no aliases), and the terrain "in use" check
-//! compares typed ids, so a queued job keeps its terrain.
+//! Ids over HTTP, on both stores: random (UUIDv7) and in one spelling, so
+//! an upper-cased, unhyphenated or padded id is 404 (no aliases), and the
+//! terrain "in use" check compares typed ids, so a queued job keeps its
+//! terrain.
 
 use crate::support::process::{free_port, Service, TempDir};
 use crate::support::server::start;
@@ -22,6 +23,13 @@ async fn status_of(client: &Client, url: &str) -> (StatusCode, Value) {
     (status, r.json().await.unwrap_or(Value::Null))
 }
 
+/// `text` is a UUIDv7 as the API writes it: lower-case and hyphenated.
+fn assert_random(text: &str) {
+    let uuid = uuid::Uuid::try_parse(text).expect("a UUID");
+    assert_eq!(uuid.get_version_num(), 7, "{text}");
+    assert_eq!(uuid.hyphenated().to_string(), text);
+}
+
 /// The checks, against a service at `base` with one solver thread.
 async fn aliases_are_not_found(base: &str) {
     let client = Client::new();
@@ -35,14 +43,21 @@ async fn aliases_are_not_found(base: &str) {
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let endless: Value = r.json().await.expect("job");
     let id = endless["id"].as_str().expect("id").to_string();
-    let n = id.strip_prefix("job-").expect("job-N");
+    let uuid = id.strip_prefix("job-").expect("job-UUID");
+    assert_random(uuid);
     let until = Instant::now() + Duration::from_secs(60);
     while status_of(&client, &url(&format!("/v1/jobs/{id}"))).await.1["status"] != "running" {
         assert!(Instant::now() < until, "{id} never ran");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
 
-    for alias in [format!("job-0{n}"), format!("job-+{n}"), format!("{id}.0")] {
+    for alias in [
+        format!("job-{}", uuid.to_uppercase()),
+        format!("job-{}", uuid.replace('-', "")),
+        format!("job-0{uuid}"),
+        format!("job-+{uuid}"),
+        format!("{id}.0"),
+    ] {
         let body = problem(
             client
                 .get(url(&format!("/v1/jobs/{alias}")))
@@ -85,8 +100,9 @@ async fn aliases_are_not_found(base: &str) {
     assert_eq!(r.status(), StatusCode::CREATED);
     let terrain: Value = r.json().await.expect("terrain");
     let terrain = terrain["id"].as_str().expect("id").to_string();
-    let t = terrain.strip_prefix("terrain-").expect("terrain-N");
-    let alias = format!("terrain-0{t}");
+    let t = terrain.strip_prefix("terrain-").expect("terrain-UUID");
+    assert_random(t);
+    let alias = format!("terrain-{}", t.to_uppercase());
     let mut scenario =
         serde_json::to_value(preset("paper-s1").expect("preset").scenario).expect("json");
     scenario["terrain"] = json!(alias);

@@ -46,10 +46,11 @@ async fn metric(service: &Service, name: &str) -> f64 {
     openmetrics::metric(&samples, name, &[])
 }
 
-/// A store of [`TERRAINS`] terrains and one queued job over the last.
-fn fill(db: &Path) -> TerrainId {
+/// A store of [`TERRAINS`] terrains (the i-th flat at height i) and one
+/// queued job over the last: the terrains' ids and the job's.
+fn fill(db: &Path) -> (Vec<TerrainId>, String) {
     let store = SqliteStore::open(db).expect("store");
-    let mut last = TerrainId::User(0);
+    let mut made = Vec::new();
     for i in 0..TERRAINS {
         let grid = ridgeline::terrain::flat(1001, 1001, 1.0, i as f64).expect("flat");
         let new = NewTerrain {
@@ -58,11 +59,13 @@ fn fill(db: &Path) -> TerrainId {
             created_at: "2026-12-15T00:00:00.000Z".into(),
             owner: None,
         };
-        last = store
+        let id = store
             .insert_terrain(&new, &TerrainQuota::NONE)
             .expect("terrain")
             .id;
+        made.push(id);
     }
+    let last = made[TERRAINS - 1].clone();
     let mut scenario = preset("paper-s1").expect("preset").scenario;
     scenario.terrain = last.to_string();
     let run = RunInfo {
@@ -71,7 +74,7 @@ fn fill(db: &Path) -> TerrainId {
         seed: 1,
         ..RunInfo::queued(None, "custom".into(), last.clone())
     };
-    store
+    let job = store
         .insert_job(
             &mut |id| Job {
                 id,
@@ -87,7 +90,7 @@ fn fill(db: &Path) -> TerrainId {
             None,
         )
         .expect("job");
-    last
+    (made, job.id.to_string())
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -99,7 +102,7 @@ async fn start_up_decodes_no_terrain_and_recovery_only_the_one_its_job_flies() {
     empty.kill();
 
     let db = dir.path().join("r.db");
-    let used = tokio::task::spawn_blocking({
+    let (terrains, job_id) = tokio::task::spawn_blocking({
         let db = db.clone();
         move || fill(&db)
     })
@@ -126,8 +129,8 @@ async fn start_up_decodes_no_terrain_and_recovery_only_the_one_its_job_flies() {
     assert_eq!(newest["stats"]["max"], json!((TERRAINS - 1) as f64));
 
     // The recovered job decodes its own terrain, and only that one.
-    let job = service.wait_for("job-1", 60, |s| s == "succeeded").await;
-    assert_eq!(job["terrain"], json!(used.to_string()));
+    let job = service.wait_for(&job_id, 60, |s| s == "succeeded").await;
+    assert_eq!(job["terrain"], json!(terrains[TERRAINS - 1].to_string()));
     assert_eq!(
         metric(&service, "ridgeline_terrains_decoded_total").await,
         1.0
@@ -139,7 +142,10 @@ async fn start_up_decodes_no_terrain_and_recovery_only_the_one_its_job_flies() {
     // A request for another decodes that one; a second request hits the cache.
     for _ in 0..2 {
         let heights = service
-            .get_json("/v1/terrains/terrain-1/elevation?points=10,10")
+            .get_json(&format!(
+                "/v1/terrains/{}/elevation?points=10,10",
+                terrains[0]
+            ))
             .await;
         assert_eq!(heights["samples"][0]["z"], json!(0.0));
     }

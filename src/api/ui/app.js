@@ -140,7 +140,7 @@ async function overview(view, signal) {
     h('td', {}, t.name), h('td', { class: 'num' }, t.cols + ' × ' + t.rows),
     h('td', { class: 'num' }, fmt(t.cell_size, 1) + ' m'),
     h('td', { class: 'num' }, fmt(t.stats.min, 0) + '–' + fmt(t.stats.max, 0) + ' m')));
-  const studyInput = h('input', { id: 'study-id', placeholder: 'study-1' });
+  const studyInput = h('input', { id: 'study-id', placeholder: 'study-…' });
   const studyForm = h('form', { onsubmit: (e) => { e.preventDefault(); if (studyInput.value.trim()) location.hash = '#/studies/' + encodeURIComponent(studyInput.value.trim()); } },
     studyInput, ' ', h('button', { type: 'submit' }, 'Open'));
   const studyRows = studies.items.map((st) => h('tr', {},

@@ -1,50 +1,78 @@
-//! Items under increasing sequence numbers, paged newest first: the
-//! in-memory part of both stores.
+//! Items under increasing sequence numbers, found by id and paged newest
+//! first: the in-memory part of both stores.
 
 use crate::jobs::model::Page;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
+use std::hash::Hash;
 
-/// Items with increasing sequence numbers.
+/// Items with increasing sequence numbers (their order), each found by its
+/// id `K`.
 #[derive(Debug)]
-pub struct Collection<T> {
-    pub next: u64,
-    pub items: BTreeMap<u64, T>,
+pub struct Collection<K, T> {
+    next: u64,
+    items: BTreeMap<u64, T>,
+    seqs: HashMap<K, u64>,
 }
 
-impl<T: Clone> Default for Collection<T> {
+impl<K: Eq + Hash + Clone, T: Clone> Default for Collection<K, T> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<T: Clone> Collection<T> {
+impl<K: Eq + Hash + Clone, T: Clone> Collection<K, T> {
     pub fn new() -> Self {
         Collection {
             next: 1,
             items: BTreeMap::new(),
+            seqs: HashMap::new(),
         }
     }
 
-    pub fn insert(&mut self, build: impl FnOnce(u64) -> T) -> T {
+    /// Keeps `item` as `id`, after every item so far.
+    pub fn insert(&mut self, id: K, item: T) -> T {
         let seq = self.next;
-        self.next += 1;
-        let item = build(seq);
-        self.items.insert(seq, item.clone());
+        self.put(seq, id, item.clone());
         item
     }
 
-    pub fn get(&self, seq: u64) -> Option<T> {
-        self.items.get(&seq).cloned()
+    /// Keeps `item` as `id` under sequence number `seq` (one a database
+    /// gave it); later inserts come after it.
+    pub fn put(&mut self, seq: u64, id: K, item: T) {
+        self.next = self.next.max(seq + 1);
+        self.items.insert(seq, item);
+        self.seqs.insert(id, seq);
     }
 
-    pub fn update(&mut self, seq: u64, change: &mut dyn FnMut(&mut T)) -> Option<T> {
-        let item = self.items.get_mut(&seq)?;
+    /// The sequence number of `id`.
+    pub fn seq(&self, id: &K) -> Option<u64> {
+        self.seqs.get(id).copied()
+    }
+
+    pub fn get(&self, id: &K) -> Option<&T> {
+        self.items.get(&self.seq(id)?)
+    }
+
+    pub fn update(&mut self, id: &K, change: &mut dyn FnMut(&mut T)) -> Option<T> {
+        let item = self.items.get_mut(&self.seq(id)?)?;
         change(item);
         Some(item.clone())
     }
 
-    pub fn remove(&mut self, seq: u64) {
-        self.items.remove(&seq);
+    pub fn remove(&mut self, id: &K) {
+        if let Some(seq) = self.seqs.remove(id) {
+            self.items.remove(&seq);
+        }
+    }
+
+    /// Every item, oldest first.
+    pub fn values(&self) -> impl Iterator<Item = &T> {
+        self.items.values()
+    }
+
+    /// Every item with its sequence number, oldest first.
+    pub fn entries(&self) -> impl Iterator<Item = (u64, &T)> {
+        self.items.iter().map(|(seq, item)| (*seq, item))
     }
 
     /// Up to `limit` items older than `cursor` that `keep` accepts, newest
@@ -101,6 +129,8 @@ impl<T: Clone> Collection<T> {
         for seq in done.iter().take(done.len().saturating_sub(keep)) {
             self.items.remove(seq);
         }
+        let items = &self.items;
+        self.seqs.retain(|_, seq| items.contains_key(seq));
         count - self.items.len()
     }
 }

@@ -16,6 +16,13 @@ pub fn from_json<T: DeserializeOwned>(what: &str, text: &str) -> StoreResult<T> 
         .map_err(|e| StoreError::permanent(format!("cannot read {what} from the store: {e}")))
 }
 
+/// An id column read back.
+pub fn parse_id<T: std::str::FromStr>(what: &str, text: &str) -> StoreResult<T> {
+    text.parse().map_err(|_| {
+        StoreError::permanent(format!("cannot read {what} id {text:?} from the store"))
+    })
+}
+
 /// `finished_at` column of a run: set exactly when it has finished.
 pub fn finished_at(run: &RunInfo) -> Option<&str> {
     run.status

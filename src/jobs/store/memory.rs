@@ -34,9 +34,9 @@ struct Entry<T, R> {
 
 #[derive(Debug)]
 struct Inner {
-    jobs: Collection<Entry<Job, JobRecipe>>,
-    studies: Collection<Entry<Study, StudyRecipe>>,
-    terrains: Collection<StoredTerrain>,
+    jobs: Collection<JobId, Entry<Job, JobRecipe>>,
+    studies: Collection<StudyId, Entry<Study, StudyRecipe>>,
+    terrains: Collection<TerrainId, StoredTerrain>,
     keys: HashMap<(&'static str, String), KeyRecord>,
     /// Pending webhooks by insertion number (oldest first).
     webhooks: BTreeMap<u64, PendingWebhook>,
@@ -72,7 +72,6 @@ impl Inner {
     fn usage(&self, owner: Option<&Owner>) -> TerrainUsage {
         let uploaded = self
             .terrains
-            .items
             .values()
             .filter(|t| !t.record.builtin && t.record.is_visible_in(owner));
         let mut usage = TerrainUsage::default();
@@ -126,25 +125,6 @@ impl MemoryStore {
     fn write(&self) -> RwLockWriteGuard<'_, Inner> {
         self.inner.write().unwrap_or_else(PoisonError::into_inner)
     }
-
-    fn terrain_seq(inner: &Inner, id: &TerrainId) -> Option<u64> {
-        match id.user_seq() {
-            // The number must be a user terrain's: built-ins share the
-            // sequence, and `terrain-1` is not `builtin:paper`.
-            Some(seq) => inner
-                .terrains
-                .items
-                .get(&seq)
-                .filter(|t| t.record.id == *id)
-                .map(|_| seq),
-            None => inner
-                .terrains
-                .items
-                .iter()
-                .find(|(_, t)| t.record.id == *id)
-                .map(|(seq, _)| *seq),
-        }
-    }
 }
 
 impl Store for MemoryStore {
@@ -158,10 +138,14 @@ impl Store for MemoryStore {
         if let Some(key) = key {
             inner.check_key(key)?;
         }
-        let entry = inner.jobs.insert(|seq| Entry {
-            record: build(JobId(seq)),
-            recipe: recipe.clone(),
-        });
+        let id = JobId::fresh();
+        let entry = inner.jobs.insert(
+            id,
+            Entry {
+                record: build(id),
+                recipe: recipe.clone(),
+            },
+        );
         if let Some(key) = key {
             inner.keep_key(key, &entry.record.id.to_string());
         }
@@ -169,15 +153,15 @@ impl Store for MemoryStore {
     }
 
     fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
-        Ok(self.read().jobs.items.get(&id.0).map(|e| e.record.clone()))
+        Ok(self.read().jobs.get(&id).map(|e| e.record.clone()))
     }
 
     fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
-        Ok(self.read().jobs.items.get(&id.0).map(|e| e.recipe.clone()))
+        Ok(self.read().jobs.get(&id).map(|e| e.recipe.clone()))
     }
 
     fn remove_job(&self, id: JobId) -> StoreResult<()> {
-        self.write().jobs.remove(id.0);
+        self.write().jobs.remove(&id);
         Ok(())
     }
 
@@ -189,7 +173,7 @@ impl Store for MemoryStore {
         Ok(self
             .write()
             .jobs
-            .update(id.0, &mut |e| change(&mut e.record))
+            .update(&id, &mut |e| change(&mut e.record))
             .map(|e| e.record))
     }
 
@@ -216,7 +200,6 @@ impl Store for MemoryStore {
         Ok(self
             .read()
             .jobs
-            .items
             .values()
             .filter(|e| !e.record.run.status.is_finished())
             .map(|e| (e.record.clone(), e.recipe.clone()))
@@ -225,32 +208,32 @@ impl Store for MemoryStore {
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
         let mut inner = self.write();
+        // The oldest queued run: by creation time, then by sequence.
         let job = inner
             .jobs
-            .items
-            .iter()
+            .entries()
             .filter(|(_, e)| e.record.run.status == JobStatus::Queued)
-            .map(|(seq, e)| (e.record.run.timestamps.created_at.clone(), *seq))
+            .map(|(seq, e)| (e.record.run.timestamps.created_at.clone(), seq, e.record.id))
             .min();
         let study = inner
             .studies
-            .items
-            .iter()
+            .entries()
             .filter(|(_, e)| e.record.run.status == JobStatus::Queued)
-            .map(|(seq, e)| (e.record.run.timestamps.created_at.clone(), *seq))
+            .map(|(seq, e)| (e.record.run.timestamps.created_at.clone(), seq, e.record.id))
             .min();
         let claimed = match (job, study) {
             (Some(j), s) if s.as_ref().is_none_or(|s| j.0 <= s.0) => {
-                let entry = inner.jobs.items.get_mut(&j.1);
-                entry.map(|e| {
+                let entry = inner.jobs.update(&j.2, &mut |e| {
                     e.record.run.claim(lease);
-                    Claimed::Job(e.record.clone(), e.recipe.clone())
-                })
+                });
+                entry.map(|e| Claimed::Job(e.record, e.recipe))
             }
-            (_, Some(s)) => inner.studies.items.get_mut(&s.1).map(|e| {
-                e.record.run.claim(lease);
-                Claimed::Study(e.record.clone(), e.recipe.clone())
-            }),
+            (_, Some(s)) => {
+                let entry = inner.studies.update(&s.2, &mut |e| {
+                    e.record.run.claim(lease);
+                });
+                entry.map(|e| Claimed::Study(e.record, e.recipe))
+            }
             (_, None) => None,
         };
         Ok(claimed)
@@ -263,13 +246,11 @@ impl Store for MemoryStore {
         };
         Ok(inner
             .jobs
-            .items
             .values()
             .filter(|e| queued(&e.record.run))
             .count()
             + inner
                 .studies
-                .items
                 .values()
                 .filter(|e| queued(&e.record.run))
                 .count())
@@ -285,10 +266,14 @@ impl Store for MemoryStore {
         if let Some(key) = key {
             inner.check_key(key)?;
         }
-        let entry = inner.studies.insert(|seq| Entry {
-            record: build(StudyId(seq)),
-            recipe: recipe.clone(),
-        });
+        let id = StudyId::fresh();
+        let entry = inner.studies.insert(
+            id,
+            Entry {
+                record: build(id),
+                recipe: recipe.clone(),
+            },
+        );
         if let Some(key) = key {
             inner.keep_key(key, &entry.record.id.to_string());
         }
@@ -296,7 +281,7 @@ impl Store for MemoryStore {
     }
 
     fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
-        Ok(self.read().studies.get(id.0).map(|e| e.record))
+        Ok(self.read().studies.get(&id).map(|e| e.record.clone()))
     }
 
     fn list_studies(
@@ -319,7 +304,7 @@ impl Store for MemoryStore {
     }
 
     fn remove_study(&self, id: StudyId) -> StoreResult<()> {
-        self.write().studies.remove(id.0);
+        self.write().studies.remove(&id);
         Ok(())
     }
 
@@ -331,7 +316,7 @@ impl Store for MemoryStore {
         Ok(self
             .write()
             .studies
-            .update(id.0, &mut |e| change(&mut e.record))
+            .update(&id, &mut |e| change(&mut e.record))
             .map(|e| e.record))
     }
 
@@ -339,7 +324,6 @@ impl Store for MemoryStore {
         Ok(self
             .read()
             .studies
-            .items
             .values()
             .filter(|e| !e.record.run.status.is_finished())
             .map(|e| (e.record.clone(), e.recipe.clone()))
@@ -357,17 +341,21 @@ impl Store for MemoryStore {
         if let Some(full) = quota.refuses(inner.usage(None), owned, stored_bytes(&info)) {
             return Err(full);
         }
-        let stored = inner.terrains.insert(|seq| StoredTerrain {
-            record: TerrainRecord {
-                id: TerrainId::User(seq),
-                builtin: false,
-                created_at: new.created_at.clone(),
-                info,
-                geo: new.geo.clone(),
-                owner: new.owner.clone(),
+        let id = TerrainId::fresh();
+        let stored = inner.terrains.insert(
+            id.clone(),
+            StoredTerrain {
+                record: TerrainRecord {
+                    id,
+                    builtin: false,
+                    created_at: new.created_at.clone(),
+                    info,
+                    geo: new.geo.clone(),
+                    owner: new.owner.clone(),
+                },
+                grid: Arc::clone(&new.grid),
             },
-            grid: Arc::clone(&new.grid),
-        });
+        );
         Ok(stored.record)
     }
 
@@ -377,12 +365,10 @@ impl Store for MemoryStore {
             record: record.clone(),
             grid,
         };
-        match Self::terrain_seq(&inner, &record.id) {
-            Some(seq) => {
-                inner.terrains.items.insert(seq, stored);
-            }
+        match inner.terrains.seq(&record.id) {
+            Some(seq) => inner.terrains.put(seq, record.id.clone(), stored),
             None => {
-                inner.terrains.insert(|_| stored);
+                inner.terrains.insert(record.id.clone(), stored);
             }
         }
         Ok(())
@@ -390,16 +376,12 @@ impl Store for MemoryStore {
 
     fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>> {
         let inner = self.read();
-        Ok(Self::terrain_seq(&inner, id)
-            .and_then(|seq| inner.terrains.items.get(&seq))
-            .map(|t| t.record.clone()))
+        Ok(inner.terrains.get(id).map(|t| t.record.clone()))
     }
 
     fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
         let inner = self.read();
-        Ok(Self::terrain_seq(&inner, id)
-            .and_then(|seq| inner.terrains.items.get(&seq))
-            .map(|t| Arc::clone(&t.grid)))
+        Ok(inner.terrains.get(id).map(|t| Arc::clone(&t.grid)))
     }
 
     fn list_terrains(
@@ -422,32 +404,26 @@ impl Store for MemoryStore {
 
     fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {
         let mut inner = self.write();
-        let seq = Self::terrain_seq(&inner, id).ok_or(DeleteError::NotFound)?;
-        if inner
-            .terrains
-            .items
-            .get(&seq)
-            .is_some_and(|t| t.record.builtin)
-        {
-            return Err(DeleteError::Builtin);
+        match inner.terrains.get(id) {
+            None => return Err(DeleteError::NotFound),
+            Some(t) if t.record.builtin => return Err(DeleteError::Builtin),
+            Some(_) => {}
         }
         let uses = |run: &RunInfo| run.terrain == *id && !run.status.is_finished();
         let job_user = inner
             .jobs
-            .items
             .values()
             .find(|e| uses(&e.record.run))
             .map(|e| e.record.id.to_string());
         let study_user = inner
             .studies
-            .items
             .values()
             .find(|e| uses(&e.record.run))
             .map(|e| e.record.id.to_string());
         if let Some(user) = job_user.or(study_user) {
             return Err(DeleteError::InUse(user));
         }
-        inner.terrains.items.remove(&seq);
+        inner.terrains.remove(id);
         Ok(())
     }
 
@@ -491,11 +467,11 @@ impl Store for MemoryStore {
                 KeyScope::Jobs => k
                     .resource
                     .parse::<JobId>()
-                    .is_ok_and(|id| jobs.items.contains_key(&id.0)),
+                    .is_ok_and(|id| jobs.seq(&id).is_some()),
                 KeyScope::Studies => k
                     .resource
                     .parse::<StudyId>()
-                    .is_ok_and(|id| studies.items.contains_key(&id.0)),
+                    .is_ok_and(|id| studies.seq(&id).is_some()),
             };
             current && exists
         });

@@ -37,8 +37,10 @@ use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-// Ids are typed (`super::ids`): N increases and is never reused; cursors
-// are the N of the last item of a page (listings are newest first).
+// Ids are typed (`super::ids`) and made by the store at insert: random, so
+// they do not order anything. Each row also has a sequence number that
+// increases and is never reused; listings are newest first by it, and a
+// cursor is the number of a page's last item.
 
 /// The store could not do what was asked (disk full, file locked or
 /// corrupt, a record it cannot read).
@@ -248,7 +250,7 @@ pub trait Store: Send + Sync {
     /// Queued and running studies with their recipes, oldest first.
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;
 
-    /// Stores an uploaded terrain under a new `terrain-N` id, unless the
+    /// Stores an uploaded terrain under a new random id, unless the
     /// uploaded terrains, or its owner's, would then exceed `quota`
     /// (checked and stored in one step, so concurrent uploads cannot
     /// overshoot it).

@@ -27,7 +27,7 @@ mod url;
 pub use url::{BadDatabaseUrl, DatabaseUrl};
 
 use super::encoding::{
-    finished_at, from_json, heights_blob, heights_of, seq_param, status_name, to_json,
+    finished_at, from_json, heights_blob, heights_of, parse_id, seq_param, status_name, to_json,
 };
 use super::{
     Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain,
@@ -243,12 +243,12 @@ fn keep_key(tx: &mut Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreR
 /// lock until the transaction ends.
 fn read_job(client: &mut impl GenericClient, id: JobId, lock: bool) -> StoreResult<Option<Job>> {
     let sql = if lock {
-        "SELECT record, result FROM jobs WHERE seq = $1 FOR UPDATE"
+        "SELECT record, result FROM jobs WHERE id = $1 FOR UPDATE"
     } else {
-        "SELECT record, result FROM jobs WHERE seq = $1"
+        "SELECT record, result FROM jobs WHERE id = $1"
     };
     let Some(row) = client
-        .query_opt(sql, &[&seq_param(id.0)])
+        .query_opt(sql, &[&id.to_string()])
         .map_err(db_error)?
     else {
         return Ok(None);
@@ -267,12 +267,12 @@ fn read_study(
     lock: bool,
 ) -> StoreResult<Option<Study>> {
     let sql = if lock {
-        "SELECT record, result FROM studies WHERE seq = $1 FOR UPDATE"
+        "SELECT record, result FROM studies WHERE id = $1 FOR UPDATE"
     } else {
-        "SELECT record, result FROM studies WHERE seq = $1"
+        "SELECT record, result FROM studies WHERE id = $1"
     };
     let Some(row) = client
-        .query_opt(sql, &[&seq_param(id.0)])
+        .query_opt(sql, &[&id.to_string()])
         .map_err(db_error)?
     else {
         return Ok(None);
@@ -286,13 +286,13 @@ fn read_study(
 
 /// Writes a job's columns back (the record without its result, which has
 /// a column of its own).
-fn write_job(tx: &mut Transaction<'_>, seq: u64, job: &Job) -> StoreResult<()> {
+fn write_job(tx: &mut Transaction<'_>, job: &Job) -> StoreResult<()> {
     let record = to_json(&job.summary())?;
     let result = job.result.as_ref().map(to_json).transpose()?;
     tx.execute(
-        "UPDATE jobs SET status = $2, finished_at = $3, record = $4, result = $5 WHERE seq = $1",
+        "UPDATE jobs SET status = $2, finished_at = $3, record = $4, result = $5 WHERE id = $1",
         &[
-            &seq_param(seq),
+            &job.id.to_string(),
             &status_name(job.run.status),
             &finished_at(&job.run),
             &record,
@@ -304,14 +304,14 @@ fn write_job(tx: &mut Transaction<'_>, seq: u64, job: &Job) -> StoreResult<()> {
 }
 
 /// [`write_job`] for a study.
-fn write_study(tx: &mut Transaction<'_>, seq: u64, study: &Study) -> StoreResult<()> {
+fn write_study(tx: &mut Transaction<'_>, study: &Study) -> StoreResult<()> {
     let record = to_json(&study.summary())?;
     let result = study.result.as_ref().map(to_json).transpose()?;
     tx.execute(
         "UPDATE studies SET status = $2, finished_at = $3, record = $4, result = $5
-         WHERE seq = $1",
+         WHERE id = $1",
         &[
-            &seq_param(seq),
+            &study.id.to_string(),
             &status_name(study.run.status),
             &finished_at(&study.run),
             &record,
@@ -324,7 +324,6 @@ fn write_study(tx: &mut Transaction<'_>, seq: u64, study: &Study) -> StoreResult
 
 /// A queued row, locked until the transaction ends.
 struct QueuedRow {
-    seq: u64,
     created_at: String,
     record: String,
     recipe: String,
@@ -335,7 +334,7 @@ fn oldest_queued(tx: &mut Transaction<'_>, table: &str) -> StoreResult<Option<Qu
     let Some(row) = tx
         .query_opt(
             &format!(
-                "SELECT seq, record, recipe FROM {table} WHERE status = 'queued'
+                "SELECT record, recipe FROM {table} WHERE status = 'queued'
                  ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED"
             ),
             &[],
@@ -344,17 +343,16 @@ fn oldest_queued(tx: &mut Transaction<'_>, table: &str) -> StoreResult<Option<Qu
     else {
         return Ok(None);
     };
-    let record: String = get(&row, 1)?;
+    let record: String = get(&row, 0)?;
     #[derive(serde::Deserialize)]
     struct Created {
         created_at: String,
     }
     let created: Created = from_json("a queued run", &record)?;
     Ok(Some(QueuedRow {
-        seq: unsigned(&row, 0)?,
         created_at: created.created_at,
         record,
-        recipe: get(&row, 2)?,
+        recipe: get(&row, 1)?,
     }))
 }
 
@@ -366,10 +364,10 @@ const QUEUE_CHANNEL: &str = "ridgeline_queue";
 const RETENTION_LOCK: i64 = 0x5249_4447_4552_4554;
 
 /// An uploaded terrain's record from its columns.
-fn user_terrain(seq: u64, created_at: String, meta: &str) -> StoreResult<TerrainRecord> {
+fn user_terrain(id: &str, created_at: String, meta: &str) -> StoreResult<TerrainRecord> {
     let meta: TerrainMeta = from_json("a terrain", meta)?;
     Ok(TerrainRecord {
-        id: TerrainId::User(seq),
+        id: parse_id("a terrain", id)?,
         builtin: false,
         created_at,
         info: meta.info,
@@ -498,12 +496,12 @@ impl PgStore {
     }
 
     /// Decodes an uploaded terrain's heights.
-    fn decode_terrain(&self, seq: u64) -> StoreResult<Option<Terrain>> {
+    fn decode_terrain(&self, id: &TerrainId) -> StoreResult<Option<Terrain>> {
         let row = self.client(|client| {
             client
                 .query_opt(
-                    "SELECT meta, heights FROM terrains WHERE seq = $1 AND NOT builtin",
-                    &[&seq_param(seq)],
+                    "SELECT meta, heights FROM terrains WHERE id = $1 AND NOT builtin",
+                    &[&id.to_string()],
                 )
                 .map_err(db_error)
         })?;
@@ -521,7 +519,7 @@ impl PgStore {
             info.origin,
             heights_of(heights.unwrap_or_default()),
         )
-        .map_err(|e| StoreError::permanent(format!("terrain-{seq} in the store: {e}")))?
+        .map_err(|e| StoreError::permanent(format!("{id} in the store: {e}")))?
         .with_filled_cells(info.filled_cells);
         Ok(Some(grid))
     }
@@ -537,7 +535,7 @@ impl Store for PgStore {
         let recipe = to_json(recipe)?;
         let made = self.write(|tx| {
             let seq = next_seq(tx, "job_numbers")?;
-            let job = build(JobId(seq));
+            let job = build(JobId::fresh());
             let id = job.id.to_string();
             tx.execute(
                 "INSERT INTO jobs
@@ -553,7 +551,7 @@ impl Store for PgStore {
                 ],
             )
             .map_err(db_error)?;
-            write_job(tx, seq, &job)?;
+            write_job(tx, &job)?;
             if let Some(key) = key {
                 keep_key(tx, key, &id)?;
             }
@@ -570,10 +568,7 @@ impl Store for PgStore {
     fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
         self.client(|client| {
             let row = client
-                .query_opt(
-                    "SELECT recipe FROM jobs WHERE seq = $1",
-                    &[&seq_param(id.0)],
-                )
+                .query_opt("SELECT recipe FROM jobs WHERE id = $1", &[&id.to_string()])
                 .map_err(db_error)?;
             row.map(|row| from_json("a job's recipe", get(&row, 0)?))
                 .transpose()
@@ -583,7 +578,7 @@ impl Store for PgStore {
     fn remove_job(&self, id: JobId) -> StoreResult<()> {
         self.client(|client| {
             client
-                .execute("DELETE FROM jobs WHERE seq = $1", &[&seq_param(id.0)])
+                .execute("DELETE FROM jobs WHERE id = $1", &[&id.to_string()])
                 .map_err(db_error)?;
             Ok(())
         })
@@ -599,7 +594,7 @@ impl Store for PgStore {
                 return Ok(None);
             };
             change(&mut job);
-            write_job(tx, id.0, &job)?;
+            write_job(tx, &job)?;
             Ok(Some(job))
         })?;
         if changed
@@ -647,14 +642,14 @@ impl Store for PgStore {
                 (Some(j), s) if s.as_ref().is_none_or(|s| j.created_at <= s.created_at) => {
                     let mut job: Job = from_json("a job", &j.record)?;
                     job.run.claim(lease);
-                    write_job(tx, j.seq, &job)?;
+                    write_job(tx, &job)?;
                     let recipe = from_json("a job's recipe", &j.recipe)?;
                     Ok(Some(Claimed::Job(job, recipe)))
                 }
                 (_, Some(s)) => {
                     let mut study: Study = from_json("a study", &s.record)?;
                     study.run.claim(lease);
-                    write_study(tx, s.seq, &study)?;
+                    write_study(tx, &study)?;
                     let recipe = from_json("a study's recipe", &s.recipe)?;
                     Ok(Some(Claimed::Study(study, recipe)))
                 }
@@ -687,7 +682,7 @@ impl Store for PgStore {
         let recipe = to_json(recipe)?;
         let made = self.write(|tx| {
             let seq = next_seq(tx, "study_numbers")?;
-            let study = build(StudyId(seq));
+            let study = build(StudyId::fresh());
             let id = study.id.to_string();
             tx.execute(
                 "INSERT INTO studies
@@ -703,7 +698,7 @@ impl Store for PgStore {
                 ],
             )
             .map_err(db_error)?;
-            write_study(tx, seq, &study)?;
+            write_study(tx, &study)?;
             if let Some(key) = key {
                 keep_key(tx, key, &id)?;
             }
@@ -743,7 +738,7 @@ impl Store for PgStore {
     fn remove_study(&self, id: StudyId) -> StoreResult<()> {
         self.client(|client| {
             client
-                .execute("DELETE FROM studies WHERE seq = $1", &[&seq_param(id.0)])
+                .execute("DELETE FROM studies WHERE id = $1", &[&id.to_string()])
                 .map_err(db_error)?;
             Ok(())
         })
@@ -759,7 +754,7 @@ impl Store for PgStore {
                 return Ok(None);
             };
             change(&mut study);
-            write_study(tx, id.0, &study)?;
+            write_study(tx, &study)?;
             Ok(Some(study))
         })?;
         if changed
@@ -825,7 +820,7 @@ impl Store for PgStore {
             }
             let seq = next_seq(tx, "terrain_numbers")?;
             let record = TerrainRecord {
-                id: TerrainId::User(seq),
+                id: TerrainId::fresh(),
                 builtin: false,
                 created_at: new.created_at.clone(),
                 info: info.clone(),
@@ -880,20 +875,18 @@ impl Store for PgStore {
     }
 
     fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>> {
-        let seq = match id {
-            TerrainId::Builtin(_) => return Ok(self.builtins().get(id).map(|b| b.record.clone())),
-            TerrainId::User(seq) => *seq,
-        };
+        if let TerrainId::Builtin(_) = id {
+            return Ok(self.builtins().get(id).map(|b| b.record.clone()));
+        }
+        let name = id.to_string();
         self.client(|client| {
-            // The number must be an upload's: built-ins share the sequence,
-            // and `terrain-1` is not `builtin:paper`.
             let row = client
                 .query_opt(
-                    "SELECT created_at, meta FROM terrains WHERE seq = $1 AND NOT builtin",
-                    &[&seq_param(seq)],
+                    "SELECT created_at, meta FROM terrains WHERE id = $1 AND NOT builtin",
+                    &[&name],
                 )
                 .map_err(db_error)?;
-            row.map(|row| user_terrain(seq, get(&row, 0)?, get(&row, 1)?))
+            row.map(|row| user_terrain(&name, get(&row, 0)?, get(&row, 1)?))
                 .transpose()
         })
     }
@@ -901,7 +894,7 @@ impl Store for PgStore {
     fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
         match id {
             TerrainId::Builtin(_) => Ok(self.builtins().get(id).map(|b| Arc::clone(&b.grid))),
-            TerrainId::User(seq) => Ok(self.decode_terrain(*seq)?.map(Arc::new)),
+            TerrainId::User(_) => Ok(self.decode_terrain(id)?.map(Arc::new)),
         }
     }
 
@@ -944,7 +937,7 @@ impl Store for PgStore {
                     None => continue,
                 }
             } else {
-                user_terrain(seq, get(row, 3)?, get(row, 4)?)?
+                user_terrain(get(row, 1)?, get(row, 3)?, get(row, 4)?)?
             };
             items.push((seq, record));
         }
@@ -968,21 +961,21 @@ impl Store for PgStore {
     }
 
     fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {
-        let seq = match id {
+        match id {
             TerrainId::Builtin(_) if self.builtins().contains_key(id) => {
                 return Err(DeleteError::Builtin)
             }
             TerrainId::Builtin(_) => return Err(DeleteError::NotFound),
-            TerrainId::User(seq) => *seq,
-        };
+            TerrainId::User(_) => {}
+        }
         // Terrain columns hold ids in their one spelling, so equal text is
         // the equal id.
         let name = id.to_string();
         self.write(|tx| {
             let found = tx
                 .query_opt(
-                    "SELECT 1 FROM terrains WHERE seq = $1 AND NOT builtin FOR UPDATE",
-                    &[&seq_param(seq)],
+                    "SELECT 1 FROM terrains WHERE id = $1 AND NOT builtin FOR UPDATE",
+                    &[&name],
                 )
                 .map_err(db_error)?;
             if found.is_none() {
@@ -1003,7 +996,7 @@ impl Store for PgStore {
             if let Some(user) = user {
                 return Ok(Err(DeleteError::InUse(get(&user, 0)?)));
             }
-            tx.execute("DELETE FROM terrains WHERE seq = $1", &[&seq_param(seq)])
+            tx.execute("DELETE FROM terrains WHERE id = $1", &[&name])
                 .map_err(db_error)?;
             Ok(Ok(()))
         })?

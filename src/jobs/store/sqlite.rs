@@ -21,7 +21,7 @@ pub(super) mod schema;
 
 use super::collection::Collection;
 use super::encoding::{
-    finished_at, from_json, heights_blob, heights_of, seq_param, status_name, to_json,
+    finished_at, from_json, heights_blob, heights_of, parse_id, seq_param, status_name, to_json,
 };
 use super::{
     Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain,
@@ -42,39 +42,20 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
 use std::time::Duration;
 
-/// Uploaded terrains' metadata and the built-ins' grids, by sequence
-/// number: what the store holds in memory.
+/// Uploaded terrains' metadata and the built-ins' grids, in the order of
+/// their rows: what the store holds in memory.
 #[derive(Default)]
 struct Terrains {
-    records: Collection<TerrainRecord>,
+    records: Collection<TerrainId, TerrainRecord>,
     builtin_grids: HashMap<TerrainId, Arc<Terrain>>,
 }
 
 impl Terrains {
-    fn seq(&self, id: &TerrainId) -> Option<u64> {
-        match id.user_seq() {
-            // The number must be a user terrain's: built-ins share the
-            // sequence, and `terrain-1` is not `builtin:paper`.
-            Some(seq) => self
-                .records
-                .items
-                .get(&seq)
-                .filter(|t| t.id == *id)
-                .map(|_| seq),
-            None => self
-                .records
-                .items
-                .iter()
-                .find(|(_, t)| t.id == *id)
-                .map(|(seq, _)| *seq),
-        }
-    }
-
     /// The uploaded terrains' count and bytes (of `owner` only, if given).
     fn usage(&self, owner: Option<&Owner>) -> TerrainUsage {
         let mut usage = TerrainUsage::default();
         let counted = |t: &&TerrainRecord| !t.builtin && t.is_visible_in(owner);
-        for t in self.records.items.values().filter(counted) {
+        for t in self.records.values().filter(counted) {
             usage.count += 1;
             usage.bytes += t.stored_bytes();
         }
@@ -255,8 +236,8 @@ impl SqliteStore {
     fn read_job(conn: &Connection, id: JobId) -> StoreResult<Option<Job>> {
         let row = conn
             .query_row(
-                "SELECT json_set(record, '$.attempts', attempts), result FROM jobs WHERE seq = ?1",
-                params![seq_param(id.0)],
+                "SELECT json_set(record, '$.attempts', attempts), result FROM jobs WHERE id = ?1",
+                params![id.to_string()],
                 |row| Ok((row.get::<_, String>(0)?, row.get::<_, Option<String>>(1)?)),
             )
             .optional()
@@ -276,9 +257,9 @@ impl SqliteStore {
         let result = job.result.as_ref().map(to_json).transpose()?;
         tx.execute(
             "UPDATE jobs SET status = ?2, finished_at = ?3, record = ?4, result = ?5, attempts = ?6
-             WHERE seq = ?1",
+             WHERE id = ?1",
             params![
-                seq_param(job.id.0),
+                job.id.to_string(),
                 status_name(job.run.status),
                 finished_at(&job.run),
                 record,
@@ -293,8 +274,8 @@ impl SqliteStore {
     fn read_study(conn: &Connection, id: StudyId) -> StoreResult<Option<Study>> {
         let record = conn
             .query_row(
-                "SELECT json_set(record, '$.attempts', attempts) FROM studies WHERE seq = ?1",
-                params![seq_param(id.0)],
+                "SELECT json_set(record, '$.attempts', attempts) FROM studies WHERE id = ?1",
+                params![id.to_string()],
                 |row| row.get::<_, String>(0),
             )
             .optional()
@@ -305,9 +286,9 @@ impl SqliteStore {
     fn write_study(tx: &Transaction<'_>, study: &Study) -> StoreResult<()> {
         tx.execute(
             "UPDATE studies SET status = ?2, finished_at = ?3, record = ?4, attempts = ?5
-             WHERE seq = ?1",
+             WHERE id = ?1",
             params![
-                seq_param(study.id.0),
+                study.id.to_string(),
                 status_name(study.run.status),
                 finished_at(&study.run),
                 to_json(study)?,
@@ -318,19 +299,18 @@ impl SqliteStore {
         Ok(())
     }
 
-    /// The oldest queued row of `table`: its number and creation time.
-    fn oldest_queued(tx: &Transaction<'_>, table: &str) -> StoreResult<Option<(String, u64)>> {
+    /// The oldest queued row of `table`: its creation time and id.
+    fn oldest_queued(tx: &Transaction<'_>, table: &str) -> StoreResult<Option<(String, String)>> {
         tx.query_row(
             &format!(
-                "SELECT json_extract(record, '$.created_at'), seq FROM {table}
+                "SELECT json_extract(record, '$.created_at'), id FROM {table}
                  WHERE status = 'queued' ORDER BY seq LIMIT 1"
             ),
             [],
-            |row| Ok((row.get::<_, String>(0)?, row.get::<_, i64>(1)?)),
+            |row| Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?)),
         )
         .optional()
         .map_err(db_error)
-        .map(|row| row.map(|(at, seq)| (at, seq as u64)))
     }
 
     fn terrains(&self) -> std::sync::RwLockReadGuard<'_, Terrains> {
@@ -435,15 +415,8 @@ fn webhook_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<PendingWebhook> {
 /// The uploaded terrains' metadata, without their heights.
 fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
     let mut terrains = Terrains::default();
-    terrains.records.next = conn
-        .query_row(
-            "SELECT next FROM sequences WHERE name = 'terrains'",
-            [],
-            |row| row.get::<_, i64>(0),
-        )
-        .map_err(db_error)? as u64;
     let mut stmt = conn
-        .prepare("SELECT seq, created_at, meta FROM terrains WHERE builtin = 0")
+        .prepare("SELECT seq, id, created_at, meta FROM terrains WHERE builtin = 0")
         .map_err(db_error)?;
     let rows = stmt
         .query_map([], |row| {
@@ -451,23 +424,23 @@ fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
                 row.get::<_, i64>(0)?,
                 row.get::<_, String>(1)?,
                 row.get::<_, String>(2)?,
+                row.get::<_, String>(3)?,
             ))
         })
         .map_err(db_error)?;
     for row in rows {
-        let (seq, created_at, meta) = row.map_err(db_error)?;
+        let (seq, id, created_at, meta) = row.map_err(db_error)?;
         let meta: TerrainMeta = from_json("a terrain", &meta)?;
-        terrains.records.items.insert(
-            seq as u64,
-            TerrainRecord {
-                id: TerrainId::User(seq as u64),
-                builtin: false,
-                created_at,
-                info: meta.info,
-                geo: meta.geo,
-                owner: meta.owner,
-            },
-        );
+        let id: TerrainId = parse_id("a terrain", &id)?;
+        let record = TerrainRecord {
+            id: id.clone(),
+            builtin: false,
+            created_at,
+            info: meta.info,
+            geo: meta.geo,
+            owner: meta.owner,
+        };
+        terrains.records.put(seq as u64, id, record);
     }
     Ok(terrains)
 }
@@ -482,7 +455,7 @@ impl Store for SqliteStore {
         let recipe = to_json(recipe)?;
         self.write(|tx| {
             let seq = next_seq(tx, "jobs")?;
-            let job = build(JobId(seq));
+            let job = build(JobId::fresh());
             let id = job.id.to_string();
             tx.execute(
                 "INSERT INTO jobs
@@ -514,8 +487,8 @@ impl Store for SqliteStore {
         let conn = self.reader();
         let recipe: Option<String> = conn
             .query_row(
-                "SELECT recipe FROM jobs WHERE seq = ?1",
-                [seq_param(id.0)],
+                "SELECT recipe FROM jobs WHERE id = ?1",
+                [id.to_string()],
                 |row| row.get(0),
             )
             .optional()
@@ -525,7 +498,7 @@ impl Store for SqliteStore {
 
     fn remove_job(&self, id: JobId) -> StoreResult<()> {
         self.write(|tx| {
-            tx.execute("DELETE FROM jobs WHERE seq = ?1", [seq_param(id.0)])
+            tx.execute("DELETE FROM jobs WHERE id = ?1", [id.to_string()])
                 .map_err(db_error)?;
             Ok(())
         })
@@ -574,31 +547,31 @@ impl Store for SqliteStore {
         self.write(|tx| {
             let job = Self::oldest_queued(tx, "jobs")?;
             let study = Self::oldest_queued(tx, "studies")?;
-            let recipe = |table: &str, seq: u64| -> StoreResult<String> {
+            let recipe = |table: &str, id: &str| -> StoreResult<String> {
                 tx.query_row(
-                    &format!("SELECT recipe FROM {table} WHERE seq = ?1"),
-                    [seq_param(seq)],
+                    &format!("SELECT recipe FROM {table} WHERE id = ?1"),
+                    [id],
                     |row| row.get(0),
                 )
                 .map_err(db_error)
             };
             match (job, study) {
                 (Some(j), s) if s.as_ref().is_none_or(|s| j.0 <= s.0) => {
-                    let Some(mut job) = Self::read_job(tx, JobId(j.1))? else {
+                    let Some(mut job) = Self::read_job(tx, parse_id("a job", &j.1)?)? else {
                         return Ok(None);
                     };
                     job.run.claim(lease);
                     Self::write_job(tx, &job)?;
-                    let recipe = from_json("a job's recipe", &recipe("jobs", j.1)?)?;
+                    let recipe = from_json("a job's recipe", &recipe("jobs", &j.1)?)?;
                     Ok(Some(Claimed::Job(job, recipe)))
                 }
                 (_, Some(s)) => {
-                    let Some(mut study) = Self::read_study(tx, StudyId(s.1))? else {
+                    let Some(mut study) = Self::read_study(tx, parse_id("a study", &s.1)?)? else {
                         return Ok(None);
                     };
                     study.run.claim(lease);
                     Self::write_study(tx, &study)?;
-                    let recipe = from_json("a study's recipe", &recipe("studies", s.1)?)?;
+                    let recipe = from_json("a study's recipe", &recipe("studies", &s.1)?)?;
                     Ok(Some(Claimed::Study(study, recipe)))
                 }
                 (_, None) => Ok(None),
@@ -629,7 +602,7 @@ impl Store for SqliteStore {
         let recipe = to_json(recipe)?;
         self.write(|tx| {
             let seq = next_seq(tx, "studies")?;
-            let study = build(StudyId(seq));
+            let study = build(StudyId::fresh());
             let id = study.id.to_string();
             tx.execute(
                 "INSERT INTO studies
@@ -682,7 +655,7 @@ impl Store for SqliteStore {
 
     fn remove_study(&self, id: StudyId) -> StoreResult<()> {
         self.write(|tx| {
-            tx.execute("DELETE FROM studies WHERE seq = ?1", [seq_param(id.0)])
+            tx.execute("DELETE FROM studies WHERE id = ?1", [id.to_string()])
                 .map_err(db_error)?;
             Ok(())
         })
@@ -742,7 +715,7 @@ impl Store for SqliteStore {
             }
             let seq = next_seq(tx, "terrains")?;
             let record = TerrainRecord {
-                id: TerrainId::User(seq),
+                id: TerrainId::fresh(),
                 builtin: false,
                 created_at: new.created_at.clone(),
                 info,
@@ -765,8 +738,7 @@ impl Store for SqliteStore {
             Ok(Ok((seq, record)))
         })??;
         let (seq, record) = record;
-        terrains.records.items.insert(seq, record.clone());
-        terrains.records.next = terrains.records.next.max(seq + 1);
+        terrains.records.put(seq, record.id.clone(), record.clone());
         Ok(record)
     }
 
@@ -793,15 +765,14 @@ impl Store for SqliteStore {
             .map_err(db_error)?;
             Ok(seq)
         })?;
-        terrains.records.items.insert(seq, record.clone());
-        terrains.records.next = terrains.records.next.max(seq + 1);
+        terrains.records.put(seq, record.id.clone(), record.clone());
         terrains.builtin_grids.insert(record.id.clone(), grid);
         Ok(())
     }
 
     fn terrain(&self, id: &TerrainId) -> StoreResult<Option<TerrainRecord>> {
         let terrains = self.terrains();
-        Ok(terrains.seq(id).and_then(|seq| terrains.records.get(seq)))
+        Ok(terrains.records.get(id).cloned())
     }
 
     fn terrain_grid(&self, id: &TerrainId) -> StoreResult<Option<Arc<Terrain>>> {
@@ -810,12 +781,9 @@ impl Store for SqliteStore {
             if let Some(grid) = terrains.builtin_grids.get(id) {
                 return Ok(Some(Arc::clone(grid)));
             }
-            let Some(seq) = terrains.seq(id) else {
-                return Ok(None);
-            };
-            match terrains.records.get(seq) {
-                Some(record) => (seq, record),
-                None => return Ok(None),
+            match (terrains.records.seq(id), terrains.records.get(id)) {
+                (Some(seq), Some(record)) => (seq, record.clone()),
+                _ => return Ok(None),
             }
         };
         Ok(self.decode_terrain(seq, &record)?.map(Arc::new))
@@ -841,9 +809,10 @@ impl Store for SqliteStore {
 
     fn delete_terrain(&self, id: &TerrainId) -> Result<(), DeleteError> {
         let mut terrains = self.terrains_mut();
-        let seq = terrains.seq(id).ok_or(DeleteError::NotFound)?;
-        if terrains.records.items.get(&seq).is_some_and(|t| t.builtin) {
-            return Err(DeleteError::Builtin);
+        match terrains.records.get(id) {
+            None => return Err(DeleteError::NotFound),
+            Some(t) if t.builtin => return Err(DeleteError::Builtin),
+            Some(_) => {}
         }
         // The terrain columns hold ids in their one spelling (schema
         // version 3 rewrote older aliases), so equal text is the equal id.
@@ -863,7 +832,7 @@ impl Store for SqliteStore {
                 .optional()
                 .map_err(db_error)?;
             if user.is_none() {
-                tx.execute("DELETE FROM terrains WHERE seq = ?1", [seq_param(seq)])
+                tx.execute("DELETE FROM terrains WHERE id = ?1", [id.to_string()])
                     .map_err(db_error)?;
             }
             Ok(user)
@@ -871,7 +840,7 @@ impl Store for SqliteStore {
         if let Some(user) = user {
             return Err(DeleteError::InUse(user));
         }
-        terrains.records.items.remove(&seq);
+        terrains.records.remove(id);
         Ok(())
     }
 

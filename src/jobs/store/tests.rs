@@ -4,7 +4,7 @@
 
 use super::test_db::TestDatabase;
 use super::*;
-use crate::jobs::ids::{JobId, StudyId, TerrainId};
+use crate::jobs::ids::{JobId, StudyId, TerrainId, Token};
 use crate::jobs::model::{RunInfo, StudyProgress};
 use crate::jobs::owner::Owner;
 use crate::optim::{AlgorithmSpec, Budget, NoObserver};
@@ -78,7 +78,7 @@ fn study_recipe() -> StudyRecipe {
 fn job(id: JobId, status: JobStatus) -> Job {
     let mut run = RunInfo {
         status,
-        ..RunInfo::queued(None, "paper-s1".into(), TerrainId::User(1))
+        ..RunInfo::queued(None, "paper-s1".into(), TerrainId::User(Token::Serial(1)))
     };
     if status.is_finished() {
         run.finish(status);
@@ -141,6 +141,16 @@ fn ids(page: &Page<Job>) -> Vec<String> {
     page.items.iter().map(|j| j.id.to_string()).collect()
 }
 
+/// The ids `made` holds at positions `at`, as written.
+fn pick(made: &[String], at: &[usize]) -> Vec<String> {
+    at.iter().map(|&i| made[i].clone()).collect()
+}
+
+/// A job id no store has made.
+fn unknown_job() -> JobId {
+    JobId::fresh()
+}
+
 fn cursor(page: &Page<Job>) -> Option<u64> {
     page.next_cursor.as_deref().and_then(|c| c.parse().ok())
 }
@@ -148,37 +158,39 @@ fn cursor(page: &Page<Job>) -> Option<u64> {
 #[test]
 fn pages_newest_first_with_a_cursor_and_a_filter() {
     each_store(|store| {
+        let mut made = Vec::new();
         for i in 0..5 {
             let status = if i % 2 == 0 {
                 JobStatus::Succeeded
             } else {
                 JobStatus::Queued
             };
-            store
+            let job = store
                 .insert_job(&mut |id| job(id, status), &recipe(), None)
                 .expect("insert");
+            made.push(job.id.to_string());
         }
         let first = store.list_jobs(None, None, None, 2).expect("list");
-        assert_eq!(ids(&first), ["job-5", "job-4"]);
+        assert_eq!(ids(&first), pick(&made, &[4, 3]));
         let second = store
             .list_jobs(None, None, cursor(&first), 2)
             .expect("list");
-        assert_eq!(ids(&second), ["job-3", "job-2"]);
+        assert_eq!(ids(&second), pick(&made, &[2, 1]));
         let last = store
             .list_jobs(None, None, cursor(&second), 2)
             .expect("list");
-        assert_eq!(ids(&last), ["job-1"]);
+        assert_eq!(ids(&last), pick(&made, &[0]));
         assert!(last.next_cursor.is_none());
         let done = store
             .list_jobs(Some(JobStatus::Succeeded), None, None, 10)
             .expect("list");
-        assert_eq!(ids(&done), ["job-5", "job-3", "job-1"]);
+        assert_eq!(ids(&done), pick(&made, &[4, 2, 0]));
         let exact = store
             .list_jobs(Some(JobStatus::Queued), None, None, 2)
             .expect("list");
-        assert_eq!(ids(&exact), ["job-4", "job-2"]);
+        assert_eq!(ids(&exact), pick(&made, &[3, 1]));
         assert!(exact.next_cursor.is_none());
-        assert!(store.job(JobId(9)).expect("read").is_none());
+        assert!(store.job(unknown_job()).expect("read").is_none());
     });
 }
 
@@ -195,6 +207,7 @@ fn studies_page_newest_first_without_their_tables() {
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     each_store(|store| {
+        let mut made = Vec::new();
         for i in 0..3 {
             let s = store
                 .insert_study(
@@ -203,6 +216,7 @@ fn studies_page_newest_first_without_their_tables() {
                     None,
                 )
                 .expect("insert");
+            made.push(s.id);
             if i != 1 {
                 store
                     .update_study(s.id, &mut |st| {
@@ -216,20 +230,21 @@ fn studies_page_newest_first_without_their_tables() {
             page.items.iter().map(|s| s.id.to_string()).collect()
         };
         let first = store.list_studies(None, None, None, 2).expect("list");
-        assert_eq!(study_ids(&first), ["study-3", "study-2"]);
+        let names: Vec<String> = made.iter().map(StudyId::to_string).collect();
+        assert_eq!(study_ids(&first), pick(&names, &[2, 1]));
         let cursor = first
             .next_cursor
             .as_deref()
             .map(|c| c.parse().expect("seq"));
         let rest = store.list_studies(None, None, cursor, 2).expect("list");
-        assert_eq!(study_ids(&rest), ["study-1"]);
+        assert_eq!(study_ids(&rest), pick(&names, &[0]));
         assert!(rest.next_cursor.is_none());
         let done = store
             .list_studies(Some(JobStatus::Succeeded), None, None, 10)
             .expect("list");
-        assert_eq!(study_ids(&done), ["study-3", "study-1"]);
+        assert_eq!(study_ids(&done), pick(&names, &[2, 0]));
         assert!(done.items.iter().all(|s| s.result.is_none()), "no tables");
-        let kept = store.study(StudyId(3)).expect("read").expect("exists");
+        let kept = store.study(made[2]).expect("read").expect("exists");
         assert!(kept.result.is_some(), "the table is still stored");
         assert_eq!(done.items[0], kept.summary());
     });
@@ -424,10 +439,12 @@ fn a_key_used_meanwhile_is_kept_and_nothing_else_is_stored() {
 #[test]
 fn unfinished_work_comes_back_oldest_first_with_its_recipe() {
     each_store(|store| {
+        let mut made = Vec::new();
         for status in [JobStatus::Running, JobStatus::Succeeded, JobStatus::Queued] {
-            store
+            let job = store
                 .insert_job(&mut |id| job(id, status), &recipe(), None)
                 .expect("insert");
+            made.push(job.id.to_string());
         }
         store
             .insert_study(
@@ -438,7 +455,7 @@ fn unfinished_work_comes_back_oldest_first_with_its_recipe() {
             .expect("insert");
         let jobs = store.unfinished_jobs().expect("jobs");
         let ids: Vec<String> = jobs.iter().map(|(j, _)| j.id.to_string()).collect();
-        assert_eq!(ids, ["job-1", "job-3"]);
+        assert_eq!(ids, pick(&made, &[0, 2]));
         assert_eq!(jobs[0].1, recipe());
         let studies = store.unfinished_studies().expect("studies");
         assert_eq!(studies.len(), 1);
@@ -449,6 +466,7 @@ fn unfinished_work_comes_back_oldest_first_with_its_recipe() {
 #[test]
 fn prunes_the_oldest_finished_and_the_expired() {
     each_store(|store| {
+        let mut made = Vec::new();
         for status in [
             JobStatus::Succeeded,
             JobStatus::Running,
@@ -456,13 +474,16 @@ fn prunes_the_oldest_finished_and_the_expired() {
             JobStatus::Cancelled,
             JobStatus::Succeeded,
         ] {
-            store
+            let job = store
                 .insert_job(&mut |id| job(id, status), &recipe(), None)
                 .expect("insert");
+            made.push(job.id);
         }
-        // job-5 finished long ago: time retention takes it, count keeps job-4.
+        let names: Vec<String> = made.iter().map(JobId::to_string).collect();
+        // The fifth finished long ago: time retention takes it, count keeps
+        // the fourth.
         store
-            .update_job(JobId(5), &mut |j| {
+            .update_job(made[4], &mut |j| {
                 j.run.timestamps.finished_at = Some("2000-01-01T00:00:00.000Z".into())
             })
             .expect("update");
@@ -476,13 +497,13 @@ fn prunes_the_oldest_finished_and_the_expired() {
         };
         let now = crate::jobs::time::now_rfc3339();
         store
-            .set_idempotency_key(&key("a", "job-1", &now))
+            .set_idempotency_key(&key("a", &names[0], &now))
             .expect("key");
         store
-            .set_idempotency_key(&key("b", "job-4", &now))
+            .set_idempotency_key(&key("b", &names[3], &now))
             .expect("key");
         store
-            .set_idempotency_key(&key("old", "job-2", "2000-01-01T00:00:00.000Z"))
+            .set_idempotency_key(&key("old", &names[1], "2000-01-01T00:00:00.000Z"))
             .expect("key");
         let forgotten = store
             .prune(&Retention {
@@ -493,8 +514,8 @@ fn prunes_the_oldest_finished_and_the_expired() {
             .expect("prune");
         assert_eq!(forgotten, 3);
         let left = store.list_jobs(None, None, None, 10).expect("list");
-        assert_eq!(ids(&left), ["job-4", "job-2"]);
-        assert!(store.job(JobId(1)).expect("read").is_none());
+        assert_eq!(ids(&left), pick(&names, &[3, 1]));
+        assert!(store.job(made[0]).expect("read").is_none());
         assert_eq!(
             store.idempotency_key(KeyScope::Jobs, "a").expect("read"),
             None
@@ -507,11 +528,15 @@ fn prunes_the_oldest_finished_and_the_expired() {
             store.idempotency_key(KeyScope::Jobs, "old").expect("read"),
             None
         );
-        // Ids are never reused after pruning.
+        // A pruned job's id names nothing new, and new jobs list first.
         let next = store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("insert");
-        assert_eq!(next.id, JobId(6));
+        assert!(!made.contains(&next.id));
+        let left = store.list_jobs(None, None, None, 10).expect("list");
+        let mut expected = vec![next.id.to_string()];
+        expected.extend(pick(&names, &[3, 1]));
+        assert_eq!(ids(&left), expected);
     });
 }
 
@@ -545,7 +570,7 @@ fn builtin_record(name: &str, grid: &Terrain) -> TerrainRecord {
 
 /// Stores an unfinished job flying over `terrain`.
 fn job_over(store: &dyn Store, terrain: &TerrainId, status: JobStatus) -> Job {
-    let mut template = job(JobId(0), status);
+    let mut template = job(unknown_job(), status);
     template.run.terrain = terrain.clone();
     store
         .insert_job(
@@ -569,38 +594,31 @@ fn terrains_in_use_or_built_in_stay() {
         let t = store
             .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
             .expect("insert");
-        assert_eq!(t.id, TerrainId::User(2));
-        // The built-in holds number 1, but `terrain-1` is not it.
-        assert!(store.terrain(&TerrainId::User(1)).expect("read").is_none());
-        assert!(store
-            .terrain_grid(&TerrainId::User(1))
-            .expect("read")
-            .is_none());
-        assert_eq!(
-            store.delete_terrain(&TerrainId::User(1)),
-            Err(DeleteError::NotFound)
+        assert!(
+            matches!(t.id, TerrainId::User(Token::Random(_))),
+            "{}",
+            t.id
         );
-        job_over(store, &t.id, JobStatus::Running);
+        // The built-in holds row 1, but the serial `terrain-1` is not it.
+        let serial = TerrainId::User(Token::Serial(1));
+        assert!(store.terrain(&serial).expect("read").is_none());
+        assert!(store.terrain_grid(&serial).expect("read").is_none());
+        assert_eq!(store.delete_terrain(&serial), Err(DeleteError::NotFound));
+        let user = job_over(store, &t.id, JobStatus::Running);
         assert_eq!(
             store.delete_terrain(&TerrainId::builtin("flat")),
             Err(DeleteError::Builtin)
         );
         assert_eq!(
-            store.delete_terrain(&TerrainId::User(2)),
-            Err(DeleteError::InUse("job-1".into()))
+            store.delete_terrain(&t.id),
+            Err(DeleteError::InUse(user.id.to_string()))
         );
         store
-            .update_job(JobId(1), &mut |j| j.run.finish(JobStatus::Succeeded))
+            .update_job(user.id, &mut |j| j.run.finish(JobStatus::Succeeded))
             .expect("update");
-        assert_eq!(store.delete_terrain(&TerrainId::User(2)), Ok(()));
-        assert_eq!(
-            store.delete_terrain(&TerrainId::User(2)),
-            Err(DeleteError::NotFound)
-        );
-        assert!(store
-            .terrain_grid(&TerrainId::User(2))
-            .expect("read")
-            .is_none());
+        assert_eq!(store.delete_terrain(&t.id), Ok(()));
+        assert_eq!(store.delete_terrain(&t.id), Err(DeleteError::NotFound));
+        assert!(store.terrain_grid(&t.id).expect("read").is_none());
         // A built-in registered again keeps its place, and its grid.
         store
             .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
@@ -619,32 +637,46 @@ fn terrains_in_use_or_built_in_stay() {
 fn ids_have_one_spelling_in_every_store() {
     each_store(|store| {
         let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
-        for _ in 0..3 {
-            store
-                .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
-                .expect("insert");
-        }
-        // A queued job flies over terrain-3; `terrain-03` names nothing,
-        // so nothing can delete terrain-3 under that name either.
-        let queued = job_over(store, &TerrainId::User(3), JobStatus::Queued);
-        assert!("terrain-03".parse::<TerrainId>().is_err());
+        let made: Vec<TerrainId> = (0..3)
+            .map(|_| {
+                store
+                    .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+                    .expect("insert")
+                    .id
+            })
+            .collect();
+        // A queued job flies over the third; its id upper-cased names
+        // nothing, so nothing can delete it under that name either.
+        let queued = job_over(store, &made[2], JobStatus::Queued);
+        let shouted = made[2]
+            .to_string()
+            .to_uppercase()
+            .replace("TERRAIN", "terrain");
+        assert!(shouted.parse::<TerrainId>().is_err(), "{shouted}");
         assert_eq!(
-            store.delete_terrain(&TerrainId::User(3)),
+            store.delete_terrain(&made[2]),
             Err(DeleteError::InUse(queued.id.to_string()))
         );
-        assert!(store.terrain(&TerrainId::User(3)).expect("read").is_some());
-        assert_eq!(store.delete_terrain(&TerrainId::User(2)), Ok(()));
-        // `job-01` is no id, and the job is found by its own.
-        for alias in ["job-01", "job-+1", "job-1.0"] {
+        assert!(store.terrain(&made[2]).expect("read").is_some());
+        assert_eq!(store.delete_terrain(&made[1]), Ok(()));
+        // The job is found by its id as written, and by nothing else.
+        let written = queued.id.to_string();
+        let id: JobId = written.parse().expect("id");
+        assert_eq!(store.job(id).expect("read").map(|j| j.id), Some(queued.id));
+        for alias in [written.to_uppercase(), written.replace('-', "")] {
             assert!(alias.parse::<JobId>().is_err(), "{alias}");
         }
-        let id: JobId = "job-1".parse().expect("id");
-        assert_eq!(store.job(id).expect("read").map(|j| j.id), Some(queued.id));
-        assert!(store.job(JobId(u64::MAX)).expect("read").is_none());
-        assert!(store
-            .update_job(JobId(u64::MAX), &mut |_| panic!("no such job"))
-            .expect("update")
-            .is_none());
+        for unknown in [
+            unknown_job(),
+            JobId(Token::Serial(1)),
+            JobId(Token::Serial(u64::MAX)),
+        ] {
+            assert!(store.job(unknown).expect("read").is_none());
+            assert!(store
+                .update_job(unknown, &mut |_| panic!("no such job"))
+                .expect("update")
+                .is_none());
+        }
     });
 }
 
@@ -662,11 +694,14 @@ fn uploaded_terrains_stay_within_their_quota() {
             max_bytes: 3 * bytes,
             ..TerrainQuota::NONE
         };
-        for _ in 0..2 {
-            store
-                .insert_terrain(&new_terrain(&grid), &quota)
-                .expect("within the quota");
-        }
+        let made: Vec<TerrainId> = (0..2)
+            .map(|_| {
+                store
+                    .insert_terrain(&new_terrain(&grid), &quota)
+                    .expect("within the quota")
+                    .id
+            })
+            .collect();
         assert_eq!(
             store.terrain_usage(None).expect("usage"),
             TerrainUsage {
@@ -698,7 +733,7 @@ fn uploaded_terrains_stay_within_their_quota() {
             })
         );
         // Deleting one makes room again.
-        assert_eq!(store.delete_terrain(&TerrainId::User(2)), Ok(()));
+        assert_eq!(store.delete_terrain(&made[1]), Ok(()));
         store
             .insert_terrain(&new_terrain(&grid), &roomy)
             .expect("room again");
@@ -712,7 +747,7 @@ fn each_owner_lists_counts_and_fills_its_own_share() {
     let b = Owner::new("key-bbbb");
     each_store(|store| {
         let owned = |owner: Option<&Owner>, status: JobStatus| {
-            let mut template = job(JobId(0), status);
+            let mut template = job(unknown_job(), status);
             template.run.owner = owner.cloned();
             store
                 .insert_job(
@@ -725,24 +760,29 @@ fn each_owner_lists_counts_and_fills_its_own_share() {
                 )
                 .expect("insert")
         };
-        owned(Some(&a), JobStatus::Queued);
-        owned(None, JobStatus::Queued);
-        owned(Some(&b), JobStatus::Queued);
-        owned(Some(&a), JobStatus::Succeeded);
-        let mut s = study(StudyId(0), JobStatus::Queued);
+        let made: Vec<String> = [
+            owned(Some(&a), JobStatus::Queued),
+            owned(None, JobStatus::Queued),
+            owned(Some(&b), JobStatus::Queued),
+            owned(Some(&a), JobStatus::Succeeded),
+        ]
+        .iter()
+        .map(|j| j.id.to_string())
+        .collect();
+        let mut s = study(StudyId::fresh(), JobStatus::Queued);
         s.run.owner = Some(b.clone());
         store
             .insert_study(&mut |id| Study { id, ..s.clone() }, &study_recipe(), None)
             .expect("study");
         let listed =
             |owner: Option<&Owner>| ids(&store.list_jobs(None, owner, None, 10).expect("list"));
-        assert_eq!(listed(Some(&a)), ["job-4", "job-1"]);
-        assert_eq!(listed(Some(&b)), ["job-3"]);
-        assert_eq!(listed(None), ["job-4", "job-3", "job-2", "job-1"]);
+        assert_eq!(listed(Some(&a)), pick(&made, &[3, 0]));
+        assert_eq!(listed(Some(&b)), pick(&made, &[2]));
+        assert_eq!(listed(None), pick(&made, &[3, 2, 1, 0]));
         let a_succeeded = store
             .list_jobs(Some(JobStatus::Succeeded), Some(&a), None, 10)
             .expect("list");
-        assert_eq!(ids(&a_succeeded), ["job-4"]);
+        assert_eq!(ids(&a_succeeded), pick(&made, &[3]));
         // A page of one owner's runs pages on through that owner's only.
         let first = store.list_jobs(None, Some(&a), None, 1).expect("list");
         let rest = store
@@ -750,7 +790,7 @@ fn each_owner_lists_counts_and_fills_its_own_share() {
             .expect("list");
         assert_eq!(
             (ids(&first), ids(&rest)),
-            (vec!["job-4".into()], vec!["job-1".into()])
+            (pick(&made, &[3]), pick(&made, &[0]))
         );
         assert_eq!(rest.next_cursor, None);
         let studies = |owner: Option<&Owner>| {
@@ -945,19 +985,21 @@ fn sqlite_migrates_a_version_2_file() {
     let grid = Arc::new(crate::terrain::flat(5, 4, 2.0, 3.0).expect("flat"));
     {
         let store = SqliteStore::open(&path).expect("open");
-        store
+        let t = store
             .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
             .expect("terrain");
         for status in [JobStatus::Running, JobStatus::Queued] {
-            job_over(&store, &TerrainId::User(1), status);
+            job_over(&store, &t.id, status);
         }
     }
     {
-        // What version 2 wrote: no attempts, no terrain sizes or
-        // statistics, and scenarios could name terrain-1 as `terrain-01`.
+        // What version 2 wrote: serial ids, no attempts, no terrain sizes
+        // or statistics, and scenarios could name terrain-1 as `terrain-01`.
         let conn = rusqlite::Connection::open(&path).expect("conn");
         conn.execute_batch(
-            r#"ALTER TABLE jobs DROP COLUMN attempts;
+            r#"UPDATE terrains SET id = 'terrain-' || seq;
+               UPDATE jobs SET id = 'job-' || seq, record = json_set(record, '$.id', 'job-' || seq);
+               ALTER TABLE jobs DROP COLUMN attempts;
                ALTER TABLE studies DROP COLUMN attempts;
                DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
                ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
@@ -973,20 +1015,28 @@ fn sqlite_migrates_a_version_2_file() {
     }
     let store = SqliteStore::open(&path).expect("migrate");
     let unfinished = store.unfinished_jobs().expect("jobs");
+    // A new job gets a random id, and lists after the serial ones.
+    let new = job_over(&store, &TerrainId::builtin("paper"), JobStatus::Queued);
+    assert!(matches!(new.id.0, Token::Random(_)), "{}", new.id);
+    assert_eq!(
+        ids(&store.list_jobs(None, None, None, 10).expect("list")),
+        [new.id.to_string(), "job-2".into(), "job-1".into()]
+    );
     let attempts: Vec<u32> = unfinished.iter().map(|(j, _)| j.run.attempts).collect();
     assert_eq!(attempts, [1, 0], "the running job was stopped once");
+    let serial = TerrainId::User(Token::Serial(1));
     for (job, recipe) in &unfinished {
-        assert_eq!(job.run.terrain, TerrainId::User(1));
+        assert_eq!(job.run.terrain, serial);
         assert_eq!(recipe.scenario.terrain, "terrain-1");
     }
+    let ids: Vec<String> = unfinished.iter().map(|(j, _)| j.id.to_string()).collect();
+    assert_eq!(ids, ["job-1", "job-2"], "serial ids still name their jobs");
+    assert!(store.job(JobId(Token::Serial(2))).expect("read").is_some());
     assert_eq!(
-        store.delete_terrain(&TerrainId::User(1)),
+        store.delete_terrain(&serial),
         Err(DeleteError::InUse("job-1".into()))
     );
-    let record = store
-        .terrain(&TerrainId::User(1))
-        .expect("read")
-        .expect("kept");
+    let record = store.terrain(&serial).expect("read").expect("kept");
     assert_eq!(
         record.info,
         grid.info(),
@@ -1000,12 +1050,14 @@ fn sqlite_opens_without_reading_any_heights() {
     let dir = TempDir::new("lazy");
     let path = dir.path().join("r.db");
     let grid = Arc::new(crate::terrain::flat(4, 4, 1.0, 0.0).expect("flat"));
+    let mut made = Vec::new();
     {
         let store = SqliteStore::open(&path).expect("open");
         for _ in 0..2 {
-            store
+            let t = store
                 .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
                 .expect("terrain");
+            made.push(t.id);
         }
         let conn = rusqlite::Connection::open(&path).expect("conn");
         // Heights no grid can be made of: reading them would fail.
@@ -1021,16 +1073,13 @@ fn sqlite_opens_without_reading_any_heights() {
             .len(),
         2
     );
-    let damaged = TerrainId::User(1);
+    let damaged = &made[0];
     assert_eq!(
-        store.terrain(&damaged).expect("metadata").map(|t| t.info),
+        store.terrain(damaged).expect("metadata").map(|t| t.info),
         Some(grid.info())
     );
-    assert!(store.terrain_grid(&damaged).is_err(), "decoded on demand");
-    assert!(store
-        .terrain_grid(&TerrainId::User(2))
-        .expect("read")
-        .is_some());
+    assert!(store.terrain_grid(damaged).is_err(), "decoded on demand");
+    assert!(store.terrain_grid(&made[1]).expect("read").is_some());
 }
 
 #[test]
@@ -1038,24 +1087,26 @@ fn sqlite_keeps_everything_across_a_reopen() {
     let dir = TempDir::new("reopen");
     let path = dir.path().join("r.db");
     let grid = Arc::new(crate::terrain::flat(4, 3, 2.0, 7.0).expect("flat"));
-    {
+    let (kept_job, kept_terrain) = {
         let store = SqliteStore::open(&path).expect("open");
         store
             .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
-        store
+        let kept_terrain = store
             .insert_terrain(&owned_terrain(&grid), &TerrainQuota::NONE)
-            .expect("terrain");
-        store
+            .expect("terrain")
+            .id;
+        let job = store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("job");
         store
-            .update_job(JobId(1), &mut |j| {
+            .update_job(job.id, &mut |j| {
                 j.run.start();
             })
             .expect("start");
         store.insert_webhook(&webhook("dlv_kept")).expect("webhook");
-    }
+        (job.id, kept_terrain)
+    };
     let store = SqliteStore::open(&path).expect("reopen");
     assert_eq!(
         store.pending_webhooks(10).expect("outbox"),
@@ -1064,10 +1115,8 @@ fn sqlite_keeps_everything_across_a_reopen() {
     let unfinished = store.unfinished_jobs().expect("jobs");
     assert_eq!(unfinished.len(), 1);
     assert_eq!(unfinished[0].0.run.attempts, 1);
-    let t = store
-        .terrain(&TerrainId::User(2))
-        .expect("read")
-        .expect("kept");
+    assert_eq!(unfinished[0].0.id, kept_job);
+    let t = store.terrain(&kept_terrain).expect("read").expect("kept");
     assert_eq!(t.info, grid.info());
     assert_eq!(t.owner, Some(Owner::new("key-kept")));
     assert_eq!(
@@ -1087,7 +1136,11 @@ fn sqlite_keeps_everything_across_a_reopen() {
     let next = store
         .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
         .expect("job");
-    assert_eq!(next.id, JobId(2));
+    assert_eq!(
+        ids(&store.list_jobs(None, None, None, 10).expect("list")),
+        [next.id.to_string(), kept_job.to_string()],
+        "a new job after the kept one"
+    );
 }
 
 #[test]
@@ -1111,19 +1164,20 @@ fn sqlite_refuses_a_newer_schema_and_a_file_that_is_not_a_database() {
 fn postgres_keeps_everything_across_a_reopen() {
     let db = TestDatabase::new();
     let grid = Arc::new(crate::terrain::flat(4, 3, 2.0, 7.0).expect("flat"));
-    {
+    let (kept_job, kept_terrain) = {
         let store = db.open();
         store
             .put_builtin_terrain(&builtin_record("flat", &grid), Arc::clone(&grid))
             .expect("builtin");
-        store
+        let kept_terrain = store
             .insert_terrain(&owned_terrain(&grid), &TerrainQuota::NONE)
-            .expect("terrain");
-        store
+            .expect("terrain")
+            .id;
+        let job = store
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("job");
         store
-            .update_job(JobId(1), &mut |j| {
+            .update_job(job.id, &mut |j| {
                 j.run.start();
             })
             .expect("start");
@@ -1132,12 +1186,13 @@ fn postgres_keeps_everything_across_a_reopen() {
             scope: KeyScope::Jobs,
             key: "kept".into(),
             fingerprint: "ef".repeat(32),
-            resource: "job-1".into(),
+            resource: job.id.to_string(),
             created_at: crate::jobs::time::now_rfc3339(),
             replaces: None,
         };
         store.set_idempotency_key(&key).expect("key");
-    }
+        (job.id, kept_terrain)
+    };
     let store = db.open();
     assert_eq!(
         store.pending_webhooks(10).expect("outbox"),
@@ -1147,10 +1202,8 @@ fn postgres_keeps_everything_across_a_reopen() {
     assert_eq!(unfinished.len(), 1);
     assert_eq!(unfinished[0].0.run.attempts, 1);
     assert_eq!(unfinished[0].1, recipe());
-    let t = store
-        .terrain(&TerrainId::User(2))
-        .expect("read")
-        .expect("kept");
+    assert_eq!(unfinished[0].0.id, kept_job);
+    let t = store.terrain(&kept_terrain).expect("read").expect("kept");
     assert_eq!(t.info, grid.info());
     assert_eq!(t.owner, Some(Owner::new("key-kept")));
     assert_eq!(
@@ -1166,7 +1219,7 @@ fn postgres_keeps_everything_across_a_reopen() {
         .idempotency_key(KeyScope::Jobs, "kept")
         .expect("read")
         .expect("kept");
-    assert_eq!(key.resource, "job-1");
+    assert_eq!(key.resource, kept_job.to_string());
     // Built-ins are not kept (they come from the code) until registered
     // again, and then take their old place.
     assert!(store
@@ -1183,11 +1236,15 @@ fn postgres_keeps_everything_across_a_reopen() {
         .iter()
         .map(|t| t.id.to_string())
         .collect();
-    assert_eq!(listed, ["terrain-2", "builtin:flat"]);
+    assert_eq!(listed, [kept_terrain.to_string(), "builtin:flat".into()]);
     let next = store
         .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
         .expect("job");
-    assert_eq!(next.id, JobId(2));
+    assert_eq!(
+        ids(&store.list_jobs(None, None, None, 10).expect("list")),
+        [next.id.to_string(), kept_job.to_string()],
+        "a new job after the kept one"
+    );
 }
 
 #[test]
@@ -1244,9 +1301,11 @@ fn postgres_migrates_once_when_two_stores_open_one_database_at_once() {
             .map(|t| t.join().expect("opened"))
             .collect()
     });
-    let mut made = made;
-    made.sort();
-    assert_eq!(made, [JobId(1), JobId(2)]);
+    assert_ne!(made[0], made[1]);
+    let store = db.open();
+    for id in made {
+        assert!(store.job(id).expect("read").is_some(), "{id}");
+    }
     assert_eq!(
         db.scalar("SELECT count(*) FROM schema_migrations"),
         super::postgres::schema::SCHEMA_VERSION
@@ -1315,11 +1374,14 @@ fn postgres_lists_and_reads_terrains_without_their_heights() {
     let db = TestDatabase::new();
     let store = db.open();
     let grid = Arc::new(crate::terrain::flat(4, 4, 1.0, 0.0).expect("flat"));
-    for _ in 0..2 {
-        store
-            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
-            .expect("terrain");
-    }
+    let made: Vec<TerrainId> = (0..2)
+        .map(|_| {
+            store
+                .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+                .expect("terrain")
+                .id
+        })
+        .collect();
     // Heights no grid can be made of: reading them would fail.
     db.execute("UPDATE terrains SET heights = '\\x00' WHERE seq = 1");
     assert_eq!(
@@ -1330,16 +1392,13 @@ fn postgres_lists_and_reads_terrains_without_their_heights() {
             .len(),
         2
     );
-    let damaged = TerrainId::User(1);
+    let damaged = &made[0];
     assert_eq!(
-        store.terrain(&damaged).expect("metadata").map(|t| t.info),
+        store.terrain(damaged).expect("metadata").map(|t| t.info),
         Some(grid.info())
     );
-    assert!(store.terrain_grid(&damaged).is_err(), "decoded on demand");
-    assert!(store
-        .terrain_grid(&TerrainId::User(2))
-        .expect("read")
-        .is_some());
+    assert!(store.terrain_grid(damaged).is_err(), "decoded on demand");
+    assert!(store.terrain_grid(&made[1]).expect("read").is_some());
 }
 
 #[test]
@@ -1360,9 +1419,11 @@ fn postgres_out_of_reach_is_a_transient_error_without_the_password() {
 async fn use_postgres_from_async_code() {
     let db = TestDatabase::new();
     let store = db.open();
-    let made = store
-        .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
-        .expect("insert");
+    let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
+    let t = store
+        .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+        .expect("terrain");
+    let made = job_over(&store, &t.id, JobStatus::Queued);
     tokio::task::yield_now().await;
     let started = store
         .update_job(made.id, &mut |j| {
@@ -1373,17 +1434,13 @@ async fn use_postgres_from_async_code() {
     assert_eq!(started.run.attempts, 1);
     assert_eq!(
         ids(&store.list_jobs(None, None, None, 10).expect("list")),
-        ["job-1"]
+        [made.id.to_string()]
     );
-    let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
-    let t = store
-        .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
-        .expect("terrain");
     assert!(store.terrain_grid(&t.id).expect("grid").is_some());
-    // job-1 (running) flies over terrain-1.
+    // The running job flies over the terrain.
     assert_eq!(
         store.delete_terrain(&t.id),
-        Err(DeleteError::InUse("job-1".into()))
+        Err(DeleteError::InUse(made.id.to_string()))
     );
     assert!(store.is_ready());
     assert_eq!(store.prune(&Retention::default()).expect("prune"), 0);

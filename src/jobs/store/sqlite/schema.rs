@@ -1,7 +1,7 @@
 //! The SQLite schema and the steps that bring an older file up to it.
 
 use super::{db_error, from_json, heights_of, to_json};
-use crate::jobs::ids::{TerrainId, TERRAIN_PREFIX};
+use crate::jobs::ids::{TerrainId, Token, TERRAIN_PREFIX};
 use crate::jobs::store::{StoreError, StoreResult};
 use crate::terrain::{Terrain, TerrainInfo};
 use rusqlite::{params, Connection, Transaction, TransactionBehavior};
@@ -197,7 +197,7 @@ fn canonical(reference: &str) -> Option<String> {
         return None;
     }
     let n: u64 = reference.strip_prefix(TERRAIN_PREFIX)?.parse().ok()?;
-    Some(TerrainId::User(n).to_string())
+    Some(TerrainId::User(Token::Serial(n)).to_string())
 }
 
 /// Writes every alias among `table`'s terrain references in its one
