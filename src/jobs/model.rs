@@ -2,7 +2,7 @@
 
 use super::ids::{JobId, StudyId, TerrainId};
 use super::owner::Owner;
-use super::time::now_rfc3339;
+use super::time::Timestamp;
 use crate::optim::{AlgorithmSpec, StopReason};
 use crate::planning::plan::PlanResult;
 use crate::planning::study::StudyReport;
@@ -59,14 +59,14 @@ pub struct JobProgress {
     pub best_cost: f64,
 }
 
-/// Creation, start and end times (RFC 3339, UTC).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+/// Creation, start and end times (RFC 3339, UTC, to the millisecond).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Timestamps {
-    pub created_at: String,
+    pub created_at: Timestamp,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub started_at: Option<String>,
+    pub started_at: Option<Timestamp>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub finished_at: Option<String>,
+    pub finished_at: Option<Timestamp>,
 }
 
 /// What jobs and studies share: status, scenario, budget, times.
@@ -142,8 +142,9 @@ impl RunInfo {
             lease: None,
             owner: None,
             timestamps: Timestamps {
-                created_at: now_rfc3339(),
-                ..Timestamps::default()
+                created_at: Timestamp::now(),
+                started_at: None,
+                finished_at: None,
             },
         }
     }
@@ -154,7 +155,7 @@ impl RunInfo {
         let queued = self.status == JobStatus::Queued;
         if queued {
             self.status = JobStatus::Running;
-            self.timestamps.started_at = Some(now_rfc3339());
+            self.timestamps.started_at = Some(Timestamp::now());
             self.attempts = self.attempts.saturating_add(1);
         }
         queued
@@ -203,7 +204,15 @@ impl RunInfo {
     pub fn finish(&mut self, status: JobStatus) {
         self.status = status;
         self.lease = None;
-        self.timestamps.finished_at = Some(now_rfc3339());
+        self.timestamps.finished_at = Some(Timestamp::now());
+    }
+
+    /// When it finished, if it has (the epoch for a finished record that
+    /// lacks the time: it is then the oldest, the first retention forgets).
+    pub fn ended_at(&self) -> Option<Timestamp> {
+        self.status
+            .is_finished()
+            .then(|| self.timestamps.finished_at.unwrap_or(Timestamp::UNIX_EPOCH))
     }
 }
 
@@ -298,7 +307,7 @@ pub struct Study {
 pub struct TerrainRecord {
     pub id: TerrainId,
     pub builtin: bool,
-    pub created_at: String,
+    pub created_at: Timestamp,
     pub info: TerrainInfo,
     /// The terrain's CRS and WGS 84 footprint; `None` for local-only terrains.
     pub geo: Option<GeoFrame>,
@@ -313,7 +322,7 @@ pub struct TerrainView {
     /// `terrain-` and a UUIDv7, or `builtin:NAME` for the read-only built-ins.
     pub id: TerrainId,
     pub builtin: bool,
-    pub created_at: String,
+    pub created_at: Timestamp,
     #[serde(flatten)]
     pub info: TerrainInfo,
     /// Coordinate reference system (EPSG code, PROJ string, units) and WGS 84
@@ -331,7 +340,7 @@ impl TerrainRecord {
         TerrainView {
             id: self.id.clone(),
             builtin: self.builtin,
-            created_at: self.created_at.clone(),
+            created_at: self.created_at,
             info: self.info.clone(),
             crs: self.geo.clone(),
             owner: self.owner.clone(),

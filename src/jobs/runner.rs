@@ -22,7 +22,7 @@ use super::service::Limits;
 use super::store::{Claimed, JobRecipe, Retention, Store, StoreResult, StudyRecipe};
 use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
-use super::time::{rfc3339_ago, unix_ms};
+use super::time::{unix_ms, Timestamp};
 use crate::optim::{Budget, Control, Progress, StopReason};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::study::{run_study_with, StudySpec};
@@ -961,8 +961,8 @@ impl Runner {
     pub fn prune(&self) {
         let retention = Retention {
             keep: self.limits.retained_jobs,
-            finished_before: self.limits.retention.map(rfc3339_ago),
-            keys_before: Some(rfc3339_ago(self.limits.idempotency_window)),
+            finished_before: self.limits.retention.map(Timestamp::ago),
+            keys_before: Some(Timestamp::ago(self.limits.idempotency_window)),
         };
         match self.store.prune(&retention) {
             Ok(0) => {}

@@ -26,7 +26,7 @@ use super::store::{
     StudyRecipe, TerrainQuota, TerrainUsage,
 };
 use super::terrain_cache::CacheStats;
-use super::time::{now_rfc3339, rfc3339_ago};
+use super::time::Timestamp;
 use crate::optim::AlgorithmSpec;
 use crate::planning::budget::{self, BudgetLimits, BudgetRefusal, RunShape};
 use crate::planning::{Initialization, Scenario, ValidationErrors};
@@ -214,7 +214,7 @@ impl JobService {
                 let record = TerrainRecord {
                     id: TerrainId::builtin(name),
                     builtin: true,
-                    created_at: now_rfc3339(),
+                    created_at: Timestamp::now(),
                     info: grid.info(),
                     geo: None,
                     owner: None,
@@ -481,7 +481,7 @@ impl JobService {
             }
             Ok(Some(found))
         };
-        let window_start = rfc3339_ago(self.limits.idempotency_window);
+        let window_start = Timestamp::ago(self.limits.idempotency_window);
         let used = self.store.idempotency_key(scope, key)?;
         if let Some(used) = used.as_ref().filter(|u| u.created_at >= window_start) {
             if let Some(found) = replay(used)? {
@@ -494,7 +494,7 @@ impl JobService {
             key: key.to_string(),
             fingerprint: fingerprint.to_string(),
             resource: String::new(),
-            created_at: now_rfc3339(),
+            created_at: Timestamp::now(),
             replaces: used.map(|u| u.created_at),
         };
         match submit(Some(&record)) {
@@ -884,7 +884,7 @@ impl JobService {
         let new = NewTerrain {
             grid: Arc::new(grid),
             geo,
-            created_at: now_rfc3339(),
+            created_at: Timestamp::now(),
             owner: caller.owner().cloned(),
         };
         match self.store.insert_terrain(&new, &quota) {

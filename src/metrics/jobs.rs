@@ -88,55 +88,26 @@ impl JobEvents for Metrics {
 
 /// Seconds from start to end of a finished run (none if it never started).
 fn run_seconds(run: &RunInfo) -> Option<f64> {
-    let started = unix_millis(run.timestamps.started_at.as_deref()?)?;
-    let finished = unix_millis(run.timestamps.finished_at.as_deref()?)?;
+    let started = run.timestamps.started_at?.unix_ms();
+    let finished = run.timestamps.finished_at?.unix_ms();
     Some((finished - started).max(0) as f64 / 1000.0)
-}
-
-/// Milliseconds since the Unix epoch of `YYYY-MM-DDTHH:MM:SS[.mmm]Z`.
-fn unix_millis(text: &str) -> Option<i64> {
-    let b = text.as_bytes();
-    let num = |range: std::ops::Range<usize>| -> Option<i64> {
-        std::str::from_utf8(b.get(range)?).ok()?.parse().ok()
-    };
-    let (y, mo, d) = (num(0..4)?, num(5..7)?, num(8..10)?);
-    let (h, mi, s) = (num(11..13)?, num(14..16)?, num(17..19)?);
-    let millis = if b.get(19) == Some(&b'.') {
-        num(20..23)?
-    } else {
-        0
-    };
-    let days = days_from_civil(y, mo, d);
-    Some(((days * 86_400 + h * 3600 + mi * 60 + s) * 1000) + millis)
-}
-
-/// Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant).
-fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
-    let y = if m <= 2 { y - 1 } else { y };
-    let era = y.div_euclid(400);
-    let yoe = y.rem_euclid(400);
-    let mp = (m + 9) % 12;
-    let doy = (153 * mp + 2) / 5 + d - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
 }
 
 #[cfg(test)]
 mod tests {
-    use super::unix_millis;
-    use crate::jobs::time::format_rfc3339;
+    use super::run_seconds;
+    use crate::jobs::model::{JobStatus, RunInfo};
+    use crate::jobs::TerrainId;
 
     #[test]
-    fn reads_the_stores_timestamps() {
-        for (secs, millis) in [(0, 0), (951_782_400, 5), (1_781_000_000, 999)] {
-            let text = format_rfc3339(secs, millis);
-            assert_eq!(
-                unix_millis(&text),
-                Some(secs as i64 * 1000 + i64::from(millis)),
-                "{text}"
-            );
-        }
-        assert_eq!(unix_millis("2026-06-09T10:13:20Z"), Some(1_781_000_000_000));
-        assert_eq!(unix_millis("garbage"), None);
+    fn a_run_lasts_from_its_start_to_its_end() {
+        let mut run = RunInfo::queued(None, "paper-s1".into(), TerrainId::builtin("paper"));
+        assert_eq!(run_seconds(&run), None);
+        run.timestamps.started_at = "2026-06-09T10:13:20.250Z".parse().ok();
+        run.timestamps.finished_at = "2026-06-09T10:15:00.000Z".parse().ok();
+        assert_eq!(run_seconds(&run), Some(99.75));
+        run.finish(JobStatus::Succeeded);
+        run.timestamps.started_at = None;
+        assert_eq!(run_seconds(&run), None, "never started");
     }
 }

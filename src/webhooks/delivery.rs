@@ -16,8 +16,8 @@
 use super::allow_list::CallbackPolicy;
 use super::signature::signature_header;
 use super::{ATTEMPT_HEADER, DELIVERY_HEADER, EVENT_HEADER, SIGNATURE_HEADER, TIMESTAMP_HEADER};
-use crate::jobs::time::now_rfc3339;
 use crate::jobs::time::unix_ms;
+use crate::jobs::time::Timestamp;
 use crate::jobs::{Job, JobEvents, Lease, PendingWebhook, Store, Study};
 use crate::metrics::Metrics;
 use std::collections::HashSet;
@@ -129,7 +129,7 @@ impl WebhookNotifier {
                 url: url.to_string(),
                 event,
                 body,
-                created_at: now_rfc3339(),
+                created_at: Timestamp::now(),
             },
             Err(e) => {
                 tracing::error!(error = %e, %event, "webhook body could not be serialised");

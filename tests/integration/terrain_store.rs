@@ -56,7 +56,7 @@ fn fill(db: &Path) -> (Vec<TerrainId>, String) {
         let new = NewTerrain {
             grid: Arc::new(grid),
             geo: None,
-            created_at: "2026-12-15T00:00:00.000Z".into(),
+            created_at: "2026-12-15T00:00:00.000Z".parse().expect("instant"),
             owner: None,
         };
         let id = store

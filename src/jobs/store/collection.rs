@@ -2,6 +2,7 @@
 //! first: the in-memory part of both stores.
 
 use crate::jobs::model::Page;
+use crate::jobs::time::Timestamp;
 use std::collections::{BTreeMap, HashMap};
 use std::hash::Hash;
 
@@ -111,9 +112,9 @@ impl<K: Eq + Hash + Clone, T: Clone> Collection<K, T> {
     /// how many it forgot.
     pub fn prune(
         &mut self,
-        finished_at: impl Fn(&T) -> Option<&str>,
+        finished_at: impl Fn(&T) -> Option<Timestamp>,
         keep: usize,
-        before: Option<&str>,
+        before: Option<Timestamp>,
     ) -> usize {
         let count = self.items.len();
         if let Some(before) = before {

@@ -24,10 +24,8 @@ pub fn parse_id<T: std::str::FromStr>(what: &str, text: &str) -> StoreResult<T> 
 }
 
 /// `finished_at` column of a run: set exactly when it has finished.
-pub fn finished_at(run: &RunInfo) -> Option<&str> {
-    run.status
-        .is_finished()
-        .then(|| run.timestamps.finished_at.as_deref().unwrap_or(""))
+pub fn finished_at(run: &RunInfo) -> Option<String> {
+    run.ended_at().map(|at| at.to_string())
 }
 
 pub fn status_name(status: JobStatus) -> &'static str {

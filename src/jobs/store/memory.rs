@@ -107,15 +107,6 @@ impl Inner {
     }
 }
 
-/// The end time of a finished run.
-fn finished_at(run: &RunInfo) -> Option<&str> {
-    if run.status.is_finished() {
-        Some(run.timestamps.finished_at.as_deref().unwrap_or(""))
-    } else {
-        None
-    }
-}
-
 impl MemoryStore {
     // A panic while holding the lock leaves plain data behind, still usable.
     fn read(&self) -> RwLockReadGuard<'_, Inner> {
@@ -213,13 +204,13 @@ impl Store for MemoryStore {
             .jobs
             .entries()
             .filter(|(_, e)| e.record.run.status == JobStatus::Queued)
-            .map(|(seq, e)| (e.record.run.timestamps.created_at.clone(), seq, e.record.id))
+            .map(|(seq, e)| (e.record.run.timestamps.created_at, seq, e.record.id))
             .min();
         let study = inner
             .studies
             .entries()
             .filter(|(_, e)| e.record.run.status == JobStatus::Queued)
-            .map(|(seq, e)| (e.record.run.timestamps.created_at.clone(), seq, e.record.id))
+            .map(|(seq, e)| (e.record.run.timestamps.created_at, seq, e.record.id))
             .min();
         let claimed = match (job, study) {
             (Some(j), s) if s.as_ref().is_none_or(|s| j.0 <= s.0) => {
@@ -348,7 +339,7 @@ impl Store for MemoryStore {
                 record: TerrainRecord {
                     id,
                     builtin: false,
-                    created_at: new.created_at.clone(),
+                    created_at: new.created_at,
                     info,
                     geo: new.geo.clone(),
                     owner: new.owner.clone(),
@@ -444,14 +435,13 @@ impl Store for MemoryStore {
 
     fn prune(&self, retention: &Retention) -> StoreResult<usize> {
         let mut inner = self.write();
-        let before = retention.finished_before.as_deref();
-        let mut forgotten =
-            inner
-                .jobs
-                .prune(|e| finished_at(&e.record.run), retention.keep, before);
+        let before = retention.finished_before;
+        let mut forgotten = inner
+            .jobs
+            .prune(|e| e.record.run.ended_at(), retention.keep, before);
         forgotten += inner
             .studies
-            .prune(|e| finished_at(&e.record.run), retention.keep, before);
+            .prune(|e| e.record.run.ended_at(), retention.keep, before);
         let Inner {
             jobs,
             studies,
@@ -461,8 +451,7 @@ impl Store for MemoryStore {
         keys.retain(|_, k| {
             let current = retention
                 .keys_before
-                .as_deref()
-                .is_none_or(|before| k.created_at.as_str() >= before);
+                .is_none_or(|before| k.created_at >= before);
             let exists = match k.scope {
                 KeyScope::Jobs => k
                     .resource

@@ -30,6 +30,7 @@ pub use sqlite::SqliteStore;
 use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use super::owner::Owner;
+use super::time::Timestamp;
 use crate::optim::AlgorithmSpec;
 use crate::planning::ScenarioSpec;
 use crate::terrain::GeoFrame;
@@ -138,14 +139,14 @@ pub struct KeyRecord {
     pub fingerprint: String,
     /// The job or study id the first request made.
     pub resource: String,
-    /// When the key was first used (RFC 3339, UTC).
-    pub created_at: String,
+    /// When the key was first used.
+    pub created_at: Timestamp,
     /// Storing: the `created_at` of the use this one replaces (one the
     /// window has expired, or whose job is forgotten), `None` for a key
     /// never used. Another use found instead (another replica's, made
     /// meanwhile) is kept, and the store fails with
     /// [`StoreError::key_taken`]. Always `None` when read back.
-    pub replaces: Option<String>,
+    pub replaces: Option<Timestamp>,
 }
 
 /// A webhook not yet delivered (nor given up): the outbox row that makes
@@ -159,8 +160,8 @@ pub struct PendingWebhook {
     pub event: String,
     /// The JSON body, exactly as signed.
     pub body: Vec<u8>,
-    /// When it was queued (RFC 3339, UTC).
-    pub created_at: String,
+    /// When it was queued.
+    pub created_at: Timestamp,
 }
 
 /// What [`Store::prune`] forgets.
@@ -168,11 +169,11 @@ pub struct PendingWebhook {
 pub struct Retention {
     /// Finished jobs kept, and finished studies kept (the newest).
     pub keep: usize,
-    /// Finished jobs and studies that finished before this instant
-    /// (RFC 3339, UTC) are forgotten, whatever their number.
-    pub finished_before: Option<String>,
+    /// Finished jobs and studies that finished before this instant are
+    /// forgotten, whatever their number.
+    pub finished_before: Option<Timestamp>,
     /// Idempotency keys first used before this instant are forgotten.
-    pub keys_before: Option<String>,
+    pub keys_before: Option<Timestamp>,
 }
 
 /// Storage of everything the service knows.
@@ -323,7 +324,7 @@ pub struct NewTerrain {
     pub grid: Arc<Terrain>,
     /// Its CRS and WGS 84 footprint; `None` for local-only terrains.
     pub geo: Option<GeoFrame>,
-    pub created_at: String,
+    pub created_at: Timestamp,
     /// The API key that uploads it, if keys are on.
     pub owner: Option<Owner>,
 }

@@ -37,7 +37,7 @@ use super::{
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use crate::jobs::owner::Owner;
-use crate::jobs::time::unix_ms;
+use crate::jobs::time::{unix_ms, Timestamp};
 use crate::planning::plan::PlanResult;
 use crate::planning::study::StudyReport;
 use crate::terrain::GeoFrame;
@@ -143,6 +143,13 @@ fn get<'a, T: FromSql<'a>>(row: &'a Row, i: usize) -> StoreResult<T> {
     row.try_get(i).map_err(db_error)
 }
 
+/// A timestamp column (RFC 3339 text, as [`Timestamp`] writes it).
+fn instant(row: &Row, i: usize) -> StoreResult<Timestamp> {
+    let text: &str = get(row, i)?;
+    text.parse()
+        .map_err(|e| StoreError::permanent(format!("cannot read a time from the store: {e}")))
+}
+
 /// A sequence number or a count (never negative).
 fn unsigned(row: &Row, i: usize) -> StoreResult<u64> {
     get::<i64>(row, i).map(|n| n.max(0) as u64)
@@ -228,8 +235,8 @@ fn keep_key(tx: &mut Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreR
                 &key.key,
                 &key.fingerprint,
                 &resource,
-                &key.created_at,
-                &key.replaces,
+                &key.created_at.to_string(),
+                &key.replaces.map(|at| at.to_string()),
             ],
         )
         .map_err(db_error)?;
@@ -324,7 +331,7 @@ fn write_study(tx: &mut Transaction<'_>, study: &Study) -> StoreResult<()> {
 
 /// A queued row, locked until the transaction ends.
 struct QueuedRow {
-    created_at: String,
+    created_at: Timestamp,
     record: String,
     recipe: String,
 }
@@ -346,7 +353,7 @@ fn oldest_queued(tx: &mut Transaction<'_>, table: &str) -> StoreResult<Option<Qu
     let record: String = get(&row, 0)?;
     #[derive(serde::Deserialize)]
     struct Created {
-        created_at: String,
+        created_at: Timestamp,
     }
     let created: Created = from_json("a queued run", &record)?;
     Ok(Some(QueuedRow {
@@ -364,7 +371,7 @@ const QUEUE_CHANNEL: &str = "ridgeline_queue";
 const RETENTION_LOCK: i64 = 0x5249_4447_4552_4554;
 
 /// An uploaded terrain's record from its columns.
-fn user_terrain(id: &str, created_at: String, meta: &str) -> StoreResult<TerrainRecord> {
+fn user_terrain(id: &str, created_at: Timestamp, meta: &str) -> StoreResult<TerrainRecord> {
     let meta: TerrainMeta = from_json("a terrain", meta)?;
     Ok(TerrainRecord {
         id: parse_id("a terrain", id)?,
@@ -822,7 +829,7 @@ impl Store for PgStore {
             let record = TerrainRecord {
                 id: TerrainId::fresh(),
                 builtin: false,
-                created_at: new.created_at.clone(),
+                created_at: new.created_at,
                 info: info.clone(),
                 geo: new.geo.clone(),
                 owner: new.owner.clone(),
@@ -833,7 +840,7 @@ impl Store for PgStore {
                 &[
                     &seq_param(seq),
                     &record.id.to_string(),
-                    &record.created_at,
+                    &record.created_at.to_string(),
                     &meta,
                     &heights,
                     &seq_param(bytes),
@@ -858,7 +865,7 @@ impl Store for PgStore {
                     "INSERT INTO terrains (seq, id, builtin, created_at, meta, heights)
                      VALUES (nextval('terrain_numbers'), $1, true, $2, '{}', NULL)
                      ON CONFLICT (id) DO NOTHING",
-                    &[&id, &record.created_at],
+                    &[&id, &record.created_at.to_string()],
                 )
                 .map_err(db_error)?;
             }
@@ -886,7 +893,7 @@ impl Store for PgStore {
                     &[&name],
                 )
                 .map_err(db_error)?;
-            row.map(|row| user_terrain(&name, get(&row, 0)?, get(&row, 1)?))
+            row.map(|row| user_terrain(&name, instant(&row, 0)?, get(&row, 1)?))
                 .transpose()
         })
     }
@@ -937,7 +944,7 @@ impl Store for PgStore {
                     None => continue,
                 }
             } else {
-                user_terrain(get(row, 1)?, get(row, 3)?, get(row, 4)?)?
+                user_terrain(get(row, 1)?, instant(row, 3)?, get(row, 4)?)?
             };
             items.push((seq, record));
         }
@@ -1017,7 +1024,7 @@ impl Store for PgStore {
                     key: key.to_string(),
                     fingerprint: get(&row, 0)?,
                     resource: get(&row, 1)?,
-                    created_at: get(&row, 2)?,
+                    created_at: instant(&row, 2)?,
                     replaces: None,
                 })
             })
@@ -1042,14 +1049,14 @@ impl Store for PgStore {
             }
             let mut forgotten = 0;
             for table in ["jobs", "studies"] {
-                if let Some(before) = &retention.finished_before {
+                if let Some(before) = retention.finished_before.map(|at| at.to_string()) {
                     forgotten += tx
                         .execute(
                             &format!(
                                 "DELETE FROM {table}
                                  WHERE finished_at IS NOT NULL AND finished_at < $1"
                             ),
-                            &[before],
+                            &[&before],
                         )
                         .map_err(db_error)?;
                 }
@@ -1064,10 +1071,10 @@ impl Store for PgStore {
                     )
                     .map_err(db_error)?;
             }
-            if let Some(before) = &retention.keys_before {
+            if let Some(before) = retention.keys_before.map(|at| at.to_string()) {
                 tx.execute(
                     "DELETE FROM idempotency_keys WHERE created_at < $1",
-                    &[before],
+                    &[&before],
                 )
                 .map_err(db_error)?;
             }
@@ -1093,7 +1100,7 @@ impl Store for PgStore {
                         &webhook.url,
                         &webhook.event,
                         &webhook.body,
-                        &webhook.created_at,
+                        &webhook.created_at.to_string(),
                     ],
                 )
                 .map_err(db_error)?;
@@ -1134,7 +1141,7 @@ impl Store for PgStore {
                             url: get(row, 2)?,
                             event: get(row, 3)?,
                             body: get(row, 4)?,
-                            created_at: get(row, 5)?,
+                            created_at: instant(row, 5)?,
                         },
                     ))
                 })
@@ -1160,7 +1167,7 @@ impl Store for PgStore {
                         url: get(row, 1)?,
                         event: get(row, 2)?,
                         body: get(row, 3)?,
-                        created_at: get(row, 4)?,
+                        created_at: instant(row, 4)?,
                     })
                 })
                 .collect()

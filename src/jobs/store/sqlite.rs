@@ -31,7 +31,7 @@ use super::{
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use crate::jobs::owner::Owner;
-use crate::jobs::time::unix_ms;
+use crate::jobs::time::{unix_ms, Timestamp};
 use crate::planning::plan::PlanResult;
 use crate::terrain::Terrain;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Transaction};
@@ -77,6 +77,23 @@ impl std::fmt::Debug for SqliteStore {
         f.debug_struct("SqliteStore")
             .field("path", &self.path)
             .finish()
+    }
+}
+
+// A timestamp is a text column, written as `Timestamp` writes it (fixed
+// width, so `<` on the column is `<` in time).
+impl rusqlite::ToSql for Timestamp {
+    fn to_sql(&self, column: rusqlite::types::Assign<'_>) -> rusqlite::Result<()> {
+        column.assign_transient_text(self.to_string())
+    }
+}
+
+impl rusqlite::types::FromSql for Timestamp {
+    fn column_result(value: rusqlite::types::ValueRef<'_>) -> rusqlite::types::FromSqlResult<Self> {
+        value
+            .as_str()?
+            .parse()
+            .map_err(|e| rusqlite::types::FromSqlError::Other(Box::new(e)))
     }
 }
 
@@ -300,14 +317,17 @@ impl SqliteStore {
     }
 
     /// The oldest queued row of `table`: its creation time and id.
-    fn oldest_queued(tx: &Transaction<'_>, table: &str) -> StoreResult<Option<(String, String)>> {
+    fn oldest_queued(
+        tx: &Transaction<'_>,
+        table: &str,
+    ) -> StoreResult<Option<(Timestamp, String)>> {
         tx.query_row(
             &format!(
                 "SELECT json_extract(record, '$.created_at'), id FROM {table}
                  WHERE status = 'queued' ORDER BY seq LIMIT 1"
             ),
             [],
-            |row| Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?)),
+            |row| Ok((row.get::<_, Timestamp>(0)?, row.get::<_, String>(1)?)),
         )
         .optional()
         .map_err(db_error)
@@ -423,7 +443,7 @@ fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
             Ok((
                 row.get::<_, i64>(0)?,
                 row.get::<_, String>(1)?,
-                row.get::<_, String>(2)?,
+                row.get::<_, Timestamp>(2)?,
                 row.get::<_, String>(3)?,
             ))
         })
@@ -717,7 +737,7 @@ impl Store for SqliteStore {
             let record = TerrainRecord {
                 id: TerrainId::fresh(),
                 builtin: false,
-                created_at: new.created_at.clone(),
+                created_at: new.created_at,
                 info,
                 geo: new.geo.clone(),
                 owner: new.owner.clone(),

@@ -7,6 +7,7 @@ use super::*;
 use crate::jobs::ids::{JobId, StudyId, TerrainId, Token};
 use crate::jobs::model::{RunInfo, StudyProgress};
 use crate::jobs::owner::Owner;
+use crate::jobs::time::Timestamp;
 use crate::optim::{AlgorithmSpec, Budget, NoObserver};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
 use crate::planning::presets::preset;
@@ -139,6 +140,11 @@ fn result() -> PlanResult {
 
 fn ids(page: &Page<Job>) -> Vec<String> {
     page.items.iter().map(|j| j.id.to_string()).collect()
+}
+
+/// The instant `text` writes.
+fn at(text: &str) -> Timestamp {
+    text.parse().expect("an RFC 3339 instant")
 }
 
 /// The ids `made` holds at positions `at`, as written.
@@ -317,7 +323,7 @@ fn every_record_round_trips() {
             key: "k-1".into(),
             fingerprint: "ab".repeat(32),
             resource: s.id.to_string(),
-            created_at: "2026-01-01T00:00:00.000Z".into(),
+            created_at: at("2026-01-01T00:00:00.000Z"),
             replaces: None,
         };
         store.set_idempotency_key(&key).expect("key");
@@ -343,7 +349,7 @@ fn a_submission_key_is_stored_with_what_it_made() {
             key: "retry-me".into(),
             fingerprint: "cd".repeat(32),
             resource: String::new(),
-            created_at: crate::jobs::time::now_rfc3339(),
+            created_at: Timestamp::now(),
             replaces: None,
         };
         let made = store
@@ -381,7 +387,7 @@ fn a_key_used_meanwhile_is_kept_and_nothing_else_is_stored() {
             key: "race".into(),
             fingerprint: "ab".repeat(32),
             resource: String::new(),
-            created_at: "2026-12-20T10:00:00.000Z".into(),
+            created_at: at("2026-12-20T10:00:00.000Z"),
             replaces: None,
         };
         let made = store
@@ -394,7 +400,7 @@ fn a_key_used_meanwhile_is_kept_and_nothing_else_is_stored() {
         // A second replica that also saw the key unused.
         let second = KeyRecord {
             fingerprint: "cd".repeat(32),
-            created_at: "2026-12-20T10:00:00.001Z".into(),
+            created_at: at("2026-12-20T10:00:00.001Z"),
             ..first.clone()
         };
         let refused = store
@@ -417,8 +423,8 @@ fn a_key_used_meanwhile_is_kept_and_nothing_else_is_stored() {
         );
         // Replacing the use it saw (an expired one) is allowed.
         let later = KeyRecord {
-            created_at: "2026-12-21T10:00:00.000Z".into(),
-            replaces: Some(first.created_at.clone()),
+            created_at: at("2026-12-21T10:00:00.000Z"),
+            replaces: Some(first.created_at),
             ..second
         };
         let again = store
@@ -484,32 +490,32 @@ fn prunes_the_oldest_finished_and_the_expired() {
         // the fourth.
         store
             .update_job(made[4], &mut |j| {
-                j.run.timestamps.finished_at = Some("2000-01-01T00:00:00.000Z".into())
+                j.run.timestamps.finished_at = Some(at("2000-01-01T00:00:00.000Z"))
             })
             .expect("update");
-        let key = |key: &str, id: &str, at: &str| KeyRecord {
+        let key = |key: &str, id: &str, when: Timestamp| KeyRecord {
             scope: KeyScope::Jobs,
             key: key.into(),
             fingerprint: "f".into(),
             resource: id.into(),
-            created_at: at.into(),
+            created_at: when,
             replaces: None,
         };
-        let now = crate::jobs::time::now_rfc3339();
+        let now = Timestamp::now();
         store
-            .set_idempotency_key(&key("a", &names[0], &now))
+            .set_idempotency_key(&key("a", &names[0], now))
             .expect("key");
         store
-            .set_idempotency_key(&key("b", &names[3], &now))
+            .set_idempotency_key(&key("b", &names[3], now))
             .expect("key");
         store
-            .set_idempotency_key(&key("old", &names[1], "2000-01-01T00:00:00.000Z"))
+            .set_idempotency_key(&key("old", &names[1], at("2000-01-01T00:00:00.000Z")))
             .expect("key");
         let forgotten = store
             .prune(&Retention {
                 keep: 1,
-                finished_before: Some("2020-01-01T00:00:00.000Z".into()),
-                keys_before: Some("2020-01-01T00:00:00.000Z".into()),
+                finished_before: Some(at("2020-01-01T00:00:00.000Z")),
+                keys_before: Some(at("2020-01-01T00:00:00.000Z")),
             })
             .expect("prune");
         assert_eq!(forgotten, 3);
@@ -544,7 +550,7 @@ fn new_terrain(grid: &Arc<Terrain>) -> NewTerrain {
     NewTerrain {
         grid: Arc::clone(grid),
         geo: None,
-        created_at: "2026-01-01T00:00:00.000Z".into(),
+        created_at: at("2026-01-01T00:00:00.000Z"),
         owner: None,
     }
 }
@@ -561,7 +567,7 @@ fn builtin_record(name: &str, grid: &Terrain) -> TerrainRecord {
     TerrainRecord {
         id: TerrainId::builtin(name),
         builtin: true,
-        created_at: String::new(),
+        created_at: Timestamp::UNIX_EPOCH,
         info: grid.info(),
         geo: None,
         owner: None,
@@ -922,7 +928,7 @@ fn webhook(id: &str) -> PendingWebhook {
         url: "http://127.0.0.1:9/hook".into(),
         event: "job.succeeded".into(),
         body: format!("{{\"id\":\"{id}\"}}").into_bytes(),
-        created_at: "2026-12-15T00:00:00Z".into(),
+        created_at: at("2026-12-15T00:00:00Z"),
     }
 }
 
@@ -1187,7 +1193,7 @@ fn postgres_keeps_everything_across_a_reopen() {
             key: "kept".into(),
             fingerprint: "ef".repeat(32),
             resource: job.id.to_string(),
-            created_at: crate::jobs::time::now_rfc3339(),
+            created_at: Timestamp::now(),
             replaces: None,
         };
         store.set_idempotency_key(&key).expect("key");
