@@ -133,9 +133,24 @@ impl From<String> for Secret {
     }
 }
 
-/// `ridgeline serve` settings.
-#[derive(Clone, Debug, Args)]
+/// `ridgeline serve` settings, by topic (`--help` shows one heading each).
+#[derive(Clone, Debug, Default, Args)]
 pub struct Config {
+    #[command(flatten, next_help_heading = "Server")]
+    pub server: ServerSettings,
+    #[command(flatten, next_help_heading = "Limits")]
+    pub limits: LimitSettings,
+    #[command(flatten, next_help_heading = "API keys")]
+    pub keys: KeySettings,
+    #[command(flatten, next_help_heading = "Webhooks")]
+    pub webhooks: WebhookConfig,
+    #[command(flatten, next_help_heading = "Store")]
+    pub store: StoreSettings,
+}
+
+/// Listening, solver threads, connections, shutdown and logs.
+#[derive(Clone, Debug, Args)]
+pub struct ServerSettings {
     /// Address to listen on.
     #[arg(long, env = "RIDGELINE_BIND", default_value = DEFAULT_BIND)]
     pub bind: SocketAddr,
@@ -145,29 +160,6 @@ pub struct Config {
     /// Jobs and studies that may wait for a solver thread; more get 503.
     #[arg(long, env = "RIDGELINE_QUEUE_LENGTH", default_value_t = DEFAULT_QUEUE_LENGTH)]
     pub queue_length: usize,
-    /// Largest accepted request body in bytes; larger ones get 413.
-    #[arg(long, env = "RIDGELINE_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
-    pub max_body_bytes: usize,
-    /// Largest terrain (cols × rows) accepted or generated.
-    #[arg(long, env = "RIDGELINE_MAX_DEM_CELLS", default_value_t = DEFAULT_MAX_DEM_CELLS)]
-    pub max_dem_cells: usize,
-    /// Evaluation budget of one job or study run: population × (iterations + 1).
-    #[arg(long, env = "RIDGELINE_MAX_EVALUATIONS", default_value_t = DEFAULT_MAX_EVALUATIONS)]
-    pub max_evaluations: u64,
-    /// A running job stops with its best path after this many seconds.
-    #[arg(long, env = "RIDGELINE_JOB_DEADLINE_SECONDS", default_value_t = DEFAULT_JOB_DEADLINE_SECONDS)]
-    pub job_deadline_seconds: u64,
-    /// Finished jobs and studies kept in the store (oldest forgotten first).
-    #[arg(long, env = "RIDGELINE_RETAINED_JOBS", default_value_t = DEFAULT_RETAINED_JOBS)]
-    pub retained_jobs: usize,
-    /// Most algorithm × run tasks in one study.
-    #[arg(long, env = "RIDGELINE_MAX_STUDY_RUNS", default_value_t = DEFAULT_MAX_STUDY_RUNS)]
-    pub max_study_runs: usize,
-    /// Most samples one elevation request may ask for.
-    #[arg(long, env = "RIDGELINE_MAX_ELEVATION_SAMPLES", default_value_t = DEFAULT_MAX_ELEVATION_SAMPLES)]
-    pub max_elevation_samples: usize,
-
-    // ---- edge: connection timeouts and the connection cap ----
     /// Seconds a client has to send a request head (from the accept, or
     /// from the first byte of a keep-alive request); then it is cut off.
     #[arg(long, env = "RIDGELINE_HEADER_READ_TIMEOUT_SECONDS", default_value_t = DEFAULT_HEADER_READ_TIMEOUT_SECONDS,
@@ -181,8 +173,94 @@ pub struct Config {
     #[arg(long, env = "RIDGELINE_MAX_CONNECTIONS", default_value_t = DEFAULT_MAX_CONNECTIONS,
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub max_connections: u32,
+    /// On SIGTERM/SIGINT: seconds to let running jobs finish (and
+    /// connections close) before exiting; unfinished jobs are queued again
+    /// for another replica or the next start.
+    #[arg(long, env = "RIDGELINE_SHUTDOWN_GRACE_SECONDS", default_value_t = DEFAULT_SHUTDOWN_GRACE_SECONDS)]
+    pub shutdown_grace_seconds: u64,
+    /// Log format on stderr.
+    #[arg(long, env = "RIDGELINE_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
 
-    // ---- ops: authentication, webhooks, metrics, logs ------------------
+impl Default for ServerSettings {
+    fn default() -> Self {
+        ServerSettings {
+            bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            solver_threads: None,
+            queue_length: DEFAULT_QUEUE_LENGTH,
+            header_read_timeout_seconds: DEFAULT_HEADER_READ_TIMEOUT_SECONDS,
+            idle_timeout_seconds: DEFAULT_IDLE_TIMEOUT_SECONDS,
+            max_connections: DEFAULT_MAX_CONNECTIONS,
+            shutdown_grace_seconds: DEFAULT_SHUTDOWN_GRACE_SECONDS,
+            log_format: LogFormat::Text,
+        }
+    }
+}
+
+/// What one request, job or study may ask for, and the memory and storage budgets.
+#[derive(Clone, Debug, Args)]
+pub struct LimitSettings {
+    /// Largest accepted request body in bytes; larger ones get 413.
+    #[arg(long, env = "RIDGELINE_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
+    pub max_body_bytes: usize,
+    /// Largest terrain (cols × rows) accepted or generated.
+    #[arg(long, env = "RIDGELINE_MAX_DEM_CELLS", default_value_t = DEFAULT_MAX_DEM_CELLS)]
+    pub max_dem_cells: usize,
+    /// Evaluation budget of one job or study run: population × (iterations + 1).
+    #[arg(long, env = "RIDGELINE_MAX_EVALUATIONS", default_value_t = DEFAULT_MAX_EVALUATIONS)]
+    pub max_evaluations: u64,
+    /// A running job stops with its best path after this many seconds.
+    #[arg(long, env = "RIDGELINE_JOB_DEADLINE_SECONDS", default_value_t = DEFAULT_JOB_DEADLINE_SECONDS)]
+    pub job_deadline_seconds: u64,
+    /// Most algorithm × run tasks in one study.
+    #[arg(long, env = "RIDGELINE_MAX_STUDY_RUNS", default_value_t = DEFAULT_MAX_STUDY_RUNS)]
+    pub max_study_runs: usize,
+    /// Most samples one elevation request may ask for.
+    #[arg(long, env = "RIDGELINE_MAX_ELEVATION_SAMPLES", default_value_t = DEFAULT_MAX_ELEVATION_SAMPLES)]
+    pub max_elevation_samples: usize,
+    /// Largest estimated peak memory of one job or study (MiB); larger
+    /// requests get 422.
+    #[arg(long, env = "RIDGELINE_MAX_JOB_MEMORY_MB", default_value_t = DEFAULT_MAX_JOB_MEMORY_MB,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_job_memory_mb: u64,
+    /// Memory for decoded terrain grids (MiB), least recently used first out.
+    #[arg(long, env = "RIDGELINE_TERRAIN_CACHE_MB", default_value_t = DEFAULT_TERRAIN_CACHE_MB)]
+    pub terrain_cache_mb: u64,
+    /// Most uploaded terrains kept; more get 507.
+    #[arg(long, env = "RIDGELINE_MAX_TERRAINS", default_value_t = DEFAULT_MAX_TERRAINS)]
+    pub max_terrains: usize,
+    /// Most bytes of heights (4 a cell) of all uploaded terrains; more get 507.
+    #[arg(long, env = "RIDGELINE_MAX_TERRAIN_BYTES", default_value_t = DEFAULT_MAX_TERRAIN_BYTES)]
+    pub max_terrain_bytes: u64,
+    /// A job or study the service stopped (crashed) this many times while it
+    /// ran fails instead of running again.
+    #[arg(long, env = "RIDGELINE_MAX_ATTEMPTS", default_value_t = DEFAULT_MAX_ATTEMPTS,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_attempts: u32,
+}
+
+impl Default for LimitSettings {
+    fn default() -> Self {
+        LimitSettings {
+            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            max_dem_cells: DEFAULT_MAX_DEM_CELLS,
+            max_evaluations: DEFAULT_MAX_EVALUATIONS,
+            job_deadline_seconds: DEFAULT_JOB_DEADLINE_SECONDS,
+            max_study_runs: DEFAULT_MAX_STUDY_RUNS,
+            max_elevation_samples: DEFAULT_MAX_ELEVATION_SAMPLES,
+            max_job_memory_mb: DEFAULT_MAX_JOB_MEMORY_MB,
+            terrain_cache_mb: DEFAULT_TERRAIN_CACHE_MB,
+            max_terrains: DEFAULT_MAX_TERRAINS,
+            max_terrain_bytes: DEFAULT_MAX_TERRAIN_BYTES,
+            max_attempts: DEFAULT_MAX_ATTEMPTS,
+        }
+    }
+}
+
+/// API keys, admin keys and what one key may hold.
+#[derive(Clone, Debug, Args)]
+pub struct KeySettings {
     /// API keys (bearer tokens), comma-separated; when any key is set
     /// (here or in --api-keys-file) every /v1 route needs one.
     #[arg(
@@ -219,6 +297,26 @@ pub struct Config {
     /// /metrics needs an API key too (when keys are configured).
     #[arg(long, env = "RIDGELINE_METRICS_REQUIRE_KEY", value_parser = BoolishValueParser::new())]
     pub metrics_require_key: bool,
+}
+
+impl Default for KeySettings {
+    fn default() -> Self {
+        KeySettings {
+            api_keys: Vec::new(),
+            api_keys_file: None,
+            admin_api_keys: Vec::new(),
+            max_queued_per_key: DEFAULT_MAX_QUEUED_PER_KEY,
+            max_terrains_per_key: DEFAULT_MAX_TERRAINS_PER_KEY,
+            max_terrain_bytes_per_key: DEFAULT_MAX_TERRAIN_BYTES_PER_KEY,
+            allow_unauthenticated: false,
+            metrics_require_key: false,
+        }
+    }
+}
+
+/// Webhook signing, allowed hosts and delivery.
+#[derive(Clone, Debug, Args)]
+pub struct WebhookConfig {
     /// Secret signing webhook deliveries (HMAC-SHA256); webhooks are off without it.
     #[arg(long, env = "RIDGELINE_WEBHOOK_SECRET", hide_env_values = true)]
     pub webhook_secret: Option<Secret>,
@@ -238,13 +336,27 @@ pub struct Config {
     /// Webhooks waiting in the outbox to be delivered; more are dropped (and counted).
     #[arg(long, env = "RIDGELINE_WEBHOOK_QUEUE_LENGTH", default_value_t = DEFAULT_WEBHOOK_QUEUE_LENGTH)]
     pub webhook_queue_length: usize,
-    /// Log format on stderr.
-    #[arg(long, env = "RIDGELINE_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
-    pub log_format: LogFormat,
-    // ---- store: durable store, shutdown, idempotency, retention ----
+}
+
+impl Default for WebhookConfig {
+    fn default() -> Self {
+        WebhookConfig {
+            webhook_secret: None,
+            webhook_allowed_hosts: Vec::new(),
+            webhook_max_attempts: DEFAULT_WEBHOOK_MAX_ATTEMPTS,
+            webhook_initial_backoff_ms: DEFAULT_WEBHOOK_INITIAL_BACKOFF_MS,
+            webhook_timeout_ms: DEFAULT_WEBHOOK_TIMEOUT_MS,
+            webhook_queue_length: DEFAULT_WEBHOOK_QUEUE_LENGTH,
+        }
+    }
+}
+
+/// The durable store, replicas, idempotency and retention.
+#[derive(Clone, Debug, Args)]
+pub struct StoreSettings {
     /// Where jobs, studies, terrains and idempotency keys are kept.
-    #[arg(long, env = "RIDGELINE_STORE", value_enum, default_value_t = StoreKind::Sqlite)]
-    pub store: StoreKind,
+    #[arg(long = "store", env = "RIDGELINE_STORE", value_enum, default_value_t = StoreKind::Sqlite)]
+    pub kind: StoreKind,
     /// The SQLite database file of `--store sqlite` (its directory is created).
     #[arg(long, env = "RIDGELINE_DATABASE", default_value = DEFAULT_DATABASE)]
     pub database: PathBuf,
@@ -268,11 +380,6 @@ pub struct Config {
     #[arg(long, env = "RIDGELINE_LEASE_SECONDS", default_value_t = DEFAULT_LEASE_SECONDS,
           value_parser = clap::value_parser!(u64).range(3..=3600))]
     pub lease_seconds: u64,
-    /// On SIGTERM/SIGINT: seconds to let running jobs finish (and
-    /// connections close) before exiting; unfinished jobs are queued again
-    /// for another replica or the next start.
-    #[arg(long, env = "RIDGELINE_SHUTDOWN_GRACE_SECONDS", default_value_t = DEFAULT_SHUTDOWN_GRACE_SECONDS)]
-    pub shutdown_grace_seconds: u64,
     /// Seconds an `Idempotency-Key` is remembered.
     #[arg(long, env = "RIDGELINE_IDEMPOTENCY_WINDOW_SECONDS", default_value_t = DEFAULT_IDEMPOTENCY_WINDOW_SECONDS)]
     pub idempotency_window_seconds: u64,
@@ -280,25 +387,25 @@ pub struct Config {
     /// `--retained-jobs` still bounds their number).
     #[arg(long, env = "RIDGELINE_RETENTION_SECONDS", default_value_t = DEFAULT_RETENTION_SECONDS)]
     pub retention_seconds: u64,
-    /// Largest estimated peak memory of one job or study (MiB); larger
-    /// requests get 422.
-    #[arg(long, env = "RIDGELINE_MAX_JOB_MEMORY_MB", default_value_t = DEFAULT_MAX_JOB_MEMORY_MB,
-          value_parser = clap::value_parser!(u64).range(1..))]
-    pub max_job_memory_mb: u64,
-    /// Memory for decoded terrain grids (MiB), least recently used first out.
-    #[arg(long, env = "RIDGELINE_TERRAIN_CACHE_MB", default_value_t = DEFAULT_TERRAIN_CACHE_MB)]
-    pub terrain_cache_mb: u64,
-    /// Most uploaded terrains kept; more get 507.
-    #[arg(long, env = "RIDGELINE_MAX_TERRAINS", default_value_t = DEFAULT_MAX_TERRAINS)]
-    pub max_terrains: usize,
-    /// Most bytes of heights (4 a cell) of all uploaded terrains; more get 507.
-    #[arg(long, env = "RIDGELINE_MAX_TERRAIN_BYTES", default_value_t = DEFAULT_MAX_TERRAIN_BYTES)]
-    pub max_terrain_bytes: u64,
-    /// A job or study the service stopped (crashed) this many times while it
-    /// ran fails instead of running again.
-    #[arg(long, env = "RIDGELINE_MAX_ATTEMPTS", default_value_t = DEFAULT_MAX_ATTEMPTS,
-          value_parser = clap::value_parser!(u32).range(1..))]
-    pub max_attempts: u32,
+    /// Finished jobs and studies kept in the store (oldest forgotten first).
+    #[arg(long, env = "RIDGELINE_RETAINED_JOBS", default_value_t = DEFAULT_RETAINED_JOBS)]
+    pub retained_jobs: usize,
+}
+
+impl Default for StoreSettings {
+    fn default() -> Self {
+        StoreSettings {
+            kind: StoreKind::Sqlite,
+            database: PathBuf::from(DEFAULT_DATABASE),
+            database_url: None,
+            database_pool_size: DEFAULT_DATABASE_POOL_SIZE,
+            replica_id: None,
+            lease_seconds: DEFAULT_LEASE_SECONDS,
+            idempotency_window_seconds: DEFAULT_IDEMPOTENCY_WINDOW_SECONDS,
+            retention_seconds: DEFAULT_RETENTION_SECONDS,
+            retained_jobs: DEFAULT_RETAINED_JOBS,
+        }
+    }
 }
 
 /// How logs are written.
@@ -309,58 +416,6 @@ pub enum LogFormat {
     Text,
     /// One JSON object a line (for log collectors).
     Json,
-}
-
-impl Default for Config {
-    fn default() -> Self {
-        Config {
-            bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
-            solver_threads: None,
-            queue_length: DEFAULT_QUEUE_LENGTH,
-            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
-            max_dem_cells: DEFAULT_MAX_DEM_CELLS,
-            max_evaluations: DEFAULT_MAX_EVALUATIONS,
-            job_deadline_seconds: DEFAULT_JOB_DEADLINE_SECONDS,
-            retained_jobs: DEFAULT_RETAINED_JOBS,
-            max_study_runs: DEFAULT_MAX_STUDY_RUNS,
-            max_elevation_samples: DEFAULT_MAX_ELEVATION_SAMPLES,
-            header_read_timeout_seconds: DEFAULT_HEADER_READ_TIMEOUT_SECONDS,
-            idle_timeout_seconds: DEFAULT_IDLE_TIMEOUT_SECONDS,
-            max_connections: DEFAULT_MAX_CONNECTIONS,
-
-            // ops
-            api_keys: Vec::new(),
-            api_keys_file: None,
-            admin_api_keys: Vec::new(),
-            max_queued_per_key: DEFAULT_MAX_QUEUED_PER_KEY,
-            max_terrains_per_key: DEFAULT_MAX_TERRAINS_PER_KEY,
-            max_terrain_bytes_per_key: DEFAULT_MAX_TERRAIN_BYTES_PER_KEY,
-            allow_unauthenticated: false,
-            metrics_require_key: false,
-            webhook_secret: None,
-            webhook_allowed_hosts: Vec::new(),
-            webhook_max_attempts: DEFAULT_WEBHOOK_MAX_ATTEMPTS,
-            webhook_initial_backoff_ms: DEFAULT_WEBHOOK_INITIAL_BACKOFF_MS,
-            webhook_timeout_ms: DEFAULT_WEBHOOK_TIMEOUT_MS,
-            webhook_queue_length: DEFAULT_WEBHOOK_QUEUE_LENGTH,
-            log_format: LogFormat::Text,
-            // ---- store ----
-            store: StoreKind::Sqlite,
-            database: PathBuf::from(DEFAULT_DATABASE),
-            database_url: None,
-            database_pool_size: DEFAULT_DATABASE_POOL_SIZE,
-            replica_id: None,
-            lease_seconds: DEFAULT_LEASE_SECONDS,
-            shutdown_grace_seconds: DEFAULT_SHUTDOWN_GRACE_SECONDS,
-            idempotency_window_seconds: DEFAULT_IDEMPOTENCY_WINDOW_SECONDS,
-            retention_seconds: DEFAULT_RETENTION_SECONDS,
-            max_job_memory_mb: DEFAULT_MAX_JOB_MEMORY_MB,
-            terrain_cache_mb: DEFAULT_TERRAIN_CACHE_MB,
-            max_terrains: DEFAULT_MAX_TERRAINS,
-            max_terrain_bytes: DEFAULT_MAX_TERRAIN_BYTES,
-            max_attempts: DEFAULT_MAX_ATTEMPTS,
-        }
-    }
 }
 
 /// Parses just the settings (flags absent), so environment variables apply
@@ -383,17 +438,18 @@ impl Config {
 
     /// Solver threads to start: the setting, or one per core.
     pub fn solver_threads(&self) -> usize {
-        self.solver_threads
+        self.server
+            .solver_threads
             .filter(|&n| n > 0)
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
     }
 
     pub fn shutdown_grace(&self) -> Duration {
-        Duration::from_secs(self.shutdown_grace_seconds)
+        Duration::from_secs(self.server.shutdown_grace_seconds)
     }
 
     pub fn job_deadline(&self) -> Duration {
-        Duration::from_secs(self.job_deadline_seconds)
+        Duration::from_secs(self.limits.job_deadline_seconds)
     }
 
     /// The webhook delivery settings; `None` when webhooks are off (no secret
@@ -402,16 +458,22 @@ impl Config {
     pub fn webhook_settings(&self) -> Result<Option<WebhookSettings>, String> {
         let config = self;
         let secret = config
+            .webhooks
             .webhook_secret
             .as_ref()
             .map(|s| s.expose().trim())
             .filter(|s| !s.is_empty());
         let policy = CallbackPolicy::new(
-            config.webhook_allowed_hosts.iter().map(String::as_str),
+            config
+                .webhooks
+                .webhook_allowed_hosts
+                .iter()
+                .map(String::as_str),
             secret.is_some(),
         )?;
         let Some(secret) = secret else {
             if !config
+                .webhooks
                 .webhook_allowed_hosts
                 .iter()
                 .all(|h| h.trim().is_empty())
@@ -424,15 +486,15 @@ impl Config {
             }
             return Ok(None);
         };
-        if config.webhook_max_attempts == 0 {
+        if config.webhooks.webhook_max_attempts == 0 {
             return Err("--webhook-max-attempts must be at least 1".into());
         }
         Ok(Some(WebhookSettings {
             secret: secret.as_bytes().to_vec(),
-            max_attempts: config.webhook_max_attempts,
-            initial_backoff: Duration::from_millis(config.webhook_initial_backoff_ms),
-            timeout: Duration::from_millis(config.webhook_timeout_ms.max(1)),
-            queue_length: config.webhook_queue_length.max(1),
+            max_attempts: config.webhooks.webhook_max_attempts,
+            initial_backoff: Duration::from_millis(config.webhooks.webhook_initial_backoff_ms),
+            timeout: Duration::from_millis(config.webhooks.webhook_timeout_ms.max(1)),
+            queue_length: config.webhooks.webhook_queue_length.max(1),
             policy,
         }))
     }
@@ -441,35 +503,36 @@ impl Config {
     pub fn replica(&self) -> crate::jobs::ReplicaSettings {
         crate::jobs::ReplicaSettings {
             id: self
+                .store
                 .replica_id
                 .clone()
                 .filter(|id| !id.trim().is_empty())
                 .unwrap_or_else(crate::jobs::ReplicaSettings::generated_id),
-            lease: Duration::from_secs(self.lease_seconds),
+            lease: Duration::from_secs(self.store.lease_seconds),
         }
     }
 
     /// The limits the job service enforces.
-    pub fn limits(&self) -> crate::jobs::Limits {
+    pub fn service_limits(&self) -> crate::jobs::Limits {
         crate::jobs::Limits {
-            max_evaluations: self.max_evaluations,
-            max_dem_cells: self.max_dem_cells,
-            max_body_bytes: self.max_body_bytes,
+            max_evaluations: self.limits.max_evaluations,
+            max_dem_cells: self.limits.max_dem_cells,
+            max_body_bytes: self.limits.max_body_bytes,
             job_deadline: self.job_deadline(),
-            retained_jobs: self.retained_jobs,
-            max_study_runs: self.max_study_runs,
-            max_elevation_samples: self.max_elevation_samples,
-            retention: (self.retention_seconds > 0)
-                .then(|| Duration::from_secs(self.retention_seconds)),
-            idempotency_window: Duration::from_secs(self.idempotency_window_seconds),
-            max_job_memory_bytes: self.max_job_memory_mb.saturating_mul(MIB),
-            max_attempts: self.max_attempts.max(1),
-            terrain_cache_bytes: self.terrain_cache_mb.saturating_mul(MIB),
-            max_terrains: self.max_terrains,
-            max_terrain_bytes: self.max_terrain_bytes,
-            max_queued_per_key: self.max_queued_per_key,
-            max_terrains_per_key: self.max_terrains_per_key,
-            max_terrain_bytes_per_key: self.max_terrain_bytes_per_key,
+            retained_jobs: self.store.retained_jobs,
+            max_study_runs: self.limits.max_study_runs,
+            max_elevation_samples: self.limits.max_elevation_samples,
+            retention: (self.store.retention_seconds > 0)
+                .then(|| Duration::from_secs(self.store.retention_seconds)),
+            idempotency_window: Duration::from_secs(self.store.idempotency_window_seconds),
+            max_job_memory_bytes: self.limits.max_job_memory_mb.saturating_mul(MIB),
+            max_attempts: self.limits.max_attempts.max(1),
+            terrain_cache_bytes: self.limits.terrain_cache_mb.saturating_mul(MIB),
+            max_terrains: self.limits.max_terrains,
+            max_terrain_bytes: self.limits.max_terrain_bytes,
+            max_queued_per_key: self.keys.max_queued_per_key,
+            max_terrains_per_key: self.keys.max_terrains_per_key,
+            max_terrain_bytes_per_key: self.keys.max_terrain_bytes_per_key,
         }
     }
 }
@@ -485,11 +548,9 @@ mod tests {
 
     #[test]
     fn backoff_doubles_up_to_a_cap() {
-        let config = Config {
-            webhook_secret: Some("s".into()),
-            webhook_initial_backoff_ms: 100,
-            ..Config::default()
-        };
+        let mut config = Config::default();
+        config.webhooks.webhook_secret = Some("s".into());
+        config.webhooks.webhook_initial_backoff_ms = 100;
         let s = settings(&config).expect("on");
         assert_eq!(s.backoff(1), Duration::from_millis(100));
         assert_eq!(s.backoff(2), Duration::from_millis(200));
@@ -500,28 +561,24 @@ mod tests {
     #[test]
     fn hosts_need_a_secret() {
         assert!(settings(&Config::default()).is_none());
-        let config = Config {
-            webhook_allowed_hosts: vec!["127.0.0.1:9000".into()],
-            ..Config::default()
-        };
+        let mut config = Config::default();
+        config.webhooks.webhook_allowed_hosts = vec!["127.0.0.1:9000".into()];
         let e = config.webhook_settings().expect_err("unsigned");
         assert!(e.contains("--webhook-secret"), "{e}");
     }
 
     #[test]
     fn secrets_never_show_in_debug() {
-        let config = Config {
-            api_keys: vec!["key-one-two".into()],
-            webhook_secret: Some("hmac-secret".into()),
-            ..Config::default()
-        };
+        let mut config = Config::default();
+        config.keys.api_keys = vec!["key-one-two".into()];
+        config.webhooks.webhook_secret = Some("hmac-secret".into());
         let shown = format!("{config:?}");
         assert!(
             !shown.contains("key-one-two") && !shown.contains("hmac-secret"),
             "{shown}"
         );
         assert!(shown.contains("***"), "{shown}");
-        assert_eq!(config.api_keys[0].expose(), "key-one-two");
+        assert_eq!(config.keys.api_keys[0].expose(), "key-one-two");
     }
 
     #[test]
@@ -536,9 +593,9 @@ mod tests {
         ])
         .expect("parses");
         let config = parsed.config;
-        assert_eq!(config.store, StoreKind::Postgres);
-        assert_eq!(config.database_pool_size, DEFAULT_DATABASE_POOL_SIZE);
-        let url = config.database_url.as_ref().expect("url");
+        assert_eq!(config.store.kind, StoreKind::Postgres);
+        assert_eq!(config.store.database_pool_size, DEFAULT_DATABASE_POOL_SIZE);
+        let url = config.store.database_url.as_ref().expect("url");
         assert_eq!(url.config().get_password(), Some(&b"hunter2-secret"[..]));
         let shown = format!("{config:?}");
         assert!(!shown.contains("hunter2"), "{shown}");

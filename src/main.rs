@@ -35,7 +35,7 @@ fn main() -> ExitCode {
     // `--threads` / RIDGELINE_THREADS also sizes the solver pool unless
     // `--solver-threads` / RIDGELINE_SOLVER_THREADS says otherwise.
     let with_threads = |mut config: Config| {
-        config.solver_threads = config.solver_threads.or(args.threads);
+        config.server.solver_threads = config.server.solver_threads.or(args.threads);
         config
     };
     let result = match args.command {
@@ -71,7 +71,7 @@ fn main() -> ExitCode {
 /// `ridgeline serve`: the application (see [`Application`]) until SIGINT
 /// or SIGTERM.
 fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
-    startup::init_tracing(config.log_format);
+    startup::init_tracing(config.server.log_format);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("ridgeline-http")

@@ -27,21 +27,21 @@ pub struct Application {
 }
 
 impl Application {
-    /// Builds everything `config` describes and binds `config.bind` (port 0
+    /// Builds everything `config` describes and binds `config.server.bind` (port 0
     /// picks a free port, see [`Application::local_addr`]).
     pub async fn build(config: Config) -> Result<Application, AppError> {
         super::auth::preflight(&config)?;
         let store = open_store(&config)?;
-        let pool = SolverPool::new(config.solver_threads(), config.queue_length)?;
-        let service = JobService::new(store, pool, config.limits(), config.replica());
+        let pool = SolverPool::new(config.solver_threads(), config.server.queue_length)?;
+        let service = JobService::new(store, pool, config.service_limits(), config.replica());
         // The app first: it sets the listeners (metrics, webhooks) that must
         // hear about recovered work, which may finish at once.
         let app = startup::app(Arc::clone(&service), &config);
         // Bound before recovery: a start that cannot listen has started no
         // recovered run (each start counts against a run's attempts).
-        let listener = TcpListener::bind(config.bind)
+        let listener = TcpListener::bind(config.server.bind)
             .await
-            .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
+            .map_err(|e| format!("cannot listen on {}: {e}", config.server.bind))?;
         let recovering = Arc::clone(&service);
         let recovered = tokio::task::spawn_blocking(move || {
             let recovered = recovering.recover()?;
@@ -104,10 +104,10 @@ impl Application {
         tracing::info!(
             address = %listener.local_addr()?,
             solver_threads = config.solver_threads(),
-            queue_length = config.queue_length,
-            max_connections = config.max_connections,
-            header_read_timeout_seconds = config.header_read_timeout_seconds,
-            idle_timeout_seconds = config.idle_timeout_seconds,
+            queue_length = config.server.queue_length,
+            max_connections = config.server.max_connections,
+            header_read_timeout_seconds = config.server.header_read_timeout_seconds,
+            idle_timeout_seconds = config.server.idle_timeout_seconds,
             "ridgeline listening"
         );
         let sweeper = tokio::spawn(retention_sweep(Arc::clone(&service)));
@@ -183,21 +183,26 @@ async fn drain(
 
 /// The store `config` names.
 fn open_store(config: &Config) -> Result<Arc<dyn Store>, AppError> {
-    Ok(match config.store {
+    Ok(match config.store.kind {
         StoreKind::Memory => Arc::new(MemoryStore::default()),
         StoreKind::Sqlite => {
-            let store = SqliteStore::open(&config.database)
-                .map_err(|e| format!("cannot open the store {}: {e}", config.database.display()))?;
-            tracing::info!(database = %config.database.display(), "sqlite store opened");
+            let store = SqliteStore::open(&config.store.database).map_err(|e| {
+                format!(
+                    "cannot open the store {}: {e}",
+                    config.store.database.display()
+                )
+            })?;
+            tracing::info!(database = %config.store.database.display(), "sqlite store opened");
             Arc::new(store)
         }
         StoreKind::Postgres => {
             let url = config
+                .store
                 .database_url
                 .as_ref()
                 .ok_or("--store postgres needs --database-url (or RIDGELINE_DATABASE_URL)")?;
             let options = PgOptions {
-                pool_size: config.database_pool_size,
+                pool_size: config.store.database_pool_size,
                 ..PgOptions::default()
             };
             // `url` shows itself without its password.

@@ -62,17 +62,18 @@ impl ApiKeys {
     /// and the admin keys of `--admin-api-keys`.
     pub fn load(config: &Config) -> Result<ApiKeys, String> {
         let mut keys: Vec<String> = config
+            .keys
             .api_keys
             .iter()
             .map(|k| k.expose().to_string())
             .collect();
-        if let Some(path) = &config.api_keys_file {
+        if let Some(path) = &config.keys.api_keys_file {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| format!("cannot read --api-keys-file {}: {e}", path.display()))?;
             keys.extend(parse_key_file(&text));
         }
         let mut loaded = ApiKeys::new(keys.iter().map(String::as_str))?;
-        let admins = ApiKeys::new(config.admin_api_keys.iter().map(|k| k.expose()))
+        let admins = ApiKeys::new(config.keys.admin_api_keys.iter().map(|k| k.expose()))
             .map_err(|e| format!("admin {e}"))?;
         // Last, so a key listed both ways is an admin's.
         loaded.entries.extend(
@@ -172,7 +173,7 @@ impl AuthPolicy {
         };
         AuthPolicy {
             keys,
-            metrics_require_key: config.metrics_require_key,
+            metrics_require_key: config.keys.metrics_require_key,
             fail_closed,
         }
     }
@@ -193,17 +194,17 @@ impl AuthPolicy {
 pub fn preflight(config: &Config) -> Result<(), String> {
     let keys = ApiKeys::load(config)?;
     if !keys.is_enabled() {
-        if !config.bind.ip().is_loopback() && !config.allow_unauthenticated {
+        if !config.server.bind.ip().is_loopback() && !config.keys.allow_unauthenticated {
             return Err(format!(
                 "refusing to listen on {} without API keys: anyone who can reach it could \
                  submit work. Set RIDGELINE_API_KEYS (or --api-keys-file), bind to loopback, \
                  or pass --allow-unauthenticated (RIDGELINE_ALLOW_UNAUTHENTICATED=true) to \
                  serve without authentication",
-                config.bind
+                config.server.bind
             ));
         }
         tracing::warn!(
-            bind = %config.bind,
+            bind = %config.server.bind,
             "no API keys configured: /v1 routes are open to anyone who can connect"
         );
     } else {
@@ -381,11 +382,9 @@ mod tests {
 
     #[test]
     fn a_key_is_its_owner_and_an_admin_key_an_admin() {
-        let config = Config {
-            api_keys: vec![KEY.into()],
-            admin_api_keys: vec!["admin-0123456789abcdef".into()],
-            ..Config::default()
-        };
+        let mut config = Config::default();
+        config.keys.api_keys = vec![KEY.into()];
+        config.keys.admin_api_keys = vec!["admin-0123456789abcdef".into()];
         let keys = ApiKeys::load(&config).expect("keys");
         assert_eq!(keys.caller(KEY.as_bytes()), Some(Caller::Key(key_id(KEY))));
         assert_eq!(
@@ -433,21 +432,15 @@ mod tests {
 
     #[test]
     fn refuses_open_non_loopback_binds() {
-        let config = Config {
-            bind: "0.0.0.0:8080".parse().expect("addr"),
-            ..Config::default()
-        };
+        let mut config = Config::default();
+        config.server.bind = "0.0.0.0:8080".parse().expect("addr");
         let e = preflight(&config).expect_err("refused");
         assert!(e.contains("--allow-unauthenticated"), "{e}");
-        let allowed = Config {
-            allow_unauthenticated: true,
-            ..config.clone()
-        };
+        let mut allowed = config.clone();
+        allowed.keys.allow_unauthenticated = true;
         assert!(preflight(&allowed).is_ok());
-        let keyed = Config {
-            api_keys: vec![KEY.into()],
-            ..config
-        };
+        let mut keyed = config;
+        keyed.keys.api_keys = vec![KEY.into()];
         assert!(preflight(&keyed).is_ok());
     }
 }

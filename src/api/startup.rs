@@ -55,9 +55,9 @@ pub fn app(service: Arc<JobService>, config: &Config) -> Router {
     super::routes(state)
         .route_layer(from_fn_with_state(auth, require_key))
         .route_layer(from_fn(crate::metrics::http::tag_route))
-        .layer(DefaultBodyLimit::max(config.max_body_bytes))
+        .layer(DefaultBodyLimit::max(config.limits.max_body_bytes))
         .layer(from_fn_with_state(
-            config.max_body_bytes,
+            config.limits.max_body_bytes,
             super::body_limit::refuse_declared_oversize,
         ))
         .layer(from_fn_with_state(metrics, crate::metrics::http::track))

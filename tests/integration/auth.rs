@@ -13,10 +13,9 @@ const KEY: &str = "test-key-0123456789abcdef";
 const OTHER_KEY: &str = "second-key-0123456789abcdef";
 
 fn keyed_config() -> Config {
-    Config {
-        api_keys: vec![KEY.into(), OTHER_KEY.into()],
-        ..small_config()
-    }
+    let mut config = small_config();
+    config.keys.api_keys = vec![KEY.into(), OTHER_KEY.into()];
+    config
 }
 
 async fn unauthorized(r: reqwest::Response) -> (String, Value) {
@@ -96,9 +95,10 @@ async fn health_docs_and_metrics_stay_open_by_default() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn metrics_can_require_the_key() {
-    let mut s = start(Config {
-        metrics_require_key: true,
-        ..keyed_config()
+    let mut s = start({
+        let mut config = keyed_config();
+        config.keys.metrics_require_key = true;
+        config
     })
     .await;
     let (challenge, _) = unauthorized(s.get("/metrics").await).await;
@@ -130,9 +130,10 @@ async fn keys_come_from_a_file_too() {
     std::fs::create_dir_all(&dir).expect("dir");
     let file = dir.join("keys");
     std::fs::write(&file, format!("# operators\n\n{KEY}  # ci\n")).expect("write");
-    let mut s = start(Config {
-        api_keys_file: Some(file),
-        ..small_config()
+    let mut s = start({
+        let mut config = small_config();
+        config.keys.api_keys_file = Some(file);
+        config
     })
     .await;
     assert_eq!(s.get("/v1/jobs").await.status(), StatusCode::UNAUTHORIZED);

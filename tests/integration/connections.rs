@@ -11,12 +11,11 @@ use tokio::net::TcpStream;
 
 /// Short timeouts, so that each test takes a few seconds.
 fn edge_config() -> Config {
-    Config {
-        header_read_timeout_seconds: 1,
-        idle_timeout_seconds: 3,
-        max_body_bytes: 4096,
-        ..small_config()
-    }
+    let mut config = small_config();
+    config.server.header_read_timeout_seconds = 1;
+    config.server.idle_timeout_seconds = 3;
+    config.limits.max_body_bytes = 4096;
+    config
 }
 
 async fn connect(server: &Server) -> TcpStream {
@@ -246,10 +245,11 @@ async fn requests_hyper_cannot_parse_get_a_problem_with_a_request_id() {
 
 #[tokio::test]
 async fn connections_over_the_cap_wait_until_one_closes() {
-    let server = start(Config {
-        max_connections: 2,
-        header_read_timeout_seconds: 30,
-        ..small_config()
+    let server = start({
+        let mut config = small_config();
+        config.server.max_connections = 2;
+        config.server.header_read_timeout_seconds = 30;
+        config
     })
     .await;
     let mut first = connect(&server).await;

@@ -5,7 +5,6 @@
 use crate::support::server::{small_config, start};
 use crate::support::{data, problem};
 use reqwest::StatusCode;
-use ridgeline::config::Config;
 use serde_json::Value;
 
 fn f(v: &Value) -> f64 {
@@ -229,9 +228,10 @@ async fn srtm_tiles_by_name_or_origin() {
 
 #[tokio::test]
 async fn bad_uploads_are_problems() {
-    let s = start(Config {
-        max_dem_cells: 500_000,
-        ..small_config()
+    let s = start({
+        let mut config = small_config();
+        config.limits.max_dem_cells = 500_000;
+        config
     })
     .await;
     // Over the cell limit: refused from the header (1045 x 879 > 500k).

@@ -42,12 +42,11 @@ impl Server {
 /// speak of, so one long job holds the whole pool (its convergence record
 /// would outgrow the memory limit, but the tests stop it long before).
 fn one_thread(config: Config) -> Config {
-    Config {
-        solver_threads: Some(1),
-        max_evaluations: u64::MAX / 4,
-        max_job_memory_mb: 1 << 30,
-        ..config
-    }
+    let mut config = config;
+    config.server.solver_threads = Some(1);
+    config.limits.max_evaluations = u64::MAX / 4;
+    config.limits.max_job_memory_mb = 1 << 30;
+    config
 }
 
 /// A job that runs until it is cancelled (or its deadline passes): the most
@@ -294,9 +293,10 @@ async fn cancelling_a_long_job_keeps_its_best_path() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn full_queue_is_503_and_reads_answer_while_the_pool_is_saturated() {
     const QUEUE: usize = 199;
-    let s = start(one_thread(Config {
-        queue_length: QUEUE,
-        ..Config::default()
+    let s = start(one_thread({
+        let mut config = Config::default();
+        config.server.queue_length = QUEUE;
+        config
     }))
     .await;
     let long_id = s.run_endless_job().await;
@@ -421,9 +421,10 @@ async fn event_stream_reports_progress_and_ends_with_the_final_status() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_bad_input_is_a_problem() {
-    let s = start(Config {
-        max_body_bytes: 4096,
-        ..small_config()
+    let s = start({
+        let mut config = small_config();
+        config.limits.max_body_bytes = 4096;
+        config
     })
     .await;
     let post_raw = |body: &'static str, content_type: &'static str| {
@@ -715,9 +716,10 @@ fn committed_openapi_document_is_current() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_past_its_deadline_stops_with_its_best_path() {
-    let s = start(one_thread(Config {
-        job_deadline_seconds: 1,
-        ..Config::default()
+    let s = start(one_thread({
+        let mut config = Config::default();
+        config.limits.job_deadline_seconds = 1;
+        config
     }))
     .await;
     let job = s.submit(&endless_job()).await;

@@ -156,11 +156,12 @@ async fn aliases_are_not_found(base: &str) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn aliases_are_not_found_in_the_memory_store() {
-    let server = start(Config {
-        solver_threads: Some(1),
-        max_evaluations: u64::MAX / 4,
-        max_job_memory_mb: 1 << 30,
-        ..Config::default()
+    let server = start({
+        let mut config = Config::default();
+        config.server.solver_threads = Some(1);
+        config.limits.max_evaluations = u64::MAX / 4;
+        config.limits.max_job_memory_mb = 1 << 30;
+        config
     })
     .await;
     aliases_are_not_found(&server.base).await;

@@ -38,9 +38,10 @@ async fn a_million_members_are_refused_before_they_are_accepted() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_request_over_the_memory_limit_is_a_422_naming_it_and_the_estimate() {
-    let s = start(Config {
-        max_job_memory_mb: 64,
-        ..small_config()
+    let s = start({
+        let mut config = small_config();
+        config.limits.max_job_memory_mb = 64;
+        config
     })
     .await;
     let mut scenario =
@@ -109,7 +110,7 @@ fn peak_rss(args: &[&str]) -> u64 {
 /// The largest population the default limits accept for `algorithm` at
 /// `dimension` variables and `iterations` iterations.
 fn largest_accepted(algorithm: &AlgorithmSpec, dimension: usize, iterations: usize) -> usize {
-    let defaults = Config::default().limits();
+    let defaults = Config::default().service_limits();
     let limits = BudgetLimits {
         max_evaluations: defaults.max_evaluations,
         max_memory_bytes: defaults.max_job_memory_bytes,

@@ -16,11 +16,10 @@ const B: &str = "owner-b-key-0123456789abcdef";
 const ADMIN: &str = "admin-key-0123456789abcdef";
 
 fn owners_config() -> Config {
-    Config {
-        api_keys: vec![A.into(), B.into()],
-        admin_api_keys: vec![ADMIN.into()],
-        ..small_config()
-    }
+    let mut config = small_config();
+    config.keys.api_keys = vec![A.into(), B.into()];
+    config.keys.admin_api_keys = vec![ADMIN.into()];
+    config
 }
 
 fn ids(page: &Value) -> Vec<String> {
@@ -171,11 +170,12 @@ async fn a_key_cannot_see_touch_or_list_another_keys_runs_and_terrains() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_key_at_its_share_of_the_queue_gets_429_and_other_keys_still_submit() {
-    let mut s = start(Config {
-        solver_threads: Some(1),
-        max_queued_per_key: 1,
-        max_terrain_bytes_per_key: 60_000,
-        ..owners_config()
+    let mut s = start({
+        let mut config = owners_config();
+        config.server.solver_threads = Some(1);
+        config.keys.max_queued_per_key = 1;
+        config.keys.max_terrain_bytes_per_key = 60_000;
+        config
     })
     .await;
     // Long enough to keep the one solver thread busy while we submit.

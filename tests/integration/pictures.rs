@@ -10,9 +10,10 @@ use serde_json::{json, Value};
 
 /// The service on `solver_threads` solver threads.
 async fn start_on(solver_threads: usize) -> Server {
-    start(Config {
-        solver_threads: Some(solver_threads),
-        ..Config::default()
+    start({
+        let mut config = Config::default();
+        config.server.solver_threads = Some(solver_threads);
+        config
     })
     .await
 }

@@ -10,7 +10,6 @@ use crate::support::problem;
 use crate::support::process::{free_port, Service, TempDir};
 use crate::support::server::{small_config, start};
 use reqwest::StatusCode;
-use ridgeline::config::Config;
 use ridgeline::jobs::{
     Job, JobRecipe, NewTerrain, RunInfo, SqliteStore, Store, TerrainId, TerrainQuota,
 };
@@ -178,10 +177,11 @@ fn grid(cols: usize) -> Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn uploads_beyond_the_quota_get_507_naming_the_limit() {
     // Heights are 4 bytes a cell: 100 × 2 cells take 800 bytes.
-    let s = start(Config {
-        max_terrains: 3,
-        max_terrain_bytes: 2000,
-        ..small_config()
+    let s = start({
+        let mut config = small_config();
+        config.limits.max_terrains = 3;
+        config.limits.max_terrain_bytes = 2000;
+        config
     })
     .await;
     let upload = |cols| {

@@ -106,14 +106,13 @@ async fn receiver(script: Vec<u16>) -> (Receiver, String) {
 }
 
 fn webhook_config(allowed: &str) -> Config {
-    Config {
-        webhook_secret: Some(SECRET.into()),
-        webhook_allowed_hosts: vec![allowed.into(), "hooks.example.com".into()],
-        webhook_max_attempts: 3,
-        webhook_initial_backoff_ms: 50,
-        webhook_timeout_ms: 5000,
-        ..small_config()
-    }
+    let mut config = small_config();
+    config.webhooks.webhook_secret = Some(SECRET.into());
+    config.webhooks.webhook_allowed_hosts = vec![allowed.into(), "hooks.example.com".into()];
+    config.webhooks.webhook_max_attempts = 3;
+    config.webhooks.webhook_initial_backoff_ms = 50;
+    config.webhooks.webhook_timeout_ms = 5000;
+    config
 }
 
 fn header<'a>(r: &'a Received, name: &str) -> &'a str {
@@ -219,9 +218,10 @@ async fn finished_job_is_delivered_signed_and_retried_after_a_500() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn gives_up_after_the_last_attempt_and_follows_no_redirect() {
     let (rx, addr) = receiver(vec![503, 503, 503, 503]).await;
-    let s = start(Config {
-        webhook_max_attempts: 2,
-        ..webhook_config(&addr)
+    let s = start({
+        let mut config = webhook_config(&addr);
+        config.webhooks.webhook_max_attempts = 2;
+        config
     })
     .await;
     let mut failing = small_job();

@@ -43,9 +43,9 @@ pub struct ConnectionLimits {
 impl ConnectionLimits {
     pub fn from_config(config: &crate::config::Config) -> Self {
         ConnectionLimits {
-            header_read_timeout: Duration::from_secs(config.header_read_timeout_seconds),
-            idle_timeout: Duration::from_secs(config.idle_timeout_seconds),
-            max_connections: config.max_connections.max(1),
+            header_read_timeout: Duration::from_secs(config.server.header_read_timeout_seconds),
+            idle_timeout: Duration::from_secs(config.server.idle_timeout_seconds),
+            max_connections: config.server.max_connections.max(1),
         }
     }
 }

@@ -20,18 +20,17 @@ pub struct Server {
 
 /// The defaults, on two solver threads.
 pub fn small_config() -> Config {
-    Config {
-        solver_threads: Some(2),
-        ..Config::default()
-    }
+    let mut config = Config::default();
+    config.server.solver_threads = Some(2);
+    config
 }
 
 /// Serves `config` until the returned server is dropped, on a free port
 /// of 127.0.0.1 and a memory store (the tests that need a file run the
 /// binary, see `support::process`).
 pub async fn start(mut config: Config) -> Server {
-    config.bind = "127.0.0.1:0".parse().expect("address");
-    config.store = StoreKind::Memory;
+    config.server.bind = "127.0.0.1:0".parse().expect("address");
+    config.store.kind = StoreKind::Memory;
     let app = Application::build(config).await.expect("application");
     let addr = app.local_addr().expect("addr");
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
