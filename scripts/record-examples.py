@@ -108,7 +108,7 @@ _, ready = record("GET /readyz", "GET", "/readyz")
 responses["GET /readyz 503"] = dict(ready, status="unavailable")
 
 # Problems, one of each status.
-record("GET /v1/jobs/{id}", "GET", "/v1/jobs/job-999", problem=True)
+record("GET /v1/jobs/{id}", "GET", "/v1/jobs/job-0193d5e2-0000-7000-8000-000000000999", problem=True)
 record("POST /v1/jobs", "POST", "/v1/jobs", b'{"scenario": "paper-s1",', problem=True)
 record("POST /v1/jobs", "POST", "/v1/jobs", {"scenario": "paper-s1", "population": 100000, "iterations": 100000}, problem=True)
 record("POST /v1/jobs", "POST", "/v1/jobs", b"scenario=paper-s1", "application/x-www-form-urlencoded", problem=True)

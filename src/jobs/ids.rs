@@ -56,7 +56,9 @@ impl Token {
             return (n.to_string() == rest).then_some(Token::Serial(n));
         }
         let uuid = Uuid::try_parse(rest).ok()?;
-        (uuid.get_version_num() == 7 && uuid.hyphenated().to_string() == rest)
+        (uuid.get_version_num() == 7
+            && uuid.get_variant() == uuid::Variant::RFC4122
+            && uuid.hyphenated().to_string() == rest)
             .then_some(Token::Random(uuid))
     }
 }
@@ -265,8 +267,11 @@ mod tests {
             format!("job-{{{UUID}}}"),
             format!("job-urn:uuid:{UUID}"),
             format!("study-{UUID}"),
-            // A version-4 UUID is not one this service issues.
+            // A version-4 UUID, or one of another variant, is not one this
+            // service issues.
             "job-0193d5e2-4b7a-4c1e-9f3a-2d6b8e0c4a51".into(),
+            "job-0193d5e2-4b7a-7c1e-0f3a-2d6b8e0c4a51".into(),
+            "job-0193d5e2-4b7a-7c1e-cf3a-2d6b8e0c4a51".into(),
         ] {
             assert!(alias.parse::<JobId>().is_err(), "{alias}");
         }
@@ -326,13 +331,21 @@ mod tests {
             })
             .collect();
         assert_eq!(tails.len(), ids.len());
-        let adjacent = ids.windows(2).filter(|w| {
-            let (Token::Random(a), Token::Random(b)) = (w[0].0, w[1].0) else {
-                return false;
-            };
-            a.as_u128().abs_diff(b.as_u128()) < 1 << 16
-        });
-        assert_eq!(adjacent.count(), 0, "consecutive ids are near each other");
+        // A counter (as `Uuid::now_v7` keeps in the 12 bits after the
+        // version and the next 30) changes few of those 42 bits from one
+        // id to the next; fresh random bits change half of them.
+        const COUNTER_BITS: u128 = ((1 << 12) - 1) << 64 | ((1 << 30) - 1) << 32;
+        let flips: Vec<u32> = ids
+            .windows(2)
+            .filter_map(|w| match (w[0].0, w[1].0) {
+                (Token::Random(a), Token::Random(b)) => {
+                    Some(((a.as_u128() ^ b.as_u128()) & COUNTER_BITS).count_ones())
+                }
+                _ => None,
+            })
+            .collect();
+        let mean = f64::from(flips.iter().sum::<u32>()) / flips.len() as f64;
+        assert!(mean > 15.0, "{mean} of 42 bits change from id to id");
     }
 
     #[test]

@@ -38,9 +38,16 @@ impl<K: Eq + Hash + Clone, T: Clone> Collection<K, T> {
     }
 
     /// Keeps `item` as `id` under sequence number `seq` (one a database
-    /// gave it); later inserts come after it.
+    /// gave it), in place of what `id` or `seq` held before; later inserts
+    /// come after it.
     pub fn put(&mut self, seq: u64, id: K, item: T) {
         self.next = self.next.max(seq + 1);
+        if let Some(old) = self.seqs.remove(&id) {
+            self.items.remove(&old);
+        }
+        if self.items.remove(&seq).is_some() {
+            self.seqs.retain(|_, s| *s != seq);
+        }
         self.items.insert(seq, item);
         self.seqs.insert(id, seq);
     }
@@ -133,5 +140,29 @@ impl<K: Eq + Hash + Clone, T: Clone> Collection<K, T> {
         let items = &self.items;
         self.seqs.retain(|_, seq| items.contains_key(seq));
         count - self.items.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Collection;
+
+    #[test]
+    fn an_id_and_a_number_each_hold_one_item() {
+        let mut c: Collection<&str, u32> = Collection::new();
+        c.insert("a", 1);
+        c.insert("b", 2);
+        assert_eq!((c.seq(&"a"), c.seq(&"b")), (Some(1), Some(2)));
+        // `a` moves to number 5: its old place is gone.
+        c.put(5, "a", 10);
+        assert_eq!(c.values().copied().collect::<Vec<_>>(), [2, 10]);
+        // Number 5 given to `c`: `a` no longer names anything.
+        c.put(5, "c", 30);
+        assert_eq!((c.get(&"a"), c.get(&"c")), (None, Some(&30)));
+        assert_eq!(c.values().count(), 2);
+        c.remove(&"b");
+        assert_eq!(c.values().copied().collect::<Vec<_>>(), [30]);
+        assert_eq!(c.insert("d", 4), 4);
+        assert_eq!(c.seq(&"d"), Some(6), "after the highest number given");
     }
 }

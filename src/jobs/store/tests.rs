@@ -157,6 +157,13 @@ fn unknown_job() -> JobId {
     JobId::fresh()
 }
 
+/// The sequence number of the newest job (of two or more): the cursor
+/// after a page of one.
+fn newest_seq(store: &dyn Store) -> u64 {
+    let page = store.list_jobs(None, None, None, 1).expect("list");
+    cursor(&page).expect("two jobs or more")
+}
+
 fn cursor(page: &Page<Job>) -> Option<u64> {
     page.next_cursor.as_deref().and_then(|c| c.parse().ok())
 }
@@ -486,6 +493,7 @@ fn prunes_the_oldest_finished_and_the_expired() {
             made.push(job.id);
         }
         let names: Vec<String> = made.iter().map(JobId::to_string).collect();
+        let last_seq = newest_seq(store);
         // The fifth finished long ago: time retention takes it, count keeps
         // the fourth.
         store
@@ -539,6 +547,10 @@ fn prunes_the_oldest_finished_and_the_expired() {
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("insert");
         assert!(!made.contains(&next.id));
+        assert!(
+            newest_seq(store) > last_seq,
+            "a pruned job's number is not reused"
+        );
         let left = store.list_jobs(None, None, None, 10).expect("list");
         let mut expected = vec![next.id.to_string()];
         expected.extend(pick(&names, &[3, 1]));
