@@ -1388,6 +1388,55 @@ fn postgres_updates_are_atomic_across_stores() {
 }
 
 #[test]
+fn postgres_reads_the_serial_ids_of_earlier_builds() {
+    let db = TestDatabase::new();
+    let grid = Arc::new(crate::terrain::flat(3, 3, 1.0, 0.0).expect("flat"));
+    {
+        let store = db.open();
+        let t = store
+            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
+            .expect("terrain");
+        job_over(&store, &t.id, JobStatus::Queued);
+    }
+    // What earlier builds wrote: ids from the sequences, in the id
+    // columns, the records and the terrain references alike.
+    db.execute("UPDATE terrains SET id = 'terrain-' || seq");
+    db.execute(
+        "UPDATE jobs SET id = 'job-' || seq, terrain = 'terrain-1',
+             record = jsonb_set(jsonb_set(record::jsonb, '{id}', to_jsonb('job-' || seq)),
+                                '{terrain}', '\"terrain-1\"')::text",
+    );
+    let store = db.open();
+    let (job, terrain) = (JobId(Token::Serial(1)), TerrainId::User(Token::Serial(1)));
+    let read = store
+        .job(job)
+        .expect("read")
+        .expect("found by its serial id");
+    assert_eq!((read.id, &read.run.terrain), (job, &terrain));
+    assert!(store.terrain(&terrain).expect("read").is_some());
+    assert!(store.terrain_grid(&terrain).expect("read").is_some());
+    assert_eq!(
+        store.delete_terrain(&terrain),
+        Err(DeleteError::InUse("job-1".into()))
+    );
+    let lease = Lease {
+        replica: "r".into(),
+        claim: "c".into(),
+        expires_at_ms: u64::MAX,
+    };
+    match store.claim(&lease).expect("claim") {
+        Some(Claimed::Job(claimed, _)) => assert_eq!(claimed.id, job),
+        other => panic!("claimed {other:?}"),
+    }
+    let new = job_over(&store, &terrain, JobStatus::Queued);
+    assert!(matches!(new.id.0, Token::Random(_)), "{}", new.id);
+    assert_eq!(
+        ids(&store.list_jobs(None, None, None, 10).expect("list")),
+        [new.id.to_string(), "job-1".into()]
+    );
+}
+
+#[test]
 fn postgres_lists_and_reads_terrains_without_their_heights() {
     let db = TestDatabase::new();
     let store = db.open();
