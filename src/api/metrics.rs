@@ -17,7 +17,7 @@ use axum::response::IntoResponse;
     responses(
         (status = 200, description = "The exposition",
          content_type = "application/openmetrics-text; version=1.0.0; charset=utf-8", body = String,
-         example = "# HELP ridgeline_queue_depth Jobs and studies waiting for a solver thread.\n# TYPE ridgeline_queue_depth gauge\nridgeline_queue_depth 0\n# EOF\n"),
+         example = "# HELP ridgeline_queue_depth Jobs, studies and started studies' runs waiting for a solver thread.\n# TYPE ridgeline_queue_depth gauge\nridgeline_queue_depth 0\n# EOF\n"),
         (status = 401, description = "Missing or wrong API key (only with --metrics-require-key)",
          body = super::error::Problem, content_type = "application/problem+json",
          headers(("WWW-Authenticate" = String, description = "`Bearer realm=\"ridgeline\"`"))),

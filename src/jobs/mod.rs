@@ -4,6 +4,7 @@
 //! about HTTP.
 
 pub mod events;
+mod fan_out;
 pub mod ids;
 pub mod model;
 pub mod owner;
@@ -19,7 +20,7 @@ pub use events::{EventFanout, JobEvents};
 pub use ids::{BadId, JobId, StudyId, TerrainId, Token};
 pub use model::{
     Job, JobProgress, JobStatus, Lease, LoadedTerrain, Page, RunInfo, Study, StudyProgress,
-    TerrainRecord, TerrainView, Timestamps,
+    StudyRun, TerrainRecord, TerrainView, Timestamps,
 };
 pub use owner::{Caller, Owner};
 pub use pool::{PoolStats, QueueFull, SolverPool};

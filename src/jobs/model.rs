@@ -3,8 +3,9 @@
 use super::ids::{JobId, StudyId, TerrainId};
 use super::owner::Owner;
 use super::time::Timestamp;
-use crate::optim::{AlgorithmSpec, StopReason};
-use crate::planning::plan::PlanResult;
+use crate::optim::{AlgorithmSpec, Budget, StopReason};
+use crate::planning::initialization::GUIDED_SHARE;
+use crate::planning::plan::{PlanResult, PlanSettings};
 use crate::planning::study::StudyReport;
 use crate::planning::Initialization;
 use crate::terrain::GeoFrame;
@@ -237,9 +238,41 @@ pub struct Job {
     /// The best path with its report (succeeded, and cancelled after a first iteration).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub result: Option<PlanResult>,
+    /// Set on the jobs a study fans out into, one per algorithm × run;
+    /// the API never shows those jobs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(ignore)]
+    pub study_run: Option<StudyRun>,
+}
+
+/// Which run of which study a fanned-out job is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StudyRun {
+    pub study: StudyId,
+    /// Index into the study's algorithms.
+    pub algorithm: usize,
+    /// Run number: the run is seeded `run_seed(study seed, run)`.
+    pub run: usize,
+    /// The study's equal-evaluation budget, if it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_evaluations: Option<u64>,
 }
 
 impl Job {
+    /// What the job plans with, within `budget` (the replica's deadline);
+    /// a study's run also within the study's evaluations.
+    pub fn plan_settings(&self, mut budget: Budget) -> PlanSettings {
+        budget.max_evaluations = self.study_run.and_then(|r| r.max_evaluations);
+        PlanSettings {
+            algorithm: self.algorithm.clone(),
+            budget,
+            seed: self.run.seed,
+            initialization: self.run.initialization,
+            guided_share: GUIDED_SHARE,
+            polish: self.run.polish,
+        }
+    }
+
     /// The job without its result (listings, event streams), cloned
     /// without copying the result.
     pub fn summary(&self) -> Job {
@@ -252,6 +285,7 @@ impl Job {
             stop_reason: self.stop_reason,
             error: self.error.clone(),
             result: None,
+            study_run: self.study_run,
         }
     }
 }

@@ -1,9 +1,10 @@
 //! The runner: takes queued runs from the store and runs them.
 //!
 //! Every replica on a store runs one. Its scheduler thread claims the
-//! oldest queued job or study whenever a solver thread is free
-//! ([`Store::claim`]: queued → running under this replica's lease, one
-//! replica per run), renews the lease of every run it holds once a second
+//! oldest queued job whenever a solver thread is free ([`Store::claim`]:
+//! queued → running under this replica's lease, one replica per run; a
+//! study is fanned out into one job per run, see `jobs/fan_out.rs`),
+//! renews the lease of every run it holds once a second
 //! (writing their progress and reading back a cancellation asked of any
 //! replica), and queues again the runs whose lease expired: their replica
 //! died, so another one runs them from scratch (runs are deterministic, so
@@ -15,17 +16,17 @@
 //! down, or the run's lease has expired, when it is another replica's.
 
 use super::events::JobEvents;
+use super::fan_out::{study_outcome, study_report, StudyOutcome};
 use super::ids::{JobId, StudyId, TerrainId};
 use super::model::{Job, JobProgress, JobStatus, Lease, RunInfo, Study};
 use super::pool::{PoolStats, SolverPool};
 use super::service::Limits;
-use super::store::{Claimed, JobRecipe, Retention, Store, StoreResult, StudyRecipe};
+use super::store::{JobRecipe, Retention, Store, StoreResult};
 use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{unix_ms, Timestamp};
 use crate::optim::{Budget, Control, Progress, StopReason};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
-use crate::planning::study::{run_study_with, StudySpec};
 use crate::planning::{Planner, Scenario, ScenarioSpec};
 use crate::terrain::Terrain;
 use std::collections::HashMap;
@@ -154,7 +155,6 @@ pub struct Runner {
     limits: Limits,
     replica: ReplicaSettings,
     jobs: Mutex<HashMap<JobId, Arc<LiveJob>>>,
-    studies: Mutex<HashMap<StudyId, Arc<LocalRun>>>,
     /// Told when a job or study reaches its final state (webhooks, metrics).
     events: OnceLock<Arc<dyn JobEvents>>,
     /// Set on shutdown: no queued run starts.
@@ -188,7 +188,6 @@ impl Runner {
             limits,
             replica,
             jobs: Mutex::new(HashMap::new()),
-            studies: Mutex::new(HashMap::new()),
             events: OnceLock::new(),
             draining: AtomicBool::new(false),
             stopped: AtomicBool::new(false),
@@ -207,8 +206,20 @@ impl Runner {
         self.events.set(events).is_ok()
     }
 
+    /// Tells the listeners a job ended; for a study's run, settles the
+    /// study instead, which reports its own end.
     pub fn job_ended(&self, job: Option<Job>) {
-        if let (Some(events), Some(job)) = (self.events.get(), job) {
+        let Some(job) = job else {
+            return;
+        };
+        if let Some(run) = job.study_run {
+            if let Err(e) = self.settle_study(run.study) {
+                // The reaper settles it at its next look.
+                tracing::warn!(study = %run.study, error = %e, "cannot settle a study");
+            }
+            return;
+        }
+        if let Some(events) = self.events.get() {
             events.job_finished(&job);
         }
     }
@@ -318,10 +329,7 @@ impl Runner {
                 return false;
             }
         };
-        match claimed {
-            Claimed::Job(job, recipe) => self.start_job(job, recipe, &lease),
-            Claimed::Study(study, recipe) => self.start_study(study, recipe, &lease),
-        }
+        self.start_job(claimed.job, claimed.recipe, &lease);
         true
     }
 
@@ -340,14 +348,7 @@ impl Runner {
         if let Some(earlier) = lock(&self.jobs).insert(job.id, Arc::clone(&live)) {
             earlier.run.stop.store(true, Ordering::Release);
         }
-        let settings = PlanSettings {
-            algorithm: job.algorithm.clone(),
-            budget: self.run_budget(job.run.population, job.run.iterations),
-            seed: job.run.seed,
-            initialization: job.run.initialization,
-            guided_share: crate::planning::initialization::GUIDED_SHARE,
-            polish: job.run.polish,
-        };
+        let settings = job.plan_settings(self.run_budget(job.run.population, job.run.iterations));
         let runner = Arc::clone(self);
         self.pool.submit_unbounded(move || {
             // However the run ends (a panic outside the optimizer included).
@@ -360,48 +361,6 @@ impl Runner {
                 runner.after_run();
             });
             runner.run_job(job.id, &live, &recipe.scenario, settings);
-        });
-    }
-
-    fn start_study(self: &Arc<Self>, study: Study, recipe: StudyRecipe, lease: &Lease) {
-        let local = Arc::new(LocalRun::new(lease));
-        self.active.fetch_add(1, Ordering::AcqRel);
-        if let Some(earlier) = lock(&self.studies).insert(study.id, Arc::clone(&local)) {
-            earlier.stop.store(true, Ordering::Release);
-        }
-        let mut budget = self.run_budget(study.run.population, study.run.iterations);
-        budget.max_evaluations = recipe.evaluations;
-        let spec = StudySpec {
-            algorithms: recipe.algorithms,
-            runs: study.runs,
-            seed: study.run.seed,
-            budget,
-            initialization: study.run.initialization,
-            polish: study.run.polish,
-            guided_share: crate::planning::initialization::GUIDED_SHARE,
-        };
-        let runner = Arc::clone(self);
-        let name = study.run.scenario.clone();
-        self.pool.submit_unbounded(move || {
-            let _done = Done(|| {
-                let mut studies = lock(&runner.studies);
-                if studies
-                    .get(&study.id)
-                    .is_some_and(|l| Arc::ptr_eq(l, &local))
-                {
-                    studies.remove(&study.id);
-                }
-                drop(studies);
-                runner.after_run();
-            });
-            runner.run_study(
-                study.id,
-                &local,
-                &recipe.scenario,
-                &name,
-                spec,
-                &recipe.reference,
-            );
         });
     }
 
@@ -457,28 +416,6 @@ impl Runner {
                 written.map(|j| j.map(|j| j.cancel_requested)),
             );
         }
-        let studies: Vec<_> = lock(&self.studies)
-            .iter()
-            .map(|(id, run)| (*id, Arc::clone(run)))
-            .collect();
-        for (id, run) in studies {
-            let lease = self.renewal(&run);
-            let mut held = false;
-            let written = self.store.update_study(id, &mut |s| {
-                held = s.run.is_held_under(&lease);
-                if held {
-                    s.run.lease = Some(lease.clone());
-                }
-            });
-            self.beat(
-                Kind::Study,
-                &id.to_string(),
-                &run,
-                &lease,
-                held,
-                written.map(|s| s.map(|s| s.cancel_requested)),
-            );
-        }
     }
 
     /// What one renewal says about a local run.
@@ -530,20 +467,13 @@ impl Runner {
             .iter()
             .map(|(id, live)| (*id, live.run.claim.clone()))
             .collect();
-        let local_studies: HashMap<StudyId, Lease> = lock(&self.studies)
-            .iter()
-            .map(|(id, run)| (*id, run.claim.clone()))
-            .collect();
         let orphaned = |run: &RunInfo, local: Option<&Lease>| {
             run.status == JobStatus::Running
                 && !local.is_some_and(|l| run.is_held_under(l))
                 && (all || run.lease_expired(now) || run.is_claimed_by(&self.replica.id))
         };
         let mut reaped = Reaped::default();
-        for job in every_page(|cursor| {
-            self.store
-                .list_jobs(Some(JobStatus::Running), None, cursor, 100)
-        })? {
+        for job in self.store.running_jobs()? {
             let local = local_jobs.get(&job.id);
             if !orphaned(&job.run, local) {
                 continue;
@@ -565,13 +495,23 @@ impl Runner {
             self.store
                 .list_studies(Some(JobStatus::Running), None, cursor, 100)
         })? {
-            let local = local_studies.get(&study.id);
-            if !orphaned(&study.run, local) {
+            // A study's runs are reaped as jobs; the study is settled from
+            // them (in case the replica that ended its last run could not).
+            match self.settle_study(study.id) {
+                Ok(true) => continue,
+                // Started by a build that ran studies whole, on one replica.
+                Ok(false) => {}
+                Err(e) => {
+                    tracing::warn!(study = %study.id, error = %e, "cannot settle a study");
+                    continue;
+                }
+            }
+            if !orphaned(&study.run, None) {
                 continue;
             }
             let mut outcome = None;
             let updated = self.store.update_study(study.id, &mut |s| {
-                outcome = orphaned(&s.run, local)
+                outcome = orphaned(&s.run, None)
                     .then(|| self.orphan_outcome(Kind::Study, &s.run, s.cancel_requested));
                 if let Some(outcome) = &outcome {
                     match settle(&mut s.run, outcome) {
@@ -646,26 +586,6 @@ impl Runner {
                 Ok(job) if cancelled => self.job_ended(job),
                 Ok(_) => {}
                 Err(e) => tracing::warn!(job = %id, error = %e, "cannot give back a running job"),
-            }
-        }
-        let studies: Vec<(StudyId, Lease)> = lock(&self.studies)
-            .iter()
-            .map(|(id, run)| (*id, run.claim.clone()))
-            .collect();
-        for (id, claim) in studies {
-            let mut cancelled = false;
-            let released = self.store.update_study(id, &mut |s| {
-                cancelled = release(&mut s.run, &claim, s.cancel_requested);
-                if !cancelled && s.run.status == JobStatus::Queued {
-                    s.progress.completed_runs = 0;
-                }
-            });
-            match released {
-                Ok(study) if cancelled => self.study_ended(study),
-                Ok(_) => {}
-                Err(e) => {
-                    tracing::warn!(study = %id, error = %e, "cannot give back a running study")
-                }
             }
         }
     }
@@ -787,89 +707,6 @@ impl Runner {
         live.updates.send_modify(|s| s.status = final_status);
     }
 
-    /// Runs a claimed study on a solver thread; its runs spread over the pool.
-    fn run_study(
-        &self,
-        id: StudyId,
-        local: &LocalRun,
-        scenario: &ScenarioSpec,
-        name: &str,
-        spec: StudySpec,
-        reference: &str,
-    ) {
-        let Some(problem) = self.persist("a study's scenario", local, || self.rebuild(scenario))
-        else {
-            return;
-        };
-        let problem = match problem {
-            Ok(problem) => problem,
-            Err(reason) => {
-                let error = format!("cannot run: {reason}");
-                self.finish_study(id, local, JobStatus::Failed, None, Some(error));
-                return;
-            }
-        };
-        let done = AtomicUsize::new(0);
-        let on_run = |_: &PlanResult| {
-            let completed = done.fetch_add(1, Ordering::AcqRel) + 1;
-            let written = self.store.update_study(id, &mut |s| {
-                if s.run.is_held_under(&local.claim) {
-                    s.progress.completed_runs = completed;
-                }
-            });
-            if let Err(e) = written {
-                tracing::warn!(study = %id, error = %e, "cannot store a study's progress");
-            }
-        };
-        let stopped = || local.stop.load(Ordering::Acquire);
-        let outcome = catch_unwind(AssertUnwindSafe(|| {
-            let planner = Planner::new(Arc::clone(&problem))?;
-            run_study_with(&planner, name, &spec, &on_run, &stopped)
-        }));
-        let (status, report, error) = match outcome {
-            Ok(Ok(None)) => (JobStatus::Cancelled, None, None),
-            Ok(Ok(Some(mut report))) => {
-                // The reference was checked at submission; names match the table's rows.
-                let _ = report.compare_with(reference);
-                (JobStatus::Succeeded, Some(report), None)
-            }
-            Ok(Err(e)) => (JobStatus::Failed, None, Some(e.to_string())),
-            Err(_) => (
-                JobStatus::Failed,
-                None,
-                Some("internal error: the optimizer panicked".to_string()),
-            ),
-        };
-        self.finish_study(id, local, status, report, error);
-    }
-
-    /// Writes a study's end, if this replica still holds it.
-    fn finish_study(
-        &self,
-        id: StudyId,
-        local: &LocalRun,
-        status: JobStatus,
-        report: Option<crate::planning::study::StudyReport>,
-        error: Option<String>,
-    ) {
-        let mut held = false;
-        let written = self.persist("a finished study", local, || {
-            self.store.update_study(id, &mut |s| {
-                held = s.run.is_held_under(&local.claim);
-                if held {
-                    s.run.finish(status);
-                    s.result = report.clone();
-                    s.error = error.clone();
-                }
-            })
-        });
-        if let Some(Some(study)) = written {
-            if held {
-                self.study_ended(Some(study));
-            }
-        }
-    }
-
     // ---- what the service asks ------------------------------------------
 
     /// Stops a job running here after its current iteration (its
@@ -880,11 +717,95 @@ impl Runner {
         }
     }
 
-    /// Stops a study running here once each of its runs ends its iteration.
-    pub fn stop_study(&self, id: StudyId) {
-        if let Some(run) = lock(&self.studies).get(&id) {
-            run.stop.store(true, Ordering::Release);
+    // ---- studies --------------------------------------------------------
+
+    /// Settles a running study from the jobs of its runs: its progress,
+    /// and its end once a run has failed or every run has ended (the
+    /// table made from their results). Any replica may settle any study,
+    /// as often as it likes: the first to write the end writes it, and
+    /// each would write the same. False when the study has no runs (a
+    /// build that ran studies whole started it).
+    pub fn settle_study(&self, id: StudyId) -> StoreResult<bool> {
+        let runs = self.store.study_runs(id, false)?;
+        if runs.is_empty() {
+            return Ok(false);
         }
+        let Some(study) = self.store.study(id)? else {
+            return Ok(true);
+        };
+        if study.run.status != JobStatus::Running {
+            return Ok(true);
+        }
+        let completed = runs
+            .iter()
+            .filter(|j| j.run.status == JobStatus::Succeeded)
+            .count();
+        let end = match study_outcome(&study, &runs) {
+            StudyOutcome::Running => None,
+            StudyOutcome::Succeeded => {
+                let runs = self.store.study_runs(id, true)?;
+                let table = self
+                    .store
+                    .study_recipe(id)?
+                    .ok_or_else(|| "its recipe is gone".to_string())
+                    .and_then(|recipe| study_report(&study, &recipe, &runs));
+                Some(match table {
+                    Ok(report) => (JobStatus::Succeeded, Some(report), None),
+                    Err(e) => (
+                        JobStatus::Failed,
+                        None,
+                        Some(format!("cannot make the study's table: {e}")),
+                    ),
+                })
+            }
+            StudyOutcome::Ended { status, error } => Some((status, None, error)),
+        };
+        let mut ended = false;
+        let written = self.store.update_study(id, &mut |s| {
+            if s.run.status != JobStatus::Running {
+                return;
+            }
+            s.progress.completed_runs = s.progress.completed_runs.max(completed);
+            if let Some((status, report, error)) = &end {
+                s.run.finish(*status);
+                s.result = report.clone();
+                s.error = error.clone();
+                ended = true;
+            }
+        })?;
+        if ended {
+            if written
+                .as_ref()
+                .is_some_and(|s| s.run.status == JobStatus::Failed)
+            {
+                // The table needs every run: the others need not run.
+                self.cancel_study_runs(id)?;
+            }
+            self.study_ended(written);
+        }
+        Ok(true)
+    }
+
+    /// Cancels the runs of a study that have not ended: queued ones at
+    /// once, running ones (here or on any replica) after their current
+    /// iteration. Settling the study is the caller's.
+    pub fn cancel_study_runs(&self, id: StudyId) -> StoreResult<()> {
+        for run in self.store.study_runs(id, false)? {
+            if run.run.status.is_finished() {
+                continue;
+            }
+            self.store.update_job(run.id, &mut |j| {
+                if j.run.status.is_finished() {
+                    return;
+                }
+                j.cancel_requested = true;
+                if j.run.status == JobStatus::Queued {
+                    j.run.finish(JobStatus::Cancelled);
+                }
+            })?;
+            self.stop_job(run.id);
+        }
+        Ok(())
     }
 
     /// The live progress of a job running here.

@@ -355,10 +355,15 @@ impl JobService {
 
     /// This replica's solver threads and what runs on them, with the
     /// queue: the runs every replica's submissions left waiting in the
-    /// store (what an autoscaler scales on).
+    /// store, a started study's runs each counted (what an autoscaler
+    /// scales on).
     pub fn pool_stats(&self) -> PoolStats {
         let mut stats = self.runner.pool_stats();
-        match self.store.queued_runs(None) {
+        let queued = self
+            .store
+            .queued_runs(None)
+            .and_then(|runs| Ok(runs + self.store.queued_study_runs()?));
+        match queued {
             Ok(queued) => stats.queued = queued,
             Err(e) => tracing::warn!(error = %e, "cannot count the queued runs"),
         }
@@ -568,6 +573,7 @@ impl JobService {
                 stop_reason: None,
                 error: None,
                 result: None,
+                study_run: None,
             },
             &recipe,
             key,
@@ -606,8 +612,9 @@ impl JobService {
 
     /// A job `caller` may see; 404 for one it may not, as for an unknown id.
     pub fn job(&self, caller: &Caller, id: JobId) -> ServiceResult<Job> {
+        // A study's runs are the study's, not jobs of the API.
         self.find_job(id)?
-            .filter(|job| caller.sees(job.run.owner.as_ref()))
+            .filter(|job| job.study_run.is_none() && caller.sees(job.run.owner.as_ref()))
             .ok_or_else(|| not_found("job", id))
     }
 
@@ -781,8 +788,9 @@ impl JobService {
     }
 
     /// Cancels a study: a queued one at once, a running one as soon as
-    /// each of its runs has finished its current iteration (the runs done
-    /// so far are not reported: a study's table compares complete runs).
+    /// each of its running runs has finished its current iteration, on
+    /// whichever replica runs it (the runs done so far are not reported:
+    /// a study's table compares complete runs).
     pub fn cancel_study(&self, caller: &Caller, id: StudyId) -> ServiceResult<Study> {
         let study = self.study(caller, id)?;
         if study.run.status.is_finished() {
@@ -802,16 +810,16 @@ impl JobService {
                 }
             })?
             .ok_or_else(|| not_found("study", id))?;
-        // Stopped now if it runs here; one running on another replica (or
-        // claimed here a moment ago and not yet registered) stops at its
-        // replica's next heartbeat, which reads the request.
-        if study.run.status == JobStatus::Running {
-            self.runner.stop_study(id);
-        }
         if cancelled_now {
             self.runner.study_ended(Some(study.clone()));
+            return Ok(study);
         }
-        Ok(study)
+        // Its runs are cancelled like jobs (a running one stops here at
+        // once, on another replica at its next heartbeat); the study ends
+        // cancelled when the last running one has stopped, now if none ran.
+        self.runner.cancel_study_runs(id)?;
+        self.runner.settle_study(id)?;
+        Ok(self.store.study(id)?.unwrap_or(study))
     }
 
     /// The studies `caller` may see, newest first, without their tables.

@@ -178,7 +178,7 @@ impl Metrics {
         );
         registry.register(
             "queue_depth",
-            "Jobs and studies waiting for a solver thread",
+            "Jobs, studies and started studies' runs waiting for a solver thread",
             m.queue_depth.clone(),
         );
         registry.register(

@@ -166,14 +166,7 @@ pub fn run_study_with(
             if stop() {
                 return Ok(None);
             }
-            let settings = PlanSettings {
-                algorithm: spec.algorithms[a].clone(),
-                budget: spec.budget.clone(),
-                seed: run_seed(spec.seed, r),
-                initialization: spec.initialization,
-                guided_share: spec.guided_share,
-                polish: spec.polish,
-            };
+            let settings = spec.run_settings(a, r);
             let mut observer = |_: &Progress| {
                 if stop() {
                     Control::Stop
@@ -192,24 +185,44 @@ pub fn run_study_with(
     let Some(results) = results.into_iter().collect::<Option<Vec<PlanResult>>>() else {
         return Ok(None);
     };
-    let algorithms = results
-        .chunks(spec.runs.max(1))
-        .zip(&spec.algorithms)
-        .map(|(runs, a)| summarise(a.name(), runs))
-        .collect();
-    Ok(Some(StudyReport {
-        scenario: scenario_name.to_string(),
-        runs: spec.runs,
-        seed: spec.seed,
-        population: spec.budget.population,
-        iterations: spec.budget.iterations,
-        algorithms,
-        max_evaluations: spec.budget.max_evaluations,
-        reference: None,
-        initialization: spec.initialization,
-        polish: spec.polish,
-        guided: results.first().and_then(|r| r.guided),
-    }))
+    Ok(Some(spec.report(scenario_name, &results)))
+}
+
+impl StudySpec {
+    /// The table of a study's finished runs, `results` in (algorithm,
+    /// run) order: a pure function of them, wherever they ran.
+    pub fn report(&self, scenario_name: &str, results: &[PlanResult]) -> StudyReport {
+        let algorithms = results
+            .chunks(self.runs.max(1))
+            .zip(&self.algorithms)
+            .map(|(runs, a)| summarise(a.name(), runs))
+            .collect();
+        StudyReport {
+            scenario: scenario_name.to_string(),
+            runs: self.runs,
+            seed: self.seed,
+            population: self.budget.population,
+            iterations: self.budget.iterations,
+            algorithms,
+            max_evaluations: self.budget.max_evaluations,
+            reference: None,
+            initialization: self.initialization,
+            polish: self.polish,
+            guided: results.first().and_then(|r| r.guided),
+        }
+    }
+
+    /// The settings run `run` of algorithm `algorithm` plans with.
+    pub fn run_settings(&self, algorithm: usize, run: usize) -> PlanSettings {
+        PlanSettings {
+            algorithm: self.algorithms[algorithm].clone(),
+            budget: self.budget.clone(),
+            seed: run_seed(self.seed, run),
+            initialization: self.initialization,
+            guided_share: self.guided_share,
+            polish: self.polish,
+        }
+    }
 }
 
 /// Summarises the runs of one algorithm.

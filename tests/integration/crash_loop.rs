@@ -28,6 +28,27 @@ async fn until(service: &Service, path: &str, secs: u64, done: impl Fn(&Value) -
     }
 }
 
+/// Waits until the study's one run (a job the API does not show) has
+/// started its `attempt`-th time, read from the store's file.
+async fn until_run_started(db: &Path, attempt: i64) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let conn = rusqlite::Connection::open(db).expect("open the database");
+        let run: Option<(String, i64)> = conn
+            .query_row(
+                "SELECT status, attempts FROM jobs WHERE study IS NOT NULL",
+                [],
+                |row| Ok((row.get(0)?, row.get(1)?)),
+            )
+            .ok();
+        if run == Some(("running".to_string(), attempt)) {
+            return;
+        }
+        assert!(Instant::now() < deadline, "the study's run: {run:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
 fn running(v: &Value) -> bool {
     v["status"] == "running"
 }
@@ -71,19 +92,22 @@ async fn work_the_service_keeps_dying_under_fails_on_the_third_start() {
         "the service stopped twice while running this job; it is not run again (max_attempts = 2)"
     );
 
-    // Then the study gets the solver thread, and the same end.
+    // Then the study gets the solver thread, and the same end: its one
+    // run is a job the service dies under twice, which fails the study.
+    // The study started once (it fanned out); its run is what restarts.
     for attempt in 1..=2 {
         let now = until(&service, &study, 60, running).await;
-        assert_eq!(now["attempts"], attempt, "{now}");
+        assert_eq!(now["attempts"], 1, "{now}");
+        until_run_started(&db, attempt).await;
         service.kill();
         service = start(&db).await;
     }
-    let failed = until(&service, &study, 60, |s| s["status"] != "queued").await;
+    let failed = until(&service, &study, 60, |s| s["status"] != "running").await;
     assert_eq!(failed["status"], "failed", "{failed}");
-    assert!(
-        failed["error"]
-            .as_str()
-            .is_some_and(|e| e.starts_with("the service stopped twice while running this study")),
+    assert_eq!(
+        failed["error"],
+        "run 0 of woa failed: the service stopped twice while running this job; \
+         it is not run again (max_attempts = 2)",
         "{failed}"
     );
     // Still the same job, failed for good: it does not run again.

@@ -68,6 +68,30 @@ fn study_body() -> Value {
 
 /// The study of [`study_body`] on one machine, through the library.
 fn expected_study() -> ridgeline::planning::study::StudyReport {
+    study_on_one_machine(3, 20, 60)
+}
+
+/// The table `rows` of a study's JSON is `want`'s, but for wall times.
+fn assert_same_table(rows: &Value, want: &ridgeline::planning::study::StudyReport) {
+    let rows = rows.as_array().expect("rows");
+    assert_eq!(rows.len(), want.algorithms.len());
+    for (row, want) in rows.iter().zip(&want.algorithms) {
+        // Everything but the wall time, which no two machines share.
+        let mut want = serde_json::to_value(want).expect("json");
+        let mut row = row.clone();
+        for v in [&mut want, &mut row] {
+            v.as_object_mut().expect("row").remove("mean_seconds");
+        }
+        assert_eq!(row, want, "the study's table is the one-machine table");
+    }
+}
+
+/// A study of gwo and woa on paper-s1, seed 7, through the library.
+fn study_on_one_machine(
+    runs: usize,
+    population: usize,
+    iterations: usize,
+) -> ridgeline::planning::study::StudyReport {
     use ridgeline::optim::{AlgorithmSpec, Budget};
     let p = ridgeline::planning::presets::preset("paper-s1").expect("preset");
     let terrain = ridgeline::terrain::builtin("paper").expect("terrain");
@@ -81,9 +105,9 @@ fn expected_study() -> ridgeline::planning::study::StudyReport {
             AlgorithmSpec::from_name("gwo").expect("gwo"),
             AlgorithmSpec::from_name("woa").expect("woa"),
         ],
-        runs: 3,
+        runs,
         seed: 7,
-        budget: Budget::new(20, 60),
+        budget: Budget::new(population, iterations),
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
         guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
@@ -162,19 +186,82 @@ async fn three_replicas_share_the_queue_and_a_killed_one_loses_nothing() {
     let want = tokio::task::spawn_blocking(expected_study)
         .await
         .expect("library study");
-    let rows = done["result"]["algorithms"].as_array().expect("rows");
-    assert_eq!(rows.len(), want.algorithms.len());
-    for (row, want) in rows.iter().zip(&want.algorithms) {
-        // Everything but the wall time, which no two machines share.
-        let mut want = serde_json::to_value(want).expect("json");
-        let mut row = row.clone();
-        for v in [&mut want, &mut row] {
-            v.as_object_mut().expect("row").remove("mean_seconds");
-        }
-        assert_eq!(row, want, "the study's table is the one-machine table");
-    }
+    assert_same_table(&done["result"]["algorithms"], &want);
     a.kill();
     c.kill();
+}
+
+/// The replicas that run a run of a study at some moment until the study
+/// ends, read from the database every few milliseconds.
+fn replicas_running_runs_of(url: &str, study: &str) -> std::collections::BTreeSet<String> {
+    let mut client = postgres::Client::connect(url, postgres::NoTls).expect("connect");
+    let mut seen = std::collections::BTreeSet::new();
+    let until = Instant::now() + Duration::from_secs(300);
+    loop {
+        let rows = client
+            .query(
+                "SELECT record::json->'lease'->>'replica' FROM jobs
+                 WHERE study = $1 AND status = 'running'",
+                &[&study],
+            )
+            .expect("runs");
+        seen.extend(rows.iter().filter_map(|r| r.get::<_, Option<String>>(0)));
+        let ended: bool = client
+            .query_one(
+                "SELECT status NOT IN ('queued', 'running') FROM studies WHERE id = $1",
+                &[&study],
+            )
+            .expect("study")
+            .get(0);
+        if ended {
+            return seen;
+        }
+        assert!(Instant::now() < until, "the study never ended");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A study's runs are units of work of their own: two replicas run runs of
+/// one study, and it ends with the one-machine table.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_studys_runs_spread_over_the_replicas() {
+    let db = TestDatabase::new();
+    let dir = TempDir::new("replicas-study");
+    let a = replica(&db, &dir, "a").await;
+    let b = replica(&db, &dir, "b").await;
+    let body = json!({"scenario": "paper-s1", "algorithms": ["gwo", "woa"], "runs": 4,
+                      "population": 30, "iterations": 300, "seed": 7});
+    let r = a.post("/v1/studies", &body, None).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let study: Value = r.json().await.expect("json");
+    let id = study["id"].as_str().expect("id").to_string();
+    let seen = tokio::task::spawn_blocking({
+        let (url, id) = (db.url().to_string(), id.clone());
+        move || replicas_running_runs_of(&url, &id)
+    })
+    .await
+    .expect("watch");
+    assert_eq!(
+        seen.into_iter().collect::<Vec<_>>(),
+        ["a", "b"],
+        "both replicas ran runs of the study"
+    );
+    let done = b
+        .poll(&format!("/v1/studies/{id}"), 60, |s| s == "succeeded")
+        .await;
+    assert_eq!(done["progress"]["completed_runs"], 8, "{done}");
+    let jobs = a.get_json("/v1/jobs").await;
+    assert_eq!(
+        jobs["items"],
+        json!([]),
+        "a study's runs are not listed as jobs"
+    );
+    let want = tokio::task::spawn_blocking(|| study_on_one_machine(4, 30, 300))
+        .await
+        .expect("library study");
+    assert_same_table(&done["result"]["algorithms"], &want);
+    a.kill();
+    b.kill();
 }
 
 /// A job runs on one replica; an event stream opened on a second follows

@@ -84,6 +84,7 @@ fn fill(db: &Path) -> (Vec<TerrainId>, String) {
                 stop_reason: None,
                 error: None,
                 result: None,
+                study_run: None,
             },
             &JobRecipe { scenario },
             None,

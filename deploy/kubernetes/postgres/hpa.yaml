@@ -1,6 +1,7 @@
 # Scales the Deployment between 3 and 10 replicas on the queue: the
-# ridgeline_queue_depth gauge of /metrics (jobs and studies waiting for a
-# solver thread). With the shared store it counts the database's queue, so
+# ridgeline_queue_depth gauge of /metrics (jobs, studies and the runs of
+# started studies waiting for a solver thread: a study fans out into one
+# run per algorithm and seed, which any replica may take). With the shared store it counts the database's queue, so
 # every replica reports the same number: the metric is External (one value
 # for the whole Deployment), not a per-pod average of Pods metrics.
 # AverageValue 4: one replica for every 4 queued runs, i.e.

@@ -78,11 +78,6 @@ impl<K: Eq + Hash + Clone, T: Clone> Collection<K, T> {
         self.items.values()
     }
 
-    /// Every item with its sequence number, oldest first.
-    pub fn entries(&self) -> impl Iterator<Item = (u64, &T)> {
-        self.items.iter().map(|(seq, item)| (*seq, item))
-    }
-
     /// Up to `limit` items older than `cursor` that `keep` accepts, newest
     /// first, each as `show` makes it.
     pub fn page<U>(

@@ -7,6 +7,7 @@ use super::{
     PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota,
     TerrainUsage,
 };
+use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{
     stored_bytes, Job, JobStatus, Lease, Page, RunInfo, Study, TerrainRecord,
@@ -95,6 +96,23 @@ impl Inner {
         }
     }
 
+    /// Forgets the runs of studies that are gone.
+    fn forget_orphaned_runs(&mut self) {
+        let orphaned: Vec<JobId> = self
+            .jobs
+            .values()
+            .filter(|e| {
+                e.record
+                    .study_run
+                    .is_some_and(|r| self.studies.seq(&r.study).is_none())
+            })
+            .map(|e| e.record.id)
+            .collect();
+        for id in orphaned {
+            self.jobs.remove(&id);
+        }
+    }
+
     /// Keeps `key` as the key of `resource` (checked by [`Inner::check_key`]).
     fn keep_key(&mut self, key: &KeyRecord, resource: &str) {
         let record = KeyRecord {
@@ -177,7 +195,8 @@ impl Store for MemoryStore {
     ) -> StoreResult<Page<Job>> {
         let page = self.read().jobs.page(
             |e| {
-                status.is_none_or(|s| e.record.run.status == s)
+                e.record.study_run.is_none()
+                    && status.is_none_or(|s| e.record.run.status == s)
                     && owner.is_none_or(|o| e.record.run.owner.as_ref() == Some(o))
             },
             |e| e.record.summary(),
@@ -185,6 +204,16 @@ impl Store for MemoryStore {
             limit,
         );
         Ok(page)
+    }
+
+    fn running_jobs(&self) -> StoreResult<Vec<Job>> {
+        Ok(self
+            .read()
+            .jobs
+            .values()
+            .filter(|e| e.record.run.status == JobStatus::Running)
+            .map(|e| e.record.summary())
+            .collect())
     }
 
     fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
@@ -199,35 +228,51 @@ impl Store for MemoryStore {
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
         let mut inner = self.write();
-        // The oldest queued run: by creation time, then by sequence.
-        let job = inner
-            .jobs
-            .entries()
-            .filter(|(_, e)| e.record.run.status == JobStatus::Queued)
-            .map(|(seq, e)| (e.record.run.timestamps.created_at, seq, e.record.id))
-            .min();
-        let study = inner
-            .studies
-            .entries()
-            .filter(|(_, e)| e.record.run.status == JobStatus::Queued)
-            .map(|(seq, e)| (e.record.run.timestamps.created_at, seq, e.record.id))
-            .min();
-        let claimed = match (job, study) {
-            (Some(j), s) if s.as_ref().is_none_or(|s| j.0 <= s.0) => {
-                let entry = inner.jobs.update(&j.2, &mut |e| {
-                    e.record.run.claim(lease);
-                });
-                entry.map(|e| Claimed::Job(e.record, e.recipe))
+        loop {
+            // The first queued job and study, and when each was made.
+            let job = inner
+                .jobs
+                .values()
+                .find(|e| e.record.run.status == JobStatus::Queued)
+                .map(|e| (e.record.run.timestamps.created_at, e.record.id));
+            let study = inner
+                .studies
+                .values()
+                .find(|e| e.record.run.status == JobStatus::Queued)
+                .map(|e| (e.record.run.timestamps.created_at, e.record.id));
+            match (job, study) {
+                (j, Some((created_at, id))) if j.is_none_or(|j| created_at < j.0) => {
+                    let mut runs = Vec::new();
+                    let started = inner.studies.update(&id, &mut |e| {
+                        runs = fan_out(&mut e.record, &e.recipe);
+                    });
+                    let recipe = JobRecipe {
+                        scenario: started.map(|e| e.recipe.scenario).ok_or_else(|| {
+                            StoreError::permanent("a queued study vanished while it was claimed")
+                        })?,
+                    };
+                    for job in runs {
+                        inner.jobs.insert(
+                            job.id,
+                            Entry {
+                                record: job,
+                                recipe: recipe.clone(),
+                            },
+                        );
+                    }
+                }
+                (Some((_, id)), _) => {
+                    let entry = inner.jobs.update(&id, &mut |e| {
+                        e.record.run.claim(lease);
+                    });
+                    return Ok(entry.map(|e| Claimed {
+                        job: e.record,
+                        recipe: e.recipe,
+                    }));
+                }
+                (None, _) => return Ok(None),
             }
-            (_, Some(s)) => {
-                let entry = inner.studies.update(&s.2, &mut |e| {
-                    e.record.run.claim(lease);
-                });
-                entry.map(|e| Claimed::Study(e.record, e.recipe))
-            }
-            (_, None) => None,
-        };
-        Ok(claimed)
+        }
     }
 
     fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
@@ -238,13 +283,40 @@ impl Store for MemoryStore {
         Ok(inner
             .jobs
             .values()
-            .filter(|e| queued(&e.record.run))
+            .filter(|e| e.record.study_run.is_none() && queued(&e.record.run))
             .count()
             + inner
                 .studies
                 .values()
                 .filter(|e| queued(&e.record.run))
                 .count())
+    }
+
+    fn queued_study_runs(&self) -> StoreResult<usize> {
+        Ok(self
+            .read()
+            .jobs
+            .values()
+            .filter(|e| e.record.study_run.is_some() && e.record.run.status == JobStatus::Queued)
+            .count())
+    }
+
+    fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>> {
+        let inner = self.read();
+        let mut runs: Vec<Job> = inner
+            .jobs
+            .values()
+            .filter(|e| e.record.study_run.is_some_and(|r| r.study == study))
+            .map(|e| {
+                if results {
+                    e.record.clone()
+                } else {
+                    e.record.summary()
+                }
+            })
+            .collect();
+        runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
+        Ok(runs)
     }
 
     fn insert_study(
@@ -295,7 +367,9 @@ impl Store for MemoryStore {
     }
 
     fn remove_study(&self, id: StudyId) -> StoreResult<()> {
-        self.write().studies.remove(&id);
+        let mut inner = self.write();
+        inner.studies.remove(&id);
+        inner.forget_orphaned_runs();
         Ok(())
     }
 
@@ -319,6 +393,10 @@ impl Store for MemoryStore {
             .filter(|e| !e.record.run.status.is_finished())
             .map(|e| (e.record.clone(), e.recipe.clone()))
             .collect())
+    }
+
+    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
+        Ok(self.read().studies.get(&id).map(|e| e.recipe.clone()))
     }
 
     fn insert_terrain(
@@ -404,7 +482,7 @@ impl Store for MemoryStore {
         let job_user = inner
             .jobs
             .values()
-            .find(|e| uses(&e.record.run))
+            .find(|e| e.record.study_run.is_none() && uses(&e.record.run))
             .map(|e| e.record.id.to_string());
         let study_user = inner
             .studies
@@ -436,12 +514,21 @@ impl Store for MemoryStore {
     fn prune(&self, retention: &Retention) -> StoreResult<usize> {
         let mut inner = self.write();
         let before = retention.finished_before;
-        let mut forgotten = inner
-            .jobs
-            .prune(|e| e.record.run.ended_at(), retention.keep, before);
+        // A study's runs go with their study, not by themselves.
+        let mut forgotten = inner.jobs.prune(
+            |e| {
+                e.record
+                    .study_run
+                    .is_none()
+                    .then(|| e.record.run.ended_at())?
+            },
+            retention.keep,
+            before,
+        );
         forgotten += inner
             .studies
             .prune(|e| e.record.run.ended_at(), retention.keep, before);
+        inner.forget_orphaned_runs();
         let Inner {
             jobs,
             studies,

@@ -105,13 +105,11 @@ pub struct StudyRecipe {
     pub reference: String,
 }
 
-/// A run a replica has just claimed, with what it takes to run it.
+/// A job a replica has just claimed, with what it takes to run it.
 #[derive(Clone, Debug, PartialEq)]
-// Made once a claim, and moved to the task that runs it: boxing buys nothing.
-#[allow(clippy::large_enum_variant)]
-pub enum Claimed {
-    Job(Job, JobRecipe),
-    Study(Study, StudyRecipe),
+pub struct Claimed {
+    pub job: Job,
+    pub recipe: JobRecipe,
 }
 
 /// Which POST an idempotency key was used on: keys are per endpoint.
@@ -202,7 +200,8 @@ pub trait Store: Send + Sync {
         change: &mut (dyn FnMut(&mut Job) + Send),
     ) -> StoreResult<Option<Job>>;
     /// Jobs newest first (without results), optionally with one status
-    /// and one owner only, after `cursor`.
+    /// and one owner only, after `cursor`; the runs of studies are left
+    /// out.
     fn list_jobs(
         &self,
         status: Option<JobStatus>,
@@ -210,20 +209,34 @@ pub trait Store: Send + Sync {
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Job>>;
+    /// Every running job, a study's runs included, oldest first, without
+    /// results (what the reaper looks at: a few per replica).
+    fn running_jobs(&self) -> StoreResult<Vec<Job>>;
     /// Queued and running jobs with their recipes, oldest first (recovery).
     fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>>;
     /// What a job was made from (its scenario), for drawing it after it
     /// was read back without one.
     fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>>;
 
-    /// Claims the oldest queued job or study (by creation time, a job
-    /// first on a tie) for `lease.replica`: queued → running
-    /// ([`crate::jobs::RunInfo::claim`]) in one step, so replicas claiming
-    /// at the same moment take different runs, or none.
+    /// Claims the first queued job (in the order they were stored) for
+    /// `lease.replica`: queued → running ([`crate::jobs::RunInfo::claim`])
+    /// in one step, so replicas claiming at the same moment take different
+    /// jobs, or none. The first queued study, if it was made before that
+    /// job (the job first on a tie), is first fanned out in the same
+    /// transaction
+    /// (the study starts and the jobs of
+    /// its runs are stored, queued), and the claim goes on from there.
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>>;
     /// How many jobs and studies wait to be claimed (every replica's), of
-    /// one owner only or of all.
+    /// one owner only or of all; a study's runs are not counted.
     fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize>;
+    /// How many runs of started studies wait to be claimed (every
+    /// replica's): with [`Store::queued_runs`], the work waiting for a
+    /// solver thread.
+    fn queued_study_runs(&self) -> StoreResult<usize>;
+    /// The jobs a study fanned out into, in (algorithm, run) order, with
+    /// their results or without; none before it started.
+    fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>>;
 
     /// [`Store::insert_job`] for a study.
     fn insert_study(
@@ -242,6 +255,7 @@ pub trait Store: Send + Sync {
         cursor: Option<u64>,
         limit: usize,
     ) -> StoreResult<Page<Study>>;
+    /// Forgets a study (one the queue refused) and its runs.
     fn remove_study(&self, id: StudyId) -> StoreResult<()>;
     fn update_study(
         &self,
@@ -250,6 +264,8 @@ pub trait Store: Send + Sync {
     ) -> StoreResult<Option<Study>>;
     /// Queued and running studies with their recipes, oldest first.
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;
+    /// What a study was made from (its algorithms, budget and reference).
+    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>>;
 
     /// Stores an uploaded terrain under a new random id, unless the
     /// uploaded terrains, or its owner's, would then exceed `quota`
@@ -288,8 +304,10 @@ pub trait Store: Send + Sync {
     fn set_idempotency_key(&self, record: &KeyRecord) -> StoreResult<()>;
 
     /// Forgets finished jobs and studies and idempotency keys as
-    /// `retention` says (and the keys of forgotten jobs and studies);
-    /// returns how many jobs and studies it forgot.
+    /// `retention` says (and the keys of forgotten jobs and studies, and
+    /// the runs of forgotten studies); returns how many jobs and studies
+    /// it forgot (not counting runs of studies, which retention does not
+    /// count either).
     fn prune(&self, retention: &Retention) -> StoreResult<usize>;
 
     /// Keeps a webhook until [`Store::remove_webhook`] (delivered or given up).

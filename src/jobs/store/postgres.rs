@@ -34,6 +34,7 @@ use super::{
     PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota,
     TerrainUsage,
 };
+use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use crate::jobs::owner::Owner;
@@ -310,6 +311,43 @@ fn write_job(tx: &mut Transaction<'_>, job: &Job) -> StoreResult<()> {
     Ok(())
 }
 
+/// Stores a new job (its recipe as JSON) after every row so far.
+fn insert_job_row(tx: &mut Transaction<'_>, job: &Job, recipe: &str) -> StoreResult<()> {
+    let seq = next_seq(tx, "job_numbers")?;
+    tx.execute(
+        "INSERT INTO jobs
+         (seq, id, status, terrain, finished_at, record, result, recipe, owner, study)
+         VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5, $6, $7)",
+        &[
+            &seq_param(seq),
+            &job.id.to_string(),
+            &status_name(job.run.status),
+            &job.run.terrain.to_string(),
+            &recipe,
+            &job.run.owner.as_ref().map(Owner::as_str),
+            &job.study_run.map(|r| r.study.to_string()),
+        ],
+    )
+    .map_err(db_error)?;
+    write_job(tx, job)
+}
+
+/// Starts a queued study (its row locked by [`oldest_queued`]) and queues
+/// the jobs of its runs ([`fan_out`]).
+fn fan_out_study(tx: &mut Transaction<'_>, queued: &QueuedRow) -> StoreResult<()> {
+    let mut study: Study = from_json("a study", &queued.record)?;
+    let recipe: StudyRecipe = from_json("a study's recipe", &queued.recipe)?;
+    let runs = fan_out(&mut study, &recipe);
+    write_study(tx, &study)?;
+    let run_recipe = to_json(&JobRecipe {
+        scenario: recipe.scenario,
+    })?;
+    for job in &runs {
+        insert_job_row(tx, job, &run_recipe)?;
+    }
+    Ok(())
+}
+
 /// [`write_job`] for a study.
 fn write_study(tx: &mut Transaction<'_>, study: &Study) -> StoreResult<()> {
     let record = to_json(&study.summary())?;
@@ -541,26 +579,10 @@ impl Store for PgStore {
     ) -> StoreResult<Job> {
         let recipe = to_json(recipe)?;
         let made = self.write(|tx| {
-            let seq = next_seq(tx, "job_numbers")?;
             let job = build(JobId::fresh());
-            let id = job.id.to_string();
-            tx.execute(
-                "INSERT INTO jobs
-                 (seq, id, status, terrain, finished_at, record, result, recipe, owner)
-                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5, $6)",
-                &[
-                    &seq_param(seq),
-                    &id,
-                    &status_name(job.run.status),
-                    &job.run.terrain.to_string(),
-                    &recipe,
-                    &job.run.owner.as_ref().map(Owner::as_str),
-                ],
-            )
-            .map_err(db_error)?;
-            write_job(tx, &job)?;
+            insert_job_row(tx, &job, &recipe)?;
             if let Some(key) = key {
-                keep_key(tx, key, &id)?;
+                keep_key(tx, key, &job.id.to_string())?;
             }
             Ok(job)
         })?;
@@ -625,7 +647,7 @@ impl Store for PgStore {
                 client,
                 "SELECT seq, record FROM jobs
                  WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
-                     AND ($4::text IS NULL OR owner = $4)
+                     AND ($4::text IS NULL OR owner = $4) AND study IS NULL
                  ORDER BY seq DESC LIMIT $3",
                 "a job",
                 status,
@@ -636,33 +658,49 @@ impl Store for PgStore {
         })
     }
 
+    fn running_jobs(&self) -> StoreResult<Vec<Job>> {
+        self.client(|client| {
+            let rows = client
+                .query(
+                    "SELECT record FROM jobs WHERE status = 'running' ORDER BY seq",
+                    &[],
+                )
+                .map_err(db_error)?;
+            rows.iter()
+                .map(|row| from_json("a job", get(row, 0)?))
+                .collect()
+        })
+    }
+
     fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
         self.client(|client| unfinished(client, "jobs", "a job"))
     }
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
-        self.write(|tx| {
+        let mut fanned_out = false;
+        let claimed = self.write(|tx| loop {
             // Rows another replica is claiming are skipped, not waited for.
             let job = oldest_queued(tx, "jobs")?;
-            let study = oldest_queued(tx, "studies")?;
-            match (job, study) {
-                (Some(j), s) if s.as_ref().is_none_or(|s| j.created_at <= s.created_at) => {
+            match (job, oldest_queued(tx, "studies")?) {
+                (j, Some(s)) if j.as_ref().is_none_or(|j| s.created_at < j.created_at) => {
+                    fan_out_study(tx, &s)?;
+                    fanned_out = true;
+                }
+                (Some(j), _) => {
                     let mut job: Job = from_json("a job", &j.record)?;
                     job.run.claim(lease);
                     write_job(tx, &job)?;
                     let recipe = from_json("a job's recipe", &j.recipe)?;
-                    Ok(Some(Claimed::Job(job, recipe)))
+                    return Ok(Some(Claimed { job, recipe }));
                 }
-                (_, Some(s)) => {
-                    let mut study: Study = from_json("a study", &s.record)?;
-                    study.run.claim(lease);
-                    write_study(tx, &study)?;
-                    let recipe = from_json("a study's recipe", &s.recipe)?;
-                    Ok(Some(Claimed::Study(study, recipe)))
-                }
-                (_, None) => Ok(None),
+                (None, _) => return Ok(None),
             }
-        })
+        })?;
+        // The other replicas may claim the study's other runs at once.
+        if fanned_out {
+            self.notify_queued();
+        }
+        Ok(claimed)
     }
 
     fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
@@ -670,13 +708,48 @@ impl Store for PgStore {
             let row = client
                 .query_one(
                     "SELECT (SELECT count(*) FROM jobs
-                             WHERE status = 'queued' AND ($1::text IS NULL OR owner = $1))
+                             WHERE status = 'queued' AND study IS NULL
+                                 AND ($1::text IS NULL OR owner = $1))
                           + (SELECT count(*) FROM studies
                              WHERE status = 'queued' AND ($1::text IS NULL OR owner = $1))",
                     &[&owner.map(Owner::as_str)],
                 )
                 .map_err(db_error)?;
             Ok(unsigned(&row, 0)? as usize)
+        })
+    }
+
+    fn queued_study_runs(&self) -> StoreResult<usize> {
+        self.client(|client| {
+            let row = client
+                .query_one(
+                    "SELECT count(*) FROM jobs WHERE status = 'queued' AND study IS NOT NULL",
+                    &[],
+                )
+                .map_err(db_error)?;
+            Ok(unsigned(&row, 0)? as usize)
+        })
+    }
+
+    fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>> {
+        self.client(|client| {
+            let rows = client
+                .query(
+                    "SELECT record, CASE WHEN $2 THEN result END FROM jobs
+                     WHERE study = $1 ORDER BY seq",
+                    &[&study.to_string(), &results],
+                )
+                .map_err(db_error)?;
+            let mut runs = Vec::with_capacity(rows.len());
+            for row in &rows {
+                let mut job: Job = from_json("a study's run", get(row, 0)?)?;
+                if let Some(result) = get::<Option<&str>>(row, 1)? {
+                    job.result = Some(from_json::<PlanResult>("a run's result", result)?);
+                }
+                runs.push(job);
+            }
+            runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
+            Ok(runs)
         })
     }
 
@@ -743,9 +816,10 @@ impl Store for PgStore {
     }
 
     fn remove_study(&self, id: StudyId) -> StoreResult<()> {
-        self.client(|client| {
-            client
-                .execute("DELETE FROM studies WHERE id = $1", &[&id.to_string()])
+        self.write(|tx| {
+            tx.execute("DELETE FROM studies WHERE id = $1", &[&id.to_string()])
+                .map_err(db_error)?;
+            tx.execute("DELETE FROM jobs WHERE study = $1", &[&id.to_string()])
                 .map_err(db_error)?;
             Ok(())
         })
@@ -775,6 +849,19 @@ impl Store for PgStore {
 
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>> {
         self.client(|client| unfinished(client, "studies", "a study"))
+    }
+
+    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
+        self.client(|client| {
+            let row = client
+                .query_opt(
+                    "SELECT recipe FROM studies WHERE id = $1",
+                    &[&id.to_string()],
+                )
+                .map_err(db_error)?;
+            row.map(|row| from_json("a study's recipe", get(&row, 0)?))
+                .transpose()
+        })
     }
 
     fn insert_terrain(
@@ -993,6 +1080,7 @@ impl Store for PgStore {
                     "SELECT id FROM (
                          SELECT id, seq, 0 AS kind FROM jobs
                          WHERE terrain = $1 AND status IN ('queued', 'running')
+                             AND study IS NULL
                          UNION ALL
                          SELECT id, seq, 1 AS kind FROM studies
                          WHERE terrain = $1 AND status IN ('queued', 'running')) AS users
@@ -1048,13 +1136,15 @@ impl Store for PgStore {
                 return Ok(0);
             }
             let mut forgotten = 0;
-            for table in ["jobs", "studies"] {
+            // A study's runs go with their study, not by themselves.
+            for (table, counted) in [("jobs", "study IS NULL"), ("studies", "TRUE")] {
                 if let Some(before) = retention.finished_before.map(|at| at.to_string()) {
                     forgotten += tx
                         .execute(
                             &format!(
                                 "DELETE FROM {table}
-                                 WHERE finished_at IS NOT NULL AND finished_at < $1"
+                                 WHERE finished_at IS NOT NULL AND finished_at < $1
+                                     AND {counted}"
                             ),
                             &[&before],
                         )
@@ -1065,12 +1155,19 @@ impl Store for PgStore {
                         &format!(
                             "DELETE FROM {table} WHERE seq IN (
                                  SELECT seq FROM {table} WHERE finished_at IS NOT NULL
+                                     AND {counted}
                                  ORDER BY seq DESC OFFSET $1)"
                         ),
                         &[&keep],
                     )
                     .map_err(db_error)?;
             }
+            tx.execute(
+                "DELETE FROM jobs j WHERE j.study IS NOT NULL
+                     AND NOT EXISTS (SELECT 1 FROM studies s WHERE s.id = j.study)",
+                &[],
+            )
+            .map_err(db_error)?;
             if let Some(before) = retention.keys_before.map(|at| at.to_string()) {
                 tx.execute(
                     "DELETE FROM idempotency_keys WHERE created_at < $1",

@@ -28,6 +28,7 @@ use super::{
     PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota,
     TerrainUsage,
 };
+use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use crate::jobs::owner::Owner;
@@ -288,6 +289,51 @@ impl SqliteStore {
         Ok(())
     }
 
+    /// Stores a new job (its recipe as JSON) after every row so far.
+    fn insert_job_row(tx: &Transaction<'_>, job: &Job, recipe: &str) -> StoreResult<()> {
+        let seq = next_seq(tx, "jobs")?;
+        tx.execute(
+            "INSERT INTO jobs
+             (seq, id, status, terrain, finished_at, record, result, recipe, owner, study)
+             VALUES (?1, ?2, ?3, ?4, NULL, '{}', NULL, ?5, ?6, ?7)",
+            params![
+                seq_param(seq),
+                job.id.to_string(),
+                status_name(job.run.status),
+                job.run.terrain.to_string(),
+                recipe,
+                job.run.owner.as_ref().map(Owner::as_str),
+                job.study_run.map(|r| r.study.to_string())
+            ],
+        )
+        .map_err(db_error)?;
+        Self::write_job(tx, job)
+    }
+
+    /// Starts a queued study and queues the jobs of its runs
+    /// ([`fan_out`]).
+    fn fan_out(tx: &Transaction<'_>, id: &str) -> StoreResult<()> {
+        let Some(mut study) = Self::read_study(tx, parse_id("a study", id)?)? else {
+            return Ok(());
+        };
+        let recipe: StudyRecipe = from_json(
+            "a study's recipe",
+            &tx.query_row("SELECT recipe FROM studies WHERE id = ?1", [id], |row| {
+                row.get::<_, String>(0)
+            })
+            .map_err(db_error)?,
+        )?;
+        let runs = fan_out(&mut study, &recipe);
+        Self::write_study(tx, &study)?;
+        let run_recipe = to_json(&JobRecipe {
+            scenario: recipe.scenario,
+        })?;
+        for job in &runs {
+            Self::insert_job_row(tx, job, &run_recipe)?;
+        }
+        Ok(())
+    }
+
     fn read_study(conn: &Connection, id: StudyId) -> StoreResult<Option<Study>> {
         let record = conn
             .query_row(
@@ -474,26 +520,10 @@ impl Store for SqliteStore {
     ) -> StoreResult<Job> {
         let recipe = to_json(recipe)?;
         self.write(|tx| {
-            let seq = next_seq(tx, "jobs")?;
             let job = build(JobId::fresh());
-            let id = job.id.to_string();
-            tx.execute(
-                "INSERT INTO jobs
-                 (seq, id, status, terrain, finished_at, record, result, recipe, owner)
-                 VALUES (?1, ?2, ?3, ?4, NULL, '{}', NULL, ?5, ?6)",
-                params![
-                    seq_param(seq),
-                    id,
-                    status_name(job.run.status),
-                    job.run.terrain.to_string(),
-                    recipe,
-                    job.run.owner.as_ref().map(Owner::as_str)
-                ],
-            )
-            .map_err(db_error)?;
-            Self::write_job(tx, &job)?;
+            Self::insert_job_row(tx, &job, &recipe)?;
             if let Some(key) = key {
-                keep_key(tx, key, &id)?;
+                keep_key(tx, key, &job.id.to_string())?;
             }
             Ok(job)
         })
@@ -550,6 +580,7 @@ impl Store for SqliteStore {
             &self.reader(),
             "SELECT seq, json_set(record, '$.attempts', attempts) FROM jobs
              WHERE seq < ?1 AND (?2 IS NULL OR status = ?2) AND (?4 IS NULL OR owner = ?4)
+                 AND study IS NULL
              ORDER BY seq DESC LIMIT ?3",
             "a job",
             status,
@@ -559,42 +590,48 @@ impl Store for SqliteStore {
         )
     }
 
+    fn running_jobs(&self) -> StoreResult<Vec<Job>> {
+        let conn = self.reader();
+        let mut stmt = conn
+            .prepare(
+                "SELECT json_set(record, '$.attempts', attempts) FROM jobs
+                 WHERE status = 'running' ORDER BY seq",
+            )
+            .map_err(db_error)?;
+        let rows = stmt
+            .query_map([], |row| row.get::<_, String>(0))
+            .map_err(db_error)?;
+        let mut jobs = Vec::new();
+        for row in rows {
+            jobs.push(from_json("a job", &row.map_err(db_error)?)?);
+        }
+        Ok(jobs)
+    }
+
     fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
         self.unfinished("jobs", "a job")
     }
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
-        self.write(|tx| {
+        self.write(|tx| loop {
             let job = Self::oldest_queued(tx, "jobs")?;
-            let study = Self::oldest_queued(tx, "studies")?;
-            let recipe = |table: &str, id: &str| -> StoreResult<String> {
-                tx.query_row(
-                    &format!("SELECT recipe FROM {table} WHERE id = ?1"),
-                    [id],
-                    |row| row.get(0),
-                )
-                .map_err(db_error)
-            };
-            match (job, study) {
-                (Some(j), s) if s.as_ref().is_none_or(|s| j.0 <= s.0) => {
+            match (job, Self::oldest_queued(tx, "studies")?) {
+                (j, Some(s)) if j.as_ref().is_none_or(|j| s.0 < j.0) => Self::fan_out(tx, &s.1)?,
+                (Some(j), _) => {
                     let Some(mut job) = Self::read_job(tx, parse_id("a job", &j.1)?)? else {
                         return Ok(None);
                     };
                     job.run.claim(lease);
                     Self::write_job(tx, &job)?;
-                    let recipe = from_json("a job's recipe", &recipe("jobs", &j.1)?)?;
-                    Ok(Some(Claimed::Job(job, recipe)))
+                    let recipe: String = tx
+                        .query_row("SELECT recipe FROM jobs WHERE id = ?1", [&j.1], |row| {
+                            row.get(0)
+                        })
+                        .map_err(db_error)?;
+                    let recipe = from_json("a job's recipe", &recipe)?;
+                    return Ok(Some(Claimed { job, recipe }));
                 }
-                (_, Some(s)) => {
-                    let Some(mut study) = Self::read_study(tx, parse_id("a study", &s.1)?)? else {
-                        return Ok(None);
-                    };
-                    study.run.claim(lease);
-                    Self::write_study(tx, &study)?;
-                    let recipe = from_json("a study's recipe", &recipe("studies", &s.1)?)?;
-                    Ok(Some(Claimed::Study(study, recipe)))
-                }
-                (_, None) => Ok(None),
+                (None, _) => return Ok(None),
             }
         })
     }
@@ -603,7 +640,8 @@ impl Store for SqliteStore {
         self.reader()
             .query_row(
                 "SELECT (SELECT count(*) FROM jobs
-                         WHERE status = 'queued' AND (?1 IS NULL OR owner = ?1))
+                         WHERE status = 'queued' AND study IS NULL
+                             AND (?1 IS NULL OR owner = ?1))
                       + (SELECT count(*) FROM studies
                          WHERE status = 'queued' AND (?1 IS NULL OR owner = ?1))",
                 [owner.map(Owner::as_str)],
@@ -611,6 +649,43 @@ impl Store for SqliteStore {
             )
             .map(|n| n as usize)
             .map_err(db_error)
+    }
+
+    fn queued_study_runs(&self) -> StoreResult<usize> {
+        self.reader()
+            .query_row(
+                "SELECT count(*) FROM jobs WHERE status = 'queued' AND study IS NOT NULL",
+                [],
+                |row| row.get::<_, i64>(0),
+            )
+            .map(|n| n as usize)
+            .map_err(db_error)
+    }
+
+    fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>> {
+        let conn = self.reader();
+        let mut stmt = conn
+            .prepare(
+                "SELECT json_set(record, '$.attempts', attempts), CASE WHEN ?2 THEN result END
+                 FROM jobs WHERE study = ?1 ORDER BY seq",
+            )
+            .map_err(db_error)?;
+        let rows = stmt
+            .query_map(params![study.to_string(), results], |row| {
+                Ok((row.get::<_, String>(0)?, row.get::<_, Option<String>>(1)?))
+            })
+            .map_err(db_error)?;
+        let mut runs = Vec::new();
+        for row in rows {
+            let (record, result) = row.map_err(db_error)?;
+            let mut job: Job = from_json("a study's run", &record)?;
+            if let Some(result) = result {
+                job.result = Some(from_json::<PlanResult>("a run's result", &result)?);
+            }
+            runs.push(job);
+        }
+        runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
+        Ok(runs)
     }
 
     fn insert_study(
@@ -677,6 +752,8 @@ impl Store for SqliteStore {
         self.write(|tx| {
             tx.execute("DELETE FROM studies WHERE id = ?1", [id.to_string()])
                 .map_err(db_error)?;
+            tx.execute("DELETE FROM jobs WHERE study = ?1", [id.to_string()])
+                .map_err(db_error)?;
             Ok(())
         })
     }
@@ -698,6 +775,21 @@ impl Store for SqliteStore {
 
     fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>> {
         self.unfinished("studies", "a study")
+    }
+
+    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
+        let recipe: Option<String> = self
+            .reader()
+            .query_row(
+                "SELECT recipe FROM studies WHERE id = ?1",
+                [id.to_string()],
+                |row| row.get(0),
+            )
+            .optional()
+            .map_err(db_error)?;
+        recipe
+            .map(|r| from_json("a study's recipe", &r))
+            .transpose()
     }
 
     fn insert_terrain(
@@ -842,6 +934,7 @@ impl Store for SqliteStore {
                     "SELECT id FROM (
                          SELECT id, seq, 0 AS kind FROM jobs
                          WHERE terrain = ?1 AND status IN ('queued', 'running')
+                             AND study IS NULL
                          UNION ALL
                          SELECT id, seq, 1 AS kind FROM studies
                          WHERE terrain = ?1 AND status IN ('queued', 'running'))
@@ -892,12 +985,14 @@ impl Store for SqliteStore {
     fn prune(&self, retention: &Retention) -> StoreResult<usize> {
         self.write(|tx| {
             let mut forgotten = 0;
-            for table in ["jobs", "studies"] {
+            // A study's runs go with their study, not by themselves.
+            for (table, counted) in [("jobs", "study IS NULL"), ("studies", "TRUE")] {
                 if let Some(before) = &retention.finished_before {
                     forgotten += tx
                         .execute(
                             &format!(
-                                "DELETE FROM {table} WHERE finished_at IS NOT NULL AND finished_at < ?1"
+                                "DELETE FROM {table} WHERE finished_at IS NOT NULL
+                                     AND finished_at < ?1 AND {counted}"
                             ),
                             [before],
                         )
@@ -908,12 +1003,19 @@ impl Store for SqliteStore {
                         &format!(
                             "DELETE FROM {table} WHERE seq IN (
                                  SELECT seq FROM {table} WHERE finished_at IS NOT NULL
+                                     AND {counted}
                                  ORDER BY seq DESC LIMIT -1 OFFSET ?1)"
                         ),
                         [retention.keep as i64],
                     )
                     .map_err(db_error)?;
             }
+            tx.execute(
+                "DELETE FROM jobs WHERE study IS NOT NULL
+                     AND study NOT IN (SELECT id FROM studies)",
+                [],
+            )
+            .map_err(db_error)?;
             if let Some(before) = &retention.keys_before {
                 tx.execute(
                     "DELETE FROM idempotency_keys WHERE created_at < ?1",

@@ -93,6 +93,7 @@ fn job(id: JobId, status: JobStatus) -> Job {
         stop_reason: None,
         error: None,
         result: None,
+        study_run: None,
     }
 }
 
@@ -153,6 +154,12 @@ fn pick(made: &[String], at: &[usize]) -> Vec<String> {
 }
 
 /// A job id no store has made.
+fn unknown_study() -> StudyId {
+    "study-0193d5e2-0000-7000-8000-000000000999"
+        .parse()
+        .expect("a study id")
+}
+
 fn unknown_job() -> JobId {
     JobId::fresh()
 }
@@ -979,6 +986,7 @@ fn sqlite_migrates_a_version_1_file_to_the_outbox() {
         let conn = rusqlite::Connection::open(&path).expect("conn");
         conn.execute_batch(
             "DROP TABLE webhooks; ALTER TABLE jobs DROP COLUMN attempts;
+             DROP INDEX jobs_by_study; ALTER TABLE jobs DROP COLUMN study;
              DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
              ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
              ALTER TABLE studies DROP COLUMN attempts; ALTER TABLE terrains DROP COLUMN bytes;
@@ -1019,6 +1027,7 @@ fn sqlite_migrates_a_version_2_file() {
                UPDATE jobs SET id = 'job-' || seq, record = json_set(record, '$.id', 'job-' || seq);
                ALTER TABLE jobs DROP COLUMN attempts;
                ALTER TABLE studies DROP COLUMN attempts;
+               DROP INDEX jobs_by_study; ALTER TABLE jobs DROP COLUMN study;
                DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
                ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
                ALTER TABLE terrains DROP COLUMN bytes;
@@ -1425,7 +1434,7 @@ fn postgres_reads_the_serial_ids_of_earlier_builds() {
         expires_at_ms: u64::MAX,
     };
     match store.claim(&lease).expect("claim") {
-        Some(Claimed::Job(claimed, _)) => assert_eq!(claimed.id, job),
+        Some(claimed) => assert_eq!(claimed.job.id, job),
         other => panic!("claimed {other:?}"),
     }
     let new = job_over(&store, &terrain, JobStatus::Queued);
@@ -1533,12 +1542,9 @@ fn lease(replica: &str, expires_at_ms: u64) -> Lease {
     }
 }
 
-/// The claimed run's id, as the API spells it.
+/// The claimed job's id, as the API spells it.
 fn claimed_id(claimed: &Claimed) -> String {
-    match claimed {
-        Claimed::Job(job, _) => job.id.to_string(),
-        Claimed::Study(study, _) => study.id.to_string(),
-    }
+    claimed.job.id.to_string()
 }
 
 #[test]
@@ -1565,7 +1571,11 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
         assert_eq!(store.queued_runs(None).expect("count"), 3);
 
         let a = lease("a", 1_000);
-        let Some(Claimed::Job(claimed, with)) = store.claim(&a).expect("claim") else {
+        let Some(Claimed {
+            job: claimed,
+            recipe: with,
+        }) = store.claim(&a).expect("claim")
+        else {
             panic!("the oldest run is the first job");
         };
         assert_eq!(claimed.id, first.id);
@@ -1586,20 +1596,52 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
         );
         assert!(claimed.run.is_claimed_by("a"));
 
-        let Some(Claimed::Study(claimed, with)) = store.claim(&lease("b", 2_000)).expect("claim")
-        else {
-            panic!("then the study, older than the last job");
-        };
-        assert_eq!((claimed.id, with), (second.id, study_recipe()));
-        assert!(claimed.run.is_claimed_by("b"));
-        let next = store.claim(&a).expect("claim").map(|c| claimed_id(&c));
-        assert_eq!(next, Some(third.id.to_string()));
+        // The study, older than the last job, fans out; the last job,
+        // queued before the study's runs were, is claimed first.
+        let next = store.claim(&lease("b", 2_000)).expect("claim");
+        assert_eq!(next.map(|c| claimed_id(&c)), Some(third.id.to_string()));
+        let started = store.study(second.id).expect("read").expect("study");
+        assert_eq!(started.run.status, JobStatus::Running);
+        assert_eq!((started.run.attempts, started.run.lease.clone()), (1, None));
+        assert!(started.run.timestamps.started_at.is_some());
+        let runs = store.study_runs(second.id, false).expect("runs");
+        let order: Vec<_> = runs
+            .iter()
+            .map(|j| j.study_run.map(|r| (r.algorithm, r.run)))
+            .collect();
+        assert_eq!(
+            order,
+            [(0, 0), (0, 1), (1, 0), (1, 1)].map(Some),
+            "one job per algorithm × run, in table order"
+        );
+        for run in &runs {
+            let r = run.study_run.expect("a study's run");
+            assert_eq!((r.study, r.max_evaluations), (second.id, Some(500)));
+            assert_eq!(run.algorithm, study_recipe().algorithms[r.algorithm]);
+            assert_eq!(run.run.seed, crate::planning::study::run_seed(0, r.run));
+            assert_eq!(run.run.status, JobStatus::Queued);
+            assert_eq!(run.run.scenario, "paper-s2");
+            assert_eq!(run.run.callback_url, None);
+        }
+        // The runs are claimed in table order, each with the study's scenario.
+        for expected in &runs {
+            let claimed = store.claim(&a).expect("claim").expect("a run");
+            assert_eq!(claimed.job.id, expected.id);
+            assert_eq!(claimed.recipe.scenario, study_recipe().scenario);
+            assert!(claimed.job.run.is_held_under(&a));
+        }
         assert_eq!(
             store.claim(&a).expect("claim"),
             None,
             "a finished job is never claimed"
         );
         assert_eq!(store.queued_runs(None).expect("count"), 0);
+        let listed = store.list_jobs(None, None, None, 20).expect("list");
+        assert_eq!(listed.items.len(), 3, "listings leave a study's runs out");
+        assert!(store
+            .study_runs(unknown_study(), false)
+            .expect("none")
+            .is_empty());
 
         // Its end ends the lease.
         let ended = store
@@ -1608,6 +1650,102 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
             .expect("exists");
         assert_eq!(ended.run.lease, None);
         assert!(!ended.run.is_held_under(&a) && !ended.run.is_claimed_by("a"));
+    });
+}
+
+#[test]
+fn a_studys_runs_go_with_it_and_stay_out_of_counts() {
+    each_store(|store| {
+        let kept = store
+            .insert_study(
+                &mut |id| study(id, JobStatus::Queued),
+                &study_recipe(),
+                None,
+            )
+            .expect("study");
+        let dropped = store
+            .insert_study(
+                &mut |id| study(id, JobStatus::Queued),
+                &study_recipe(),
+                None,
+            )
+            .expect("study");
+        let a = lease("a", u64::MAX);
+        let first = store.claim(&a).expect("claim").expect("a run");
+        assert_eq!(first.job.study_run.map(|r| r.study), Some(kept.id));
+        // One run claimed, three queued: the count is of what clients
+        // queued, the study that is still queued; the work waiting counts
+        // the runs too.
+        assert_eq!(store.queued_runs(None).expect("count"), 1);
+        assert_eq!(store.queued_study_runs().expect("count"), 3);
+        assert_eq!(
+            store
+                .list_jobs(None, None, None, 10)
+                .expect("list")
+                .items
+                .len(),
+            0
+        );
+        let run = store.claim(&a).expect("claim").expect("a run");
+        assert_eq!(run.job.study_run.map(|r| r.study), Some(kept.id));
+        let running: Vec<JobId> = store
+            .running_jobs()
+            .expect("running")
+            .iter()
+            .map(|j| j.id)
+            .collect();
+        assert_eq!(
+            running,
+            [first.job.id, run.job.id],
+            "the reaper sees a study's runs"
+        );
+        // A study the queue refuses is forgotten with its runs.
+        store.remove_study(dropped.id).expect("remove");
+        assert!(store
+            .study_runs(dropped.id, false)
+            .expect("runs")
+            .is_empty());
+
+        // Its runs end; retention counts the study alone, and forgets its
+        // runs with it.
+        let runs = store.study_runs(kept.id, false).expect("runs");
+        assert_eq!(runs.len(), 4);
+        let planned = result();
+        for r in &runs {
+            store
+                .update_job(r.id, &mut |j| {
+                    j.run.finish(JobStatus::Succeeded);
+                    j.result = Some(planned.clone());
+                })
+                .expect("finish");
+        }
+        let with = store.study_runs(kept.id, true).expect("runs");
+        assert!(with.iter().all(|j| j.result.as_ref() == Some(&planned)));
+        assert!(store
+            .study_runs(kept.id, false)
+            .expect("runs")
+            .iter()
+            .all(|j| j.result.is_none()));
+        let keep_one = Retention {
+            keep: 1,
+            ..Retention::default()
+        };
+        assert_eq!(
+            store.prune(&keep_one).expect("prune"),
+            0,
+            "runs are not counted"
+        );
+        assert_eq!(store.study_runs(kept.id, false).expect("runs").len(), 4);
+        store
+            .update_study(kept.id, &mut |s| s.run.finish(JobStatus::Succeeded))
+            .expect("finish");
+        let nothing = Retention {
+            keep: 0,
+            ..Retention::default()
+        };
+        assert_eq!(store.prune(&nothing).expect("prune"), 1);
+        assert!(store.study_runs(kept.id, false).expect("runs").is_empty());
+        assert!(store.job(runs[0].id).expect("read").is_none());
     });
 }
 

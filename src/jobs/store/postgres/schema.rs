@@ -17,6 +17,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("migrations/0001_initial.sql"),
     include_str!("migrations/0002_leases.sql"),
     include_str!("migrations/0003_owners.sql"),
+    include_str!("migrations/0004_study_runs.sql"),
 ];
 
 /// The schema this code writes.

@@ -8,7 +8,7 @@ use rusqlite::{params, Connection, Transaction, TransactionBehavior};
 use serde::{Deserialize, Serialize};
 
 /// The schema this code writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 5;
+pub const SCHEMA_VERSION: i64 = 6;
 
 /// Takes the schema from one version to the next.
 enum Step {
@@ -62,6 +62,12 @@ const MIGRATIONS: &[Step] = &[
          ALTER TABLE studies ADD COLUMN owner TEXT;
          CREATE INDEX jobs_by_owner ON jobs (owner, seq) WHERE owner IS NOT NULL;
          CREATE INDEX studies_by_owner ON studies (owner, seq) WHERE owner IS NOT NULL;",
+    ),
+    // 5 → 6: the study a job is one run of (NULL for a plan job): studies
+    // fan out into jobs any replica claims.
+    Step::Sql(
+        "ALTER TABLE jobs ADD COLUMN study TEXT;
+         CREATE INDEX jobs_by_study ON jobs (study, seq) WHERE study IS NOT NULL;",
     ),
 ];
 

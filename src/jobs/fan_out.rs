@@ -1,0 +1,286 @@
+//! Studies fan out: every run of a study (algorithm × seed) is a job of
+//! its own, which any replica may claim, and the study ends when its last
+//! run does, with the table one machine would have made.
+//!
+//! A store's claim fans a queued study out (the study starts and its runs
+//! are queued in one transaction); the runner runs those jobs like any
+//! other and, as each ends, settles the study from its runs
+//! ([`study_outcome`], then [`study_report`] once all have succeeded).
+//! Everything here is a pure function of the records, so every replica
+//! settling a study comes to the same end.
+
+use super::ids::JobId;
+use super::model::{Job, JobStatus, RunInfo, Study, StudyRun, Timestamps};
+use super::store::StudyRecipe;
+use crate::optim::Budget;
+use crate::planning::initialization::GUIDED_SHARE;
+use crate::planning::study::{run_seed, StudyReport, StudySpec};
+
+/// Starts a queued study (queued → running, counted as an attempt, with
+/// no lease: its runs hold their own) and gives the jobs of its runs, in
+/// (algorithm, run) order, queued; empty unless it was queued. The runs
+/// keep the study's creation time: they are as old as the request that
+/// made them, so no study queued after it fans out before they run.
+pub fn fan_out(study: &mut Study, recipe: &StudyRecipe) -> Vec<Job> {
+    if !study.run.start() {
+        return Vec::new();
+    }
+    let created_at = study.run.timestamps.created_at;
+    let mut jobs = Vec::with_capacity(recipe.algorithms.len() * study.runs);
+    for (algorithm, spec) in recipe.algorithms.iter().enumerate() {
+        for run in 0..study.runs {
+            jobs.push(Job {
+                id: JobId::fresh(),
+                run: RunInfo {
+                    label: None,
+                    status: JobStatus::Queued,
+                    seed: run_seed(study.run.seed, run),
+                    attempts: 0,
+                    // The study reports its end, not each run.
+                    callback_url: None,
+                    lease: None,
+                    timestamps: Timestamps {
+                        created_at,
+                        started_at: None,
+                        finished_at: None,
+                    },
+                    ..study.run.clone()
+                },
+                algorithm: spec.clone(),
+                progress: None,
+                cancel_requested: false,
+                stop_reason: None,
+                error: None,
+                result: None,
+                study_run: Some(StudyRun {
+                    study: study.id,
+                    algorithm,
+                    run,
+                    max_evaluations: recipe.evaluations,
+                }),
+            });
+        }
+    }
+    jobs
+}
+
+/// Where a study stands, by its runs.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StudyOutcome {
+    /// Runs are still queued or running.
+    Running,
+    /// Every run succeeded: the table can be made.
+    Succeeded,
+    /// A run failed (the study fails with its error), or was cancelled.
+    Ended {
+        status: JobStatus,
+        error: Option<String>,
+    },
+}
+
+/// Where a study stands given its runs' jobs (without results). A failed
+/// run fails the study at once; a cancelled one ends it cancelled once no
+/// run is left running.
+pub fn study_outcome(study: &Study, runs: &[Job]) -> StudyOutcome {
+    if let Some(failed) = runs.iter().find(|j| j.run.status == JobStatus::Failed) {
+        let name = |j: &Job| j.algorithm.name().to_string();
+        let which = failed.study_run.map_or_else(String::new, |r| {
+            format!("run {} of {}", r.run, name(failed))
+        });
+        return StudyOutcome::Ended {
+            status: JobStatus::Failed,
+            error: Some(format!(
+                "{which} failed: {}",
+                failed.error.as_deref().unwrap_or("no reason given")
+            )),
+        };
+    }
+    if runs.iter().any(|j| !j.run.status.is_finished()) {
+        StudyOutcome::Running
+    } else if runs.iter().all(|j| j.run.status == JobStatus::Succeeded) && !study.cancel_requested {
+        StudyOutcome::Succeeded
+    } else {
+        StudyOutcome::Ended {
+            status: JobStatus::Cancelled,
+            error: None,
+        }
+    }
+}
+
+/// The table of a study whose runs all succeeded (`runs` with their
+/// results): what `run_study` makes on one machine, bit for bit (timings
+/// aside).
+pub fn study_report(
+    study: &Study,
+    recipe: &StudyRecipe,
+    runs: &[Job],
+) -> Result<StudyReport, String> {
+    let mut ordered: Vec<&Job> = runs.iter().collect();
+    ordered.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
+    let expected = recipe.algorithms.len() * study.runs;
+    if ordered.len() != expected {
+        return Err(format!(
+            "the study has {} of its {expected} runs",
+            ordered.len()
+        ));
+    }
+    let results = ordered
+        .iter()
+        .map(|j| {
+            j.result
+                .clone()
+                .ok_or_else(|| format!("run job {} has no result", j.id))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut budget = Budget::new(study.run.population, study.run.iterations);
+    budget.max_evaluations = recipe.evaluations;
+    let spec = StudySpec {
+        algorithms: recipe.algorithms.clone(),
+        runs: study.runs,
+        seed: study.run.seed,
+        budget,
+        initialization: study.run.initialization,
+        guided_share: GUIDED_SHARE,
+        polish: study.run.polish,
+    };
+    let mut report = spec.report(&study.run.scenario, &results);
+    report.compare_with(&recipe.reference)?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::jobs::ids::{StudyId, TerrainId};
+    use crate::jobs::model::StudyProgress;
+    use crate::optim::{AlgorithmSpec, NoObserver};
+    use crate::planning::plan::{plan, PlanResult};
+    use crate::planning::presets::preset;
+    use crate::planning::study::run_study;
+    use crate::planning::{Initialization, Planner, Scenario};
+    use std::sync::Arc;
+
+    fn recipe() -> StudyRecipe {
+        StudyRecipe {
+            scenario: preset("paper-s1").expect("preset").scenario,
+            algorithms: vec![
+                AlgorithmSpec::default(),
+                AlgorithmSpec::from_name("gwo").expect("gwo"),
+            ],
+            evaluations: Some(300),
+            reference: "gwo".into(),
+        }
+    }
+
+    fn queued_study(runs: usize) -> Study {
+        Study {
+            id: StudyId::fresh(),
+            run: RunInfo {
+                population: 10,
+                // As a study with an evaluation budget is queued.
+                iterations: 300,
+                seed: 7,
+                initialization: Initialization::Guided,
+                ..RunInfo::queued(None, "paper-s1".into(), TerrainId::builtin("paper"))
+            },
+            algorithms: vec!["nqsma".into(), "gwo".into()],
+            runs,
+            progress: StudyProgress {
+                completed_runs: 0,
+                total_runs: 2 * runs,
+            },
+            cancel_requested: false,
+            error: None,
+            result: None,
+        }
+    }
+
+    #[test]
+    fn runs_planned_apart_make_the_table_one_machine_makes() {
+        let recipe = recipe();
+        let terrain = Arc::new(crate::terrain::builtin("paper").expect("paper"));
+        let scenario = Arc::new(Scenario::new(recipe.scenario.clone(), terrain).expect("scenario"));
+        let mut study = queued_study(3);
+        let mut runs = fan_out(&mut study, &recipe);
+        assert_eq!(runs.len(), 6);
+        assert_eq!(study.run.status, JobStatus::Running);
+        assert!(
+            fan_out(&mut study, &recipe).is_empty(),
+            "a study fans out once"
+        );
+        assert_eq!(study_outcome(&study, &runs), StudyOutcome::Running);
+        // Each run on a planner of its own, as on any replica, in another
+        // order, its result read back from JSON as a store gives it.
+        for job in runs.iter_mut().rev() {
+            let planner = Planner::new(Arc::clone(&scenario)).expect("planner");
+            let budget = Budget::new(job.run.population, job.run.iterations);
+            let result = plan(&planner, &job.plan_settings(budget), &mut NoObserver).expect("plan");
+            let text = serde_json::to_string(&result).expect("json");
+            job.result = Some(serde_json::from_str::<PlanResult>(&text).expect("read back"));
+            job.run.finish(JobStatus::Succeeded);
+        }
+        assert_eq!(study_outcome(&study, &runs), StudyOutcome::Succeeded);
+        let mut fanned = study_report(&study, &recipe, &runs).expect("table");
+
+        let spec = StudySpec {
+            algorithms: recipe.algorithms.clone(),
+            runs: 3,
+            seed: 7,
+            budget: Budget::new(10, 300).with_max_evaluations(300),
+            initialization: Initialization::Guided,
+            guided_share: GUIDED_SHARE,
+            polish: false,
+        };
+        let planner = Planner::new(scenario).expect("planner");
+        let mut whole = run_study(&planner, "paper-s1", &spec).expect("study");
+        whole.compare_with("gwo").expect("reference");
+        for report in [&mut fanned, &mut whole] {
+            for row in &mut report.algorithms {
+                row.mean_seconds = None;
+            }
+        }
+        assert_eq!(fanned, whole);
+        assert!(fanned.algorithms[0].rank_sum.is_some());
+        assert_eq!(fanned.algorithms[0].final_costs.len(), 3);
+    }
+
+    #[test]
+    fn a_failed_run_fails_the_study_and_a_cancelled_one_cancels_it() {
+        let recipe = recipe();
+        let mut study = queued_study(2);
+        let mut runs = fan_out(&mut study, &recipe);
+        runs[0].run.finish(JobStatus::Succeeded);
+        runs[3].run.finish(JobStatus::Cancelled);
+        assert_eq!(study_outcome(&study, &runs), StudyOutcome::Running);
+        runs[1].run.finish(JobStatus::Succeeded);
+        runs[2].run.finish(JobStatus::Succeeded);
+        let cancelled = StudyOutcome::Ended {
+            status: JobStatus::Cancelled,
+            error: None,
+        };
+        assert_eq!(study_outcome(&study, &runs), cancelled);
+        runs[3].run.status = JobStatus::Running;
+        study.cancel_requested = true;
+        assert_eq!(study_outcome(&study, &runs), StudyOutcome::Running);
+        runs[3].run.finish(JobStatus::Succeeded);
+        assert_eq!(
+            study_outcome(&study, &runs),
+            cancelled,
+            "a cancelled study reports no table, even if its runs all ended"
+        );
+        // A failure ends it at once, whatever still runs.
+        runs[3].run.status = JobStatus::Running;
+        runs[2].run.finish(JobStatus::Failed);
+        runs[2].error = Some("the terrain is gone".into());
+        assert_eq!(
+            study_outcome(&study, &runs),
+            StudyOutcome::Ended {
+                status: JobStatus::Failed,
+                error: Some("run 0 of gwo failed: the terrain is gone".into()),
+            }
+        );
+        // A table needs every run's result.
+        let missing = study_report(&study, &recipe, &runs[..3]);
+        assert!(missing.is_err(), "{missing:?}");
+    }
+}
