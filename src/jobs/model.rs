@@ -85,7 +85,8 @@ pub struct RunInfo {
     pub seed: u64,
     /// How many times it has started running. Each start after the first
     /// is a restart of the service that stopped it while it ran; after
-    /// `--max-attempts` of those it fails instead of running again.
+    /// `--max-attempts` of those it fails instead of running again. A
+    /// study starts once (it fans out into runs that count their own).
     #[serde(default)]
     pub attempts: u32,
     /// Where the final job (or study) is POSTed when it ends (webhook).

@@ -18,15 +18,16 @@
 use super::events::JobEvents;
 use super::fan_out::{study_outcome, study_report, StudyOutcome};
 use super::ids::{JobId, StudyId, TerrainId};
-use super::model::{Job, JobProgress, JobStatus, Lease, RunInfo, Study};
+use super::model::{Job, JobProgress, JobStatus, Lease, RunInfo, Study, StudyRun};
 use super::pool::{PoolStats, SolverPool};
 use super::service::Limits;
-use super::store::{JobRecipe, Retention, Store, StoreResult};
+use super::store::{JobRecipe, Retention, Store, StoreError, StoreResult};
 use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{unix_ms, Timestamp};
 use crate::optim::{Budget, Control, Progress, StopReason};
 use crate::planning::plan::{plan, PlanResult, PlanSettings};
+use crate::planning::study::StudyReport;
 use crate::planning::{Planner, Scenario, ScenarioSpec};
 use crate::terrain::Terrain;
 use std::collections::HashMap;
@@ -111,6 +112,8 @@ struct LiveJob {
 #[derive(Clone, Copy)]
 enum Kind {
     Job,
+    /// One run of a study (a job the API does not show).
+    StudyRun,
     Study,
 }
 
@@ -118,6 +121,7 @@ impl Kind {
     fn name(self) -> &'static str {
         match self {
             Kind::Job => "job",
+            Kind::StudyRun => "study run",
             Kind::Study => "study",
         }
     }
@@ -360,6 +364,18 @@ impl Runner {
                 drop(jobs);
                 runner.after_run();
             });
+            if let Some(run) = &job.study_run {
+                // A run of a study that ended or is being cancelled (its
+                // cancellation missed this run) ends without running.
+                match runner.persist("a study's state", &live.run, || runner.is_wanted(run)) {
+                    Some(true) => {}
+                    Some(false) => {
+                        runner.finish_job(job.id, &live, JobStatus::Cancelled, None, None);
+                        return;
+                    }
+                    None => return,
+                }
+            }
             runner.run_job(job.id, &live, &recipe.scenario, settings);
         });
     }
@@ -478,10 +494,14 @@ impl Runner {
             if !orphaned(&job.run, local) {
                 continue;
             }
+            let kind = match job.study_run {
+                Some(_) => Kind::StudyRun,
+                None => Kind::Job,
+            };
             let mut outcome = None;
             let updated = self.store.update_job(job.id, &mut |j| {
                 outcome = orphaned(&j.run, local)
-                    .then(|| self.orphan_outcome(Kind::Job, &j.run, j.cancel_requested));
+                    .then(|| self.orphan_outcome(kind, &j.run, j.cancel_requested));
                 if let Some(outcome) = &outcome {
                     match settle(&mut j.run, outcome) {
                         Ok(()) => j.progress = None,
@@ -723,11 +743,13 @@ impl Runner {
     /// and its end once a run has failed or every run has ended (the
     /// table made from their results). Any replica may settle any study,
     /// as often as it likes: the first to write the end writes it, and
-    /// each would write the same. False when the study has no runs (a
-    /// build that ran studies whole started it).
+    /// each would write the same. A cancellation asked of the study is
+    /// passed on to runs that have not heard of it (a DELETE whose own
+    /// pass failed half-way). False when the study has no runs (a build
+    /// that ran studies whole started it).
     pub fn settle_study(&self, id: StudyId) -> StoreResult<bool> {
-        let runs = self.store.study_runs(id, false)?;
-        if runs.is_empty() {
+        let runs = self.store.study_runs(id, false);
+        if runs.as_ref().is_ok_and(Vec::is_empty) {
             return Ok(false);
         }
         let Some(study) = self.store.study(id)? else {
@@ -736,54 +758,96 @@ impl Runner {
         if study.run.status != JobStatus::Running {
             return Ok(true);
         }
-        let completed = runs
-            .iter()
-            .filter(|j| j.run.status == JobStatus::Succeeded)
-            .count();
-        let end = match study_outcome(&study, &runs) {
-            StudyOutcome::Running => None,
-            StudyOutcome::Succeeded => {
-                let runs = self.store.study_runs(id, true)?;
-                let table = self
-                    .store
-                    .study_recipe(id)?
-                    .ok_or_else(|| "its recipe is gone".to_string())
-                    .and_then(|recipe| study_report(&study, &recipe, &runs));
-                Some(match table {
-                    Ok(report) => (JobStatus::Succeeded, Some(report), None),
-                    Err(e) => (
-                        JobStatus::Failed,
-                        None,
-                        Some(format!("cannot make the study's table: {e}")),
-                    ),
-                })
-            }
-            StudyOutcome::Ended { status, error } => Some((status, None, error)),
+        let failed = |what: &str, e: StoreError| {
+            let error = format!("cannot {what}: {}", e.message);
+            Some((JobStatus::Failed, None, Some(error)))
         };
+        let mut completed = 0;
+        let end = match runs {
+            Err(e) if e.transient => return Err(e),
+            // A record no build can read: the study can never end otherwise.
+            Err(e) => failed("read its runs", e),
+            Ok(runs) => {
+                let unheard = |j: &Job| !j.run.status.is_finished() && !j.cancel_requested;
+                if study.cancel_requested && runs.iter().any(unheard) {
+                    self.cancel_study_runs(id)?;
+                }
+                completed = runs
+                    .iter()
+                    .filter(|j| j.run.status == JobStatus::Succeeded)
+                    .count();
+                match study_outcome(&study, &runs) {
+                    StudyOutcome::Running => None,
+                    StudyOutcome::Ended { status, error } => Some((status, None, error)),
+                    StudyOutcome::Succeeded => match self.study_table(&study) {
+                        Ok(Ok(report)) => Some((JobStatus::Succeeded, Some(report), None)),
+                        Ok(Err(e)) => Some((
+                            JobStatus::Failed,
+                            None,
+                            Some(format!("cannot make the study's table: {e}")),
+                        )),
+                        Err(e) if e.transient => return Err(e),
+                        Err(e) => failed("read its runs' results", e),
+                    },
+                }
+            }
+        };
+        if end.is_none() && completed <= study.progress.completed_runs {
+            return Ok(true);
+        }
         let mut ended = false;
         let written = self.store.update_study(id, &mut |s| {
             if s.run.status != JobStatus::Running {
                 return;
             }
             s.progress.completed_runs = s.progress.completed_runs.max(completed);
-            if let Some((status, report, error)) = &end {
-                s.run.finish(*status);
-                s.result = report.clone();
-                s.error = error.clone();
-                ended = true;
+            let Some((status, report, error)) = &end else {
+                return;
+            };
+            ended = true;
+            if *status == JobStatus::Succeeded && s.cancel_requested {
+                // Cancelled since its runs were read: no table.
+                s.run.finish(JobStatus::Cancelled);
+                return;
             }
+            s.run.finish(*status);
+            s.result = report.clone();
+            s.error = error.clone();
         })?;
         if ended {
-            if written
+            let unfinished = written
                 .as_ref()
-                .is_some_and(|s| s.run.status == JobStatus::Failed)
-            {
-                // The table needs every run: the others need not run.
-                self.cancel_study_runs(id)?;
-            }
+                .is_some_and(|s| s.run.status != JobStatus::Succeeded);
             self.study_ended(written);
+            // The table needs every run: the others need not run (a run
+            // this misses ends when it is claimed, see `run_job`).
+            if unfinished {
+                if let Err(e) = self.cancel_study_runs(id) {
+                    tracing::warn!(study = %id, error = %e, "cannot cancel an ended study's runs");
+                }
+            }
         }
         Ok(true)
+    }
+
+    /// The table of a study whose runs all succeeded: `Err` when the store
+    /// fails, `Ok(Err(reason))` when the table cannot be made.
+    fn study_table(&self, study: &Study) -> StoreResult<Result<StudyReport, String>> {
+        let runs = self.store.study_runs(study.id, true)?;
+        Ok(self
+            .store
+            .study_recipe(study.id)?
+            .ok_or_else(|| "its recipe is gone".to_string())
+            .and_then(|recipe| study_report(study, &recipe, &runs)))
+    }
+
+    /// Whether the run `run` of a study is still wanted: its study is
+    /// running and no cancellation was asked of it.
+    fn is_wanted(&self, run: &StudyRun) -> StoreResult<bool> {
+        Ok(self
+            .store
+            .study(run.study)?
+            .is_some_and(|s| s.run.status == JobStatus::Running && !s.cancel_requested))
     }
 
     /// Cancels the runs of a study that have not ended: queued ones at

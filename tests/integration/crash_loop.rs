@@ -106,7 +106,7 @@ async fn work_the_service_keeps_dying_under_fails_on_the_third_start() {
     assert_eq!(failed["status"], "failed", "{failed}");
     assert_eq!(
         failed["error"],
-        "run 0 of woa failed: the service stopped twice while running this job; \
+        "run 0 of woa failed: the service stopped twice while running this study run; \
          it is not run again (max_attempts = 2)",
         "{failed}"
     );

@@ -153,7 +153,7 @@ fn pick(made: &[String], at: &[usize]) -> Vec<String> {
     at.iter().map(|&i| made[i].clone()).collect()
 }
 
-/// A job id no store has made.
+/// A study id no store has made.
 fn unknown_study() -> StudyId {
     "study-0193d5e2-0000-7000-8000-000000000999"
         .parse()
@@ -1686,25 +1686,31 @@ fn a_studys_runs_go_with_it_and_stay_out_of_counts() {
                 .len(),
             0
         );
-        let run = store.claim(&a).expect("claim").expect("a run");
-        assert_eq!(run.job.study_run.map(|r| r.study), Some(kept.id));
+        let mut claimed = vec![first.job.id];
+        for _ in 0..3 {
+            let run = store.claim(&a).expect("claim").expect("a run");
+            assert_eq!(run.job.study_run.map(|r| r.study), Some(kept.id));
+            claimed.push(run.job.id);
+        }
+        // The first study's runs all claimed, the second fans out.
+        let later = store.claim(&a).expect("claim").expect("a run");
+        assert_eq!(later.job.study_run.map(|r| r.study), Some(dropped.id));
         let running: Vec<JobId> = store
             .running_jobs()
             .expect("running")
             .iter()
             .map(|j| j.id)
             .collect();
-        assert_eq!(
-            running,
-            [first.job.id, run.job.id],
-            "the reaper sees a study's runs"
-        );
+        assert_eq!(running[..4], claimed, "the reaper sees a study's runs");
+        assert_eq!(running[4], later.job.id);
         // A study the queue refuses is forgotten with its runs.
+        assert_eq!(store.study_runs(dropped.id, false).expect("runs").len(), 4);
         store.remove_study(dropped.id).expect("remove");
         assert!(store
             .study_runs(dropped.id, false)
             .expect("runs")
             .is_empty());
+        assert!(store.job(later.job.id).expect("read").is_none());
 
         // Its runs end; retention counts the study alone, and forgets its
         // runs with it.
@@ -1752,7 +1758,19 @@ fn a_studys_runs_go_with_it_and_stay_out_of_counts() {
 #[test]
 fn replicas_claiming_at_once_never_take_the_same_run() {
     each_store(|store| {
-        for _ in 0..24 {
+        // Studies among the jobs: each fans out once, into 4 runs.
+        let mut studies = Vec::new();
+        for i in 0..24 {
+            if i % 8 == 3 {
+                let s = store
+                    .insert_study(
+                        &mut |id| study(id, JobStatus::Queued),
+                        &study_recipe(),
+                        None,
+                    )
+                    .expect("study");
+                studies.push(s.id);
+            }
             store
                 .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
                 .expect("job");
@@ -1773,7 +1791,10 @@ fn replicas_claiming_at_once_never_take_the_same_run() {
         taken.sort();
         let before = taken.len();
         taken.dedup();
-        assert_eq!((before, taken.len()), (24, 24), "each run claimed once");
+        assert_eq!((before, taken.len()), (36, 36), "each run claimed once");
+        for id in studies {
+            assert_eq!(store.study_runs(id, false).expect("runs").len(), 4);
+        }
     });
 }
 
