@@ -53,7 +53,7 @@ pub const DEFAULT_WEBHOOK_QUEUE_LENGTH: usize = 1024;
 /// Where the embedded SQLite store lives by default.
 pub const DEFAULT_DATABASE: &str = "data/ridgeline.db";
 /// Connections the PostgreSQL store opens at most.
-pub const DEFAULT_DATABASE_POOL_SIZE: u32 = crate::jobs::store::DEFAULT_POOL_SIZE;
+pub const DEFAULT_DATABASE_POOL_SIZE: u32 = crate::jobs::DEFAULT_POOL_SIZE;
 /// How long SIGTERM waits for running jobs (and open connections).
 pub const DEFAULT_SHUTDOWN_GRACE_SECONDS: u64 = 30;
 /// How long an Idempotency-Key is remembered (one day).

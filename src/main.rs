@@ -1,6 +1,5 @@
 use clap::{Parser, Subcommand};
-use ridgeline::api::application::Application;
-use ridgeline::api::{self, startup};
+use ridgeline::api::{self, Application};
 use ridgeline::cli::{execute, Cli, Command};
 use ridgeline::config::Config;
 use std::process::ExitCode;
@@ -25,7 +24,7 @@ enum Top {
     /// Print the OpenAPI document (JSON).
     Openapi,
     /// Exit 0 when the local server's /livez answers 200 (container HEALTHCHECK).
-    Healthcheck(api::healthcheck::HealthcheckArgs),
+    Healthcheck(api::HealthcheckArgs),
     #[command(flatten)]
     Cli(Command),
 }
@@ -47,7 +46,7 @@ fn main() -> ExitCode {
             let _ = writeln!(std::io::stdout(), "{}", api::openapi_json());
             Ok(())
         }
-        Some(Top::Healthcheck(check)) => api::healthcheck::run(&check).map_err(Into::into),
+        Some(Top::Healthcheck(check)) => api::run_healthcheck(&check).map_err(Into::into),
         Some(Top::Cli(command)) => execute(Cli {
             threads: args.threads,
             command,
@@ -71,7 +70,7 @@ fn main() -> ExitCode {
 /// `ridgeline serve`: the application (see [`Application`]) until SIGINT
 /// or SIGTERM.
 fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
-    startup::init_tracing(config.server.log_format);
+    api::init_tracing(config.server.log_format);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("ridgeline-http")
@@ -79,7 +78,7 @@ fn serve(config: Config) -> Result<(), Box<dyn std::error::Error>> {
     runtime
         .block_on(async {
             let app = Application::build(config).await?;
-            app.run_until_stopped(startup::shutdown_signal()).await
+            app.run_until_stopped(api::shutdown_signal()).await
         })
         .map_err(|e| -> Box<dyn std::error::Error> { e })
 }

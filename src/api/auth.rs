@@ -117,10 +117,6 @@ impl ApiKeys {
         self.entries.len()
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
     /// Who `token` is, if it is one of the keys; the time taken does not
     /// depend on which key matched, whether any did, or the token's length.
     pub fn caller(&self, token: &[u8]) -> Option<Caller> {

@@ -5,7 +5,8 @@ use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems}
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::types::{
-    ConvergenceResponse, JobEvent, JobRequest, JobView, ListQuery, PathQuery, PathResponse,
+    ConvergenceResponse, JobEvent, JobEventName, JobRequest, JobView, ListQuery, PathQuery,
+    PathResponse,
 };
 use super::AppState;
 use crate::export::{ExportFormat, Mission};
@@ -326,11 +327,17 @@ pub async fn job_convergence(
 /// How often an event stream reads the store for a job not running here.
 const STORE_POLL: std::time::Duration = std::time::Duration::from_millis(500);
 
-fn progress_event(p: crate::jobs::JobProgress) -> Event {
+/// An event named `name` with `data` as its JSON (the event alone if
+/// `data` cannot be written).
+fn named_event(name: JobEventName, data: impl serde::Serialize) -> Event {
     Event::default()
-        .event("progress")
-        .json_data(p)
-        .unwrap_or_else(|_| Event::default().event("progress"))
+        .event(name.as_str())
+        .json_data(data)
+        .unwrap_or_else(|_| Event::default().event(name.as_str()))
+}
+
+fn progress_event(p: crate::jobs::JobProgress) -> Event {
+    named_event(JobEventName::Progress, p)
 }
 
 /// Sends the events of a job running on this replica until its channel
@@ -368,10 +375,7 @@ async fn follow_live(
 }
 
 fn status_event(job: &Job) -> Event {
-    Event::default()
-        .event("status")
-        .json_data(job.summary())
-        .unwrap_or_else(|_| Event::default().event("status"))
+    named_event(JobEventName::Status, job.summary())
 }
 
 /// Server-sent events of a job.

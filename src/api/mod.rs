@@ -2,25 +2,31 @@
 //! the OpenAPI document. Handlers validate and read; the [`JobService`]
 //! queues work on the solver pool.
 
-pub mod application;
-pub mod auth;
-pub mod body_limit;
-pub mod error;
-pub mod evaluations;
-pub mod examples;
-pub mod extract;
-pub mod healthcheck;
-pub mod input;
-pub mod jobs;
-pub mod metrics;
-pub mod ops;
-pub mod pictures;
-pub mod server;
-pub mod startup;
-pub mod studies;
-pub mod terrains;
-pub mod types;
-pub mod ui;
+mod application;
+mod auth;
+mod body_limit;
+mod error;
+mod evaluations;
+mod examples;
+mod extract;
+mod healthcheck;
+mod input;
+mod jobs;
+mod metrics;
+mod ops;
+mod pictures;
+mod server;
+mod startup;
+mod studies;
+mod terrains;
+mod types;
+mod ui;
+
+pub use application::Application;
+pub use auth::key_id;
+pub use healthcheck::{run as run_healthcheck, HealthcheckArgs};
+pub use startup::{init_tracing, shutdown_signal};
+pub use types::MAX_ITERATIONS;
 
 use crate::jobs::JobService;
 use axum::Router;

@@ -399,6 +399,16 @@ pub enum JobEventName {
     Progress,
 }
 
+impl JobEventName {
+    /// The `event:` line's name.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            JobEventName::Status => "status",
+            JobEventName::Progress => "progress",
+        }
+    }
+}
+
 /// One server-sent event of `GET /v1/jobs/{id}/events`: its `event:`
 /// and `data:` lines.
 #[derive(Debug, Serialize, ToSchema)]

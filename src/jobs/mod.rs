@@ -3,18 +3,18 @@
 //! Dependencies: `jobs → planning → {terrain, optim}`; nothing here knows
 //! about HTTP.
 
-pub mod events;
+mod events;
 mod fan_out;
-pub mod ids;
-pub mod model;
-pub mod owner;
-pub mod pool;
-pub mod runner;
-pub mod service;
-pub mod store;
+mod ids;
+mod model;
+mod owner;
+mod pool;
+mod runner;
+mod service;
+mod store;
 mod store_health;
-pub mod terrain_cache;
-pub mod time;
+mod terrain_cache;
+mod time;
 
 pub use events::{EventFanout, JobEvents};
 pub use ids::{BadId, JobId, StudyId, TerrainId, Token};
@@ -29,6 +29,7 @@ pub use service::{JobService, Limits, NewJob, NewRun, NewStudy, ServiceError, Se
 pub use store::{
     BadDatabaseUrl, DatabaseUrl, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
     MemoryStore, NewTerrain, PendingWebhook, PgOptions, PgStore, Retention, SqliteStore, Store,
-    StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage,
+    StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage, DEFAULT_POOL_SIZE,
 };
 pub use terrain_cache::CacheStats;
+pub use time::{unix_ms, Timestamp};

@@ -96,8 +96,8 @@ fn run_seconds(run: &RunInfo) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::run_seconds;
-    use crate::jobs::model::{JobStatus, RunInfo};
     use crate::jobs::TerrainId;
+    use crate::jobs::{JobStatus, RunInfo};
 
     #[test]
     fn a_run_lasts_from_its_start_to_its_end() {

@@ -16,9 +16,7 @@
 use super::allow_list::CallbackPolicy;
 use super::signature::signature_header;
 use super::{ATTEMPT_HEADER, DELIVERY_HEADER, EVENT_HEADER, SIGNATURE_HEADER, TIMESTAMP_HEADER};
-use crate::jobs::time::unix_ms;
-use crate::jobs::time::Timestamp;
-use crate::jobs::{Job, JobEvents, Lease, PendingWebhook, Store, Study};
+use crate::jobs::{unix_ms, Job, JobEvents, Lease, PendingWebhook, Store, Study, Timestamp};
 use crate::metrics::Metrics;
 use std::collections::HashSet;
 use std::sync::{Arc, Mutex, PoisonError};

@@ -52,7 +52,7 @@ fn one_thread(config: Config) -> Config {
 /// A job that runs until it is cancelled (or its deadline passes): the most
 /// iterations a job may ask for, 30 million evaluations.
 fn endless_job() -> Value {
-    let iterations = ridgeline::api::types::MAX_ITERATIONS;
+    let iterations = ridgeline::api::MAX_ITERATIONS;
     json!({"scenario": "paper-s1", "population": 30, "iterations": iterations})
 }
 

@@ -7,7 +7,7 @@
 use crate::support::server::{small_config, small_job, start, Server};
 use crate::support::{header, pointers, problem};
 use reqwest::StatusCode;
-use ridgeline::api::auth::key_id;
+use ridgeline::api::key_id;
 use ridgeline::config::Config;
 use serde_json::{json, Value};
 

@@ -5,7 +5,7 @@
 
 use super::header;
 use reqwest::{Client, RequestBuilder, Response, StatusCode};
-use ridgeline::api::application::Application;
+use ridgeline::api::Application;
 use ridgeline::config::{Config, StoreKind};
 use serde_json::Value;
 use std::time::{Duration, Instant};
