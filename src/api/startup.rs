@@ -54,13 +54,13 @@ pub fn app(service: Arc<JobService>, config: &Config) -> Router {
         .layer(CatchPanicLayer::custom(panic_response));
     super::routes(state)
         .route_layer(from_fn_with_state(auth, require_key))
-        .route_layer(from_fn(crate::metrics::http::tag_route))
+        .route_layer(from_fn(crate::metrics::tag_route))
         .layer(DefaultBodyLimit::max(config.limits.max_body_bytes))
         .layer(from_fn_with_state(
             config.limits.max_body_bytes,
             super::body_limit::refuse_declared_oversize,
         ))
-        .layer(from_fn_with_state(metrics, crate::metrics::http::track))
+        .layer(from_fn_with_state(metrics, crate::metrics::track))
         .layer(middleware)
 }
 

@@ -8,10 +8,10 @@
 //! them: above mean sea level as the DEM gives them (orthometric, see
 //! [`crate::terrain::HEIGHT_REFERENCE`]), never ellipsoidal.
 
-pub mod csv;
-pub mod geojson;
-pub mod kml;
-pub mod qgc;
+mod csv;
+mod geojson;
+mod kml;
+mod qgc;
 
 use serde::Deserialize;
 use serde_json::Value;

@@ -6,8 +6,10 @@
 //! [`jobs`]); gauges of the queue and the store are read when scraped
 //! ([`Metrics::render`]).
 
-pub mod http;
-pub mod jobs;
+mod http;
+mod jobs;
+
+pub use http::{tag_route, track};
 
 use crate::jobs::JobService;
 use prometheus_client::encoding::EncodeLabelSet;

@@ -7,9 +7,9 @@
 //! otherwise a client could make the service send requests into the
 //! network it runs in (SSRF).
 
-pub mod allow_list;
-pub mod delivery;
-pub mod signature;
+mod allow_list;
+mod delivery;
+mod signature;
 
 pub use allow_list::{CallbackPolicy, MAX_CALLBACK_URL_CHARS};
 pub use delivery::{WebhookNotifier, WebhookSettings, MAX_BACKOFF};
