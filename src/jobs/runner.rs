@@ -854,20 +854,8 @@ impl Runner {
     /// once, running ones (here or on any replica) after their current
     /// iteration. Settling the study is the caller's.
     pub fn cancel_study_runs(&self, id: StudyId) -> StoreResult<()> {
-        for run in self.store.study_runs(id, false)? {
-            if run.run.status.is_finished() {
-                continue;
-            }
-            self.store.update_job(run.id, &mut |j| {
-                if j.run.status.is_finished() {
-                    return;
-                }
-                j.cancel_requested = true;
-                if j.run.status == JobStatus::Queued {
-                    j.run.finish(JobStatus::Cancelled);
-                }
-            })?;
-            self.stop_job(run.id);
+        for run in self.store.cancel_study_runs(id)? {
+            self.stop_job(run);
         }
         Ok(())
     }

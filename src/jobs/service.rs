@@ -22,8 +22,8 @@ use super::owner::{Caller, Owner};
 use super::pool::{PoolStats, QueueFull, SolverPool};
 use super::runner::{LiveState, Reaped, ReplicaSettings, Runner};
 use super::store::{
-    DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, Store, StoreError,
-    StudyRecipe, TerrainQuota, TerrainUsage,
+    cancel_run, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain, Store,
+    StoreError, StudyRecipe, TerrainQuota, TerrainUsage,
 };
 use super::terrain_cache::CacheStats;
 use super::time::Timestamp;
@@ -652,11 +652,8 @@ impl JobService {
         let mut job = self
             .store
             .update_job(id, &mut |j| {
-                j.cancel_requested = true;
-                if j.run.status == JobStatus::Queued {
-                    j.run.finish(JobStatus::Cancelled);
-                    cancelled_now = true;
-                }
+                let queued = j.run.status == JobStatus::Queued;
+                cancelled_now = cancel_run(j) && queued;
             })?
             .ok_or_else(|| not_found("job", id))?;
         self.runner.stop_job(id);

@@ -3,9 +3,9 @@
 
 use super::collection::Collection;
 use super::{
-    Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain,
-    PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota,
-    TerrainUsage,
+    cancel_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
+    NewTerrain, PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe,
+    TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
@@ -299,6 +299,26 @@ impl Store for MemoryStore {
             .values()
             .filter(|e| e.record.study_run.is_some() && e.record.run.status == JobStatus::Queued)
             .count())
+    }
+
+    fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>> {
+        let mut inner = self.write();
+        let ids: Vec<JobId> = inner
+            .jobs
+            .values()
+            .filter(|e| e.record.study_run.is_some_and(|r| r.study == study))
+            .map(|e| e.record.id)
+            .collect();
+        let mut running = Vec::new();
+        for id in ids {
+            let changed = inner.jobs.update(&id, &mut |e| {
+                cancel_run(&mut e.record);
+            });
+            if changed.is_some_and(|e| e.record.run.status == JobStatus::Running) {
+                running.push(id);
+            }
+        }
+        Ok(running)
     }
 
     fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>> {

@@ -112,6 +112,20 @@ pub struct Claimed {
     pub recipe: JobRecipe,
 }
 
+/// A cancellation asked of a job that has not ended: a queued one ends
+/// cancelled at once, a running one is asked to stop; false (unchanged)
+/// for one that has ended.
+pub fn cancel_run(job: &mut Job) -> bool {
+    if job.run.status.is_finished() {
+        return false;
+    }
+    job.cancel_requested = true;
+    if job.run.status == JobStatus::Queued {
+        job.run.finish(JobStatus::Cancelled);
+    }
+    true
+}
+
 /// Which POST an idempotency key was used on: keys are per endpoint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum KeyScope {
@@ -237,6 +251,10 @@ pub trait Store: Send + Sync {
     /// The jobs a study fanned out into, in (algorithm, run) order, with
     /// their results or without; none before it started.
     fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>>;
+    /// Asks every run of a study that has not ended to stop, in one
+    /// transaction ([`cancel_run`]); gives the runs left running (their
+    /// replicas stop them).
+    fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>>;
 
     /// [`Store::insert_job`] for a study.
     fn insert_study(

@@ -30,9 +30,9 @@ use super::encoding::{
     finished_at, from_json, heights_blob, heights_of, parse_id, seq_param, status_name, to_json,
 };
 use super::{
-    Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain,
-    PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota,
-    TerrainUsage,
+    cancel_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
+    NewTerrain, PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe,
+    TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
@@ -716,6 +716,32 @@ impl Store for PgStore {
                 )
                 .map_err(db_error)?;
             Ok(unsigned(&row, 0)? as usize)
+        })
+    }
+
+    fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>> {
+        self.write(|tx| {
+            let rows = tx
+                .query(
+                    "SELECT record, result FROM jobs WHERE study = $1
+                     AND status IN ('queued', 'running') ORDER BY seq FOR UPDATE",
+                    &[&study.to_string()],
+                )
+                .map_err(db_error)?;
+            let mut running = Vec::new();
+            for row in &rows {
+                let mut job: Job = from_json("a study's run", get(row, 0)?)?;
+                if let Some(result) = get::<Option<&str>>(row, 1)? {
+                    job.result = Some(from_json::<PlanResult>("a run's result", result)?);
+                }
+                if cancel_run(&mut job) {
+                    write_job(tx, &job)?;
+                    if job.run.status == JobStatus::Running {
+                        running.push(job.id);
+                    }
+                }
+            }
+            Ok(running)
         })
     }
 

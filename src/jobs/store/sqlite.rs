@@ -24,9 +24,9 @@ use super::encoding::{
     finished_at, from_json, heights_blob, heights_of, parse_id, seq_param, status_name, to_json,
 };
 use super::{
-    Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope, NewTerrain,
-    PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe, TerrainQuota,
-    TerrainUsage,
+    cancel_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
+    NewTerrain, PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe,
+    TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
@@ -649,6 +649,36 @@ impl Store for SqliteStore {
             )
             .map(|n| n as usize)
             .map_err(db_error)
+    }
+
+    fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>> {
+        self.write(|tx| {
+            let ids: Vec<String> = {
+                let mut stmt = tx
+                    .prepare(
+                        "SELECT id FROM jobs WHERE study = ?1
+                         AND status IN ('queued', 'running') ORDER BY seq",
+                    )
+                    .map_err(db_error)?;
+                let rows = stmt
+                    .query_map([study.to_string()], |row| row.get(0))
+                    .map_err(db_error)?;
+                rows.collect::<Result<_, _>>().map_err(db_error)?
+            };
+            let mut running = Vec::new();
+            for id in ids {
+                let Some(mut job) = Self::read_job(tx, parse_id("a job", &id)?)? else {
+                    continue;
+                };
+                if cancel_run(&mut job) {
+                    Self::write_job(tx, &job)?;
+                    if job.run.status == JobStatus::Running {
+                        running.push(job.id);
+                    }
+                }
+            }
+            Ok(running)
+        })
     }
 
     fn queued_study_runs(&self) -> StoreResult<usize> {

@@ -153,6 +153,17 @@ fn pick(made: &[String], at: &[usize]) -> Vec<String> {
     at.iter().map(|&i| made[i].clone()).collect()
 }
 
+/// A study of [`study_recipe`], queued in `store`.
+fn queue_study(store: &dyn Store) -> Study {
+    store
+        .insert_study(
+            &mut |id| study(id, JobStatus::Queued),
+            &study_recipe(),
+            None,
+        )
+        .expect("study")
+}
+
 /// A study id no store has made.
 fn unknown_study() -> StudyId {
     "study-0193d5e2-0000-7000-8000-000000000999"
@@ -1554,13 +1565,7 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
             .insert_job(&mut |id| job(id, JobStatus::Queued), &recipe(), None)
             .expect("job");
         std::thread::sleep(std::time::Duration::from_millis(3));
-        let second = store
-            .insert_study(
-                &mut |id| study(id, JobStatus::Queued),
-                &study_recipe(),
-                None,
-            )
-            .expect("study");
+        let second = queue_study(store);
         std::thread::sleep(std::time::Duration::from_millis(3));
         store
             .insert_job(&mut |id| job(id, JobStatus::Cancelled), &recipe(), None)
@@ -1656,20 +1661,8 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
 #[test]
 fn a_studys_runs_go_with_it_and_stay_out_of_counts() {
     each_store(|store| {
-        let kept = store
-            .insert_study(
-                &mut |id| study(id, JobStatus::Queued),
-                &study_recipe(),
-                None,
-            )
-            .expect("study");
-        let dropped = store
-            .insert_study(
-                &mut |id| study(id, JobStatus::Queued),
-                &study_recipe(),
-                None,
-            )
-            .expect("study");
+        let kept = queue_study(store);
+        let dropped = queue_study(store);
         let a = lease("a", u64::MAX);
         let first = store.claim(&a).expect("claim").expect("a run");
         assert_eq!(first.job.study_run.map(|r| r.study), Some(kept.id));
@@ -1752,6 +1745,47 @@ fn a_studys_runs_go_with_it_and_stay_out_of_counts() {
         assert_eq!(store.prune(&nothing).expect("prune"), 1);
         assert!(store.study_runs(kept.id, false).expect("runs").is_empty());
         assert!(store.job(runs[0].id).expect("read").is_none());
+    });
+}
+
+#[test]
+fn a_studys_runs_are_cancelled_in_one_step() {
+    each_store(|store| {
+        let s = queue_study(store);
+        let a = lease("a", u64::MAX);
+        let running = store.claim(&a).expect("claim").expect("a run").job;
+        let done = store.claim(&a).expect("claim").expect("a run").job;
+        store
+            .update_job(done.id, &mut |j| j.run.finish(JobStatus::Succeeded))
+            .expect("finish");
+        assert_eq!(
+            store.cancel_study_runs(s.id).expect("cancel"),
+            [running.id],
+            "the run left running, for its replica to stop"
+        );
+        let runs = store.study_runs(s.id, false).expect("runs");
+        let states: Vec<_> = runs
+            .iter()
+            .map(|j| (j.run.status, j.cancel_requested))
+            .collect();
+        assert_eq!(
+            states,
+            [
+                (JobStatus::Running, true),
+                (JobStatus::Succeeded, false),
+                (JobStatus::Cancelled, true),
+                (JobStatus::Cancelled, true),
+            ]
+        );
+        assert!(runs[2].run.timestamps.finished_at.is_some());
+        assert!(
+            runs[0].run.is_held_under(&a),
+            "a running run keeps its lease"
+        );
+        assert!(store
+            .cancel_study_runs(unknown_study())
+            .expect("none")
+            .is_empty());
     });
 }
 
