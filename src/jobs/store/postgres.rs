@@ -261,11 +261,16 @@ fn read_job(client: &mut impl GenericClient, id: JobId, lock: bool) -> StoreResu
     else {
         return Ok(None);
     };
-    let mut job: Job = from_json("a job", get(&row, 0)?)?;
-    if let Some(result) = get::<Option<&str>>(&row, 1)? {
+    job_of(&row).map(Some)
+}
+
+/// A job from a row of its record and its result column.
+fn job_of(row: &Row) -> StoreResult<Job> {
+    let mut job: Job = from_json("a job", get(row, 0)?)?;
+    if let Some(result) = get::<Option<&str>>(row, 1)? {
         job.result = Some(from_json::<PlanResult>("a job's result", result)?);
     }
-    Ok(Some(job))
+    Ok(job)
 }
 
 /// [`read_job`] for a study.
@@ -730,10 +735,7 @@ impl Store for PgStore {
                 .map_err(db_error)?;
             let mut running = Vec::new();
             for row in &rows {
-                let mut job: Job = from_json("a study's run", get(row, 0)?)?;
-                if let Some(result) = get::<Option<&str>>(row, 1)? {
-                    job.result = Some(from_json::<PlanResult>("a run's result", result)?);
-                }
+                let mut job = job_of(row)?;
                 if cancel_run(&mut job) {
                     write_job(tx, &job)?;
                     if job.run.status == JobStatus::Running {
@@ -766,14 +768,7 @@ impl Store for PgStore {
                     &[&study.to_string(), &results],
                 )
                 .map_err(db_error)?;
-            let mut runs = Vec::with_capacity(rows.len());
-            for row in &rows {
-                let mut job: Job = from_json("a study's run", get(row, 0)?)?;
-                if let Some(result) = get::<Option<&str>>(row, 1)? {
-                    job.result = Some(from_json::<PlanResult>("a run's result", result)?);
-                }
-                runs.push(job);
-            }
+            let mut runs = rows.iter().map(job_of).collect::<StoreResult<Vec<Job>>>()?;
             runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
             Ok(runs)
         })

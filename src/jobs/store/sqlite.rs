@@ -260,14 +260,26 @@ impl SqliteStore {
             )
             .optional()
             .map_err(db_error)?;
-        let Some((record, result)) = row else {
-            return Ok(None);
-        };
-        let mut job: Job = from_json("a job", &record)?;
-        if let Some(result) = result {
-            job.result = Some(from_json::<PlanResult>("a job's result", &result)?);
-        }
-        Ok(Some(job))
+        row.map(|(record, result)| job_from(&record, result.as_deref()))
+            .transpose()
+    }
+
+    /// The recipe of row `id` of `table` (`what` names it in errors).
+    fn read_recipe<R: DeserializeOwned>(
+        conn: &Connection,
+        table: &str,
+        id: &str,
+        what: &str,
+    ) -> StoreResult<Option<R>> {
+        let recipe: Option<String> = conn
+            .query_row(
+                &format!("SELECT recipe FROM {table} WHERE id = ?1"),
+                [id],
+                |row| row.get(0),
+            )
+            .optional()
+            .map_err(db_error)?;
+        recipe.map(|r| from_json(what, &r)).transpose()
     }
 
     fn write_job(tx: &Transaction<'_>, job: &Job) -> StoreResult<()> {
@@ -316,13 +328,10 @@ impl SqliteStore {
         let Some(mut study) = Self::read_study(tx, parse_id("a study", id)?)? else {
             return Ok(());
         };
-        let recipe: StudyRecipe = from_json(
-            "a study's recipe",
-            &tx.query_row("SELECT recipe FROM studies WHERE id = ?1", [id], |row| {
-                row.get::<_, String>(0)
-            })
-            .map_err(db_error)?,
-        )?;
+        let Some(recipe) = Self::read_recipe::<StudyRecipe>(tx, "studies", id, "a study's recipe")?
+        else {
+            return Ok(());
+        };
         let runs = fan_out(&mut study, &recipe);
         Self::write_study(tx, &study)?;
         let run_recipe = to_json(&JobRecipe {
@@ -442,6 +451,15 @@ impl SqliteStore {
     }
 }
 
+/// A job from its record and its result column.
+fn job_from(record: &str, result: Option<&str>) -> StoreResult<Job> {
+    let mut job: Job = from_json("a job", record)?;
+    if let Some(result) = result {
+        job.result = Some(from_json::<PlanResult>("a job's result", result)?);
+    }
+    Ok(job)
+}
+
 /// Keeps `key` as the key of `resource` (replacing an expired use).
 fn keep_key(tx: &Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreResult<()> {
     let kept = tx
@@ -534,16 +552,7 @@ impl Store for SqliteStore {
     }
 
     fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
-        let conn = self.reader();
-        let recipe: Option<String> = conn
-            .query_row(
-                "SELECT recipe FROM jobs WHERE id = ?1",
-                [id.to_string()],
-                |row| row.get(0),
-            )
-            .optional()
-            .map_err(db_error)?;
-        recipe.map(|r| from_json("a job's recipe", &r)).transpose()
+        Self::read_recipe(&self.reader(), "jobs", &id.to_string(), "a job's recipe")
     }
 
     fn remove_job(&self, id: JobId) -> StoreResult<()> {
@@ -623,12 +632,10 @@ impl Store for SqliteStore {
                     };
                     job.run.claim(lease);
                     Self::write_job(tx, &job)?;
-                    let recipe: String = tx
-                        .query_row("SELECT recipe FROM jobs WHERE id = ?1", [&j.1], |row| {
-                            row.get(0)
-                        })
-                        .map_err(db_error)?;
-                    let recipe = from_json("a job's recipe", &recipe)?;
+                    let Some(recipe) = Self::read_recipe(tx, "jobs", &j.1, "a job's recipe")?
+                    else {
+                        return Ok(None);
+                    };
                     return Ok(Some(Claimed { job, recipe }));
                 }
                 (None, _) => return Ok(None),
@@ -708,11 +715,7 @@ impl Store for SqliteStore {
         let mut runs = Vec::new();
         for row in rows {
             let (record, result) = row.map_err(db_error)?;
-            let mut job: Job = from_json("a study's run", &record)?;
-            if let Some(result) = result {
-                job.result = Some(from_json::<PlanResult>("a run's result", &result)?);
-            }
-            runs.push(job);
+            runs.push(job_from(&record, result.as_deref())?);
         }
         runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
         Ok(runs)
@@ -808,18 +811,12 @@ impl Store for SqliteStore {
     }
 
     fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
-        let recipe: Option<String> = self
-            .reader()
-            .query_row(
-                "SELECT recipe FROM studies WHERE id = ?1",
-                [id.to_string()],
-                |row| row.get(0),
-            )
-            .optional()
-            .map_err(db_error)?;
-        recipe
-            .map(|r| from_json("a study's recipe", &r))
-            .transpose()
+        Self::read_recipe(
+            &self.reader(),
+            "studies",
+            &id.to_string(),
+            "a study's recipe",
+        )
     }
 
     fn insert_terrain(
