@@ -157,7 +157,7 @@ fn known_terrain(
         )
     };
     let parsed: TerrainId = id.parse().map_err(|_| unknown())?;
-    match state.service.load_terrain(caller, &parsed) {
+    match state.service.terrains().load(caller, &parsed) {
         Ok(record) => Ok((parsed, record)),
         Err(ServiceError::NotFound { .. }) => Err(unknown()),
         Err(e) => Err(e.into()),

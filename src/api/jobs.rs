@@ -5,12 +5,12 @@ use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems}
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::types::{
-    ConvergenceResponse, JobEvent, JobEventName, JobRequest, JobView, ListQuery, PathQuery,
+    ConvergenceResponse, JobDetail, JobEvent, JobEventName, JobRequest, ListQuery, PathQuery,
     PathResponse,
 };
 use super::AppState;
 use crate::export::{ExportFormat, Mission};
-use crate::jobs::{Caller, Job, JobId, NewJob, Page};
+use crate::jobs::{Caller, Job, JobId, JobView, NewJob, Page};
 use axum::extract::State;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -45,7 +45,7 @@ pub fn created<T: serde::Serialize>(status: StatusCode, location: String, body: 
                            (same id, 202, Location) instead of queueing another, also across \
                            restarts; a different request under the key is a 422")),
     responses(
-        (status = 202, description = "Queued (or, for a repeated Idempotency-Key, the job it made)", body = Job,
+        (status = 202, description = "Queued (or, for a repeated Idempotency-Key, the job it made)", body = JobView,
          headers(("Location" = String, description = "/v1/jobs/{id}")),
          links(
              ("status" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
@@ -86,7 +86,7 @@ pub async fn create_job(
     let (job, replayed) = state
         .blocking(move |state| {
             let key = key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
-            state.service.submit_job_once(&caller, key, new)
+            state.service.submit(&caller, key, new)
         })
         .await?;
     if replayed {
@@ -97,7 +97,7 @@ pub async fn create_job(
     Ok(created(
         StatusCode::ACCEPTED,
         format!("/v1/jobs/{}", job.id),
-        job,
+        JobView::from(job),
     ))
 }
 
@@ -105,7 +105,7 @@ pub async fn create_job(
 #[utoipa::path(
     get, path = "/v1/jobs", tag = "jobs", params(ListQuery),
     responses(
-        (status = 200, description = "A page of jobs (without results)", body = Page<Job>),
+        (status = 200, description = "A page of jobs (without results)", body = Page<JobView>),
         (status = 400, description = "Bad query", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -113,13 +113,13 @@ pub async fn list_jobs(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<ListQuery>,
-) -> ApiResult<Json<Page<Job>>> {
+) -> ApiResult<Json<Page<JobView>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
     let status = q.status;
     let page = state
         .blocking(move |state| state.service.list_jobs(&caller, status, cursor, limit))
         .await?;
-    Ok(Json(page))
+    Ok(Json(page.map(JobView::from)))
 }
 
 /// A job: status, timestamps, progress and, when done, the result.
@@ -131,7 +131,7 @@ pub async fn list_jobs(
     get, path = "/v1/jobs/{id}", tag = "jobs",
     params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
-        (status = 200, description = "The job", body = JobView),
+        (status = 200, description = "The job", body = JobDetail),
         (status = 404, description = "No such job: never submitted, or finished longer ago than the retention (`--retention-seconds`, `--retained-jobs`) and removed", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -139,21 +139,33 @@ pub async fn get_job(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
-) -> ApiResult<Json<JobView>> {
+) -> ApiResult<Json<JobDetail>> {
     let view = state
         .blocking(move |state| {
             let job = state.service.job(&caller, id)?;
             let path_wgs84 = job.result.as_ref().and_then(|result| {
                 // The metadata says whether there are coordinates before any
                 // heights are loaded.
-                state.service.terrain(&caller, &job.run.terrain).ok()?.geo?;
-                let loaded = state.service.load_terrain(&caller, &job.run.terrain).ok()?;
+                state
+                    .service
+                    .terrains()
+                    .get(&caller, &job.run.terrain)
+                    .ok()?
+                    .geo?;
+                let loaded = state
+                    .service
+                    .terrains()
+                    .load(&caller, &job.run.terrain)
+                    .ok()?;
                 let frame = loaded.record.geo.as_ref()?;
                 Mission::new(&job.id.to_string(), result, Some(&loaded.grid), Some(frame))
                     .ok()?
                     .wgs84()
             });
-            Ok::<_, ApiError>(JobView { job, path_wgs84 })
+            Ok::<_, ApiError>(JobDetail {
+                job: JobView::from(job),
+                path_wgs84,
+            })
         })
         .await?;
     Ok(Json(view))
@@ -168,7 +180,7 @@ pub async fn get_job(
     delete, path = "/v1/jobs/{id}", tag = "jobs",
     params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
-        (status = 202, description = "Cancellation requested (or done, for a queued job)", body = Job),
+        (status = 202, description = "Cancellation requested (or done, for a queued job)", body = JobView),
         (status = 404, description = "No such job (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has already finished", body = Problem, content_type = "application/problem+json"),
     )
@@ -177,12 +189,12 @@ pub async fn cancel_job(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
-) -> ApiResult<(StatusCode, Json<Job>)> {
+) -> ApiResult<(StatusCode, Json<JobView>)> {
     let job = state
         .blocking(move |state| state.service.cancel_job(&caller, id))
         .await?;
     tracing::info!(job = %job.id, "job cancellation requested");
-    Ok((StatusCode::ACCEPTED, Json(job)))
+    Ok((StatusCode::ACCEPTED, Json(JobView::from(job))))
 }
 
 async fn finished_job(
@@ -254,7 +266,7 @@ pub async fn job_path(
     let (job, result) = finished_job(&state, &caller, id).await?;
     let terrain = job.run.terrain.clone();
     let record = state
-        .blocking(move |state| state.service.load_terrain(&caller, &terrain))
+        .blocking(move |state| state.service.terrains().load(&caller, &terrain))
         .await
         .ok();
     let mission = Mission::new(
@@ -375,7 +387,7 @@ async fn follow_live(
 }
 
 fn status_event(job: &Job) -> Event {
-    named_event(JobEventName::Status, job.summary())
+    named_event(JobEventName::Status, JobView::from(job.summary()))
 }
 
 /// Server-sent events of a job.

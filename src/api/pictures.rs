@@ -69,7 +69,8 @@ fn job_scenario(state: &AppState, caller: &Caller, job: &Job) -> ApiResult<Arc<S
     let id: TerrainId = p.scenario.terrain.parse().map_err(|_| unavailable())?;
     let terrain = state
         .service
-        .load_terrain(caller, &id)
+        .terrains()
+        .load(caller, &id)
         .map_err(|_| unavailable())?
         .grid;
     Scenario::new(p.scenario, terrain)
@@ -226,7 +227,7 @@ pub async fn terrain_preview(
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Response> {
     let loaded = state
-        .blocking(move |state| state.service.load_terrain(&caller, &id))
+        .blocking(move |state| state.service.terrains().load(&caller, &id))
         .await?;
     let title = format!("Terrain {} ({})", loaded.record.id, loaded.grid.name());
     draw(move || plot::terrain_svg(&loaded.grid, &title)).await

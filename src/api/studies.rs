@@ -7,7 +7,7 @@ use super::input;
 use super::jobs::created;
 use super::types::{ListQuery, StudyRequest};
 use super::AppState;
-use crate::jobs::{NewStudy, Page, Study, StudyId};
+use crate::jobs::{NewStudy, Page, StudyId, StudyView};
 use crate::optim::AlgorithmSpec;
 use axum::extract::State;
 use axum::http::StatusCode;
@@ -33,7 +33,7 @@ pub const DEFAULT_RUNS: usize = 10;
                            (same id, 202, Location) instead of queueing another, also across \
                            restarts; a different request under the key is a 422")),
     responses(
-        (status = 202, description = "Queued (or, for a repeated Idempotency-Key, the study it made)", body = Study,
+        (status = 202, description = "Queued (or, for a repeated Idempotency-Key, the study it made)", body = StudyView,
          headers(("Location" = String, description = "/v1/studies/{id}")),
          links(
              ("status" = (operation_id = "get_study", parameters(("id" = "$response.body#/id")))),
@@ -92,7 +92,7 @@ pub async fn create_study(
     let (study, replayed) = state
         .blocking(move |state| {
             let key = key.as_ref().map(|(k, f)| (k.as_str(), f.as_str()));
-            state.service.submit_study_once(&caller, key, new)
+            state.service.submit(&caller, key, new)
         })
         .await?;
     if replayed {
@@ -103,7 +103,7 @@ pub async fn create_study(
     Ok(created(
         StatusCode::ACCEPTED,
         format!("/v1/studies/{}", study.id),
-        study,
+        StudyView::from(study),
     ))
 }
 
@@ -111,7 +111,7 @@ pub async fn create_study(
 #[utoipa::path(
     get, path = "/v1/studies", tag = "studies", params(ListQuery),
     responses(
-        (status = 200, description = "A page of studies (without their tables)", body = Page<Study>),
+        (status = 200, description = "A page of studies (without their tables)", body = Page<StudyView>),
         (status = 400, description = "Bad query", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -119,13 +119,13 @@ pub async fn list_studies(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<ListQuery>,
-) -> ApiResult<Json<Page<Study>>> {
+) -> ApiResult<Json<Page<StudyView>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
     let status = q.status;
     let page = state
         .blocking(move |state| state.service.list_studies(&caller, status, cursor, limit))
         .await?;
-    Ok(Json(page))
+    Ok(Json(page.map(StudyView::from)))
 }
 
 /// A study: status, progress (finished runs) and, when done, the table.
@@ -133,7 +133,7 @@ pub async fn list_studies(
     get, path = "/v1/studies/{id}", tag = "studies",
     params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62")),
     responses(
-        (status = 200, description = "The study", body = Study),
+        (status = 200, description = "The study", body = StudyView),
         (status = 404, description = "No such study: never submitted, or finished longer ago than the retention (`--retention-seconds`, `--retained-jobs`) and removed", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -141,12 +141,11 @@ pub async fn get_study(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     IdPath(id): IdPath<StudyId>,
-) -> ApiResult<Json<Study>> {
-    Ok(Json(
-        state
-            .blocking(move |state| state.service.study(&caller, id))
-            .await?,
-    ))
+) -> ApiResult<Json<StudyView>> {
+    let study = state
+        .blocking(move |state| state.service.study(&caller, id))
+        .await?;
+    Ok(Json(StudyView::from(study)))
 }
 
 /// Cancel a study.
@@ -158,7 +157,7 @@ pub async fn get_study(
     delete, path = "/v1/studies/{id}", tag = "studies",
     params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62")),
     responses(
-        (status = 202, description = "Cancellation requested (or done, for a queued study)", body = Study),
+        (status = 202, description = "Cancellation requested (or done, for a queued study)", body = StudyView),
         (status = 404, description = "No such study (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The study has already finished", body = Problem, content_type = "application/problem+json"),
     )
@@ -167,10 +166,10 @@ pub async fn cancel_study(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     IdPath(id): IdPath<StudyId>,
-) -> ApiResult<(StatusCode, Json<Study>)> {
+) -> ApiResult<(StatusCode, Json<StudyView>)> {
     let study = state
         .blocking(move |state| state.service.cancel_study(&caller, id))
         .await?;
     tracing::info!(study = %study.id, "study cancellation requested");
-    Ok((StatusCode::ACCEPTED, Json(study)))
+    Ok((StatusCode::ACCEPTED, Json(StudyView::from(study))))
 }

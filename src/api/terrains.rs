@@ -93,7 +93,7 @@ pub async fn create_terrain(
     state
         .blocking({
             let caller = caller.clone();
-            move |state| state.service.check_terrain_room(&caller)
+            move |state| state.service.terrains().check_room(&caller)
         })
         .await?;
     let media = media_type(&headers).unwrap_or_default();
@@ -186,7 +186,8 @@ pub async fn create_terrain(
         .blocking(move |state| {
             state
                 .service
-                .register_geo_terrain(&caller, built.terrain, built.frame)
+                .terrains()
+                .register(&caller, built.terrain, built.frame)
         })
         .await?;
     tracing::info!(terrain = %view.id, cols = view.info.cols, rows = view.info.rows,
@@ -324,7 +325,7 @@ pub async fn list_terrains(
 ) -> ApiResult<Json<Page<TerrainView>>> {
     let (limit, cursor) = input::page(q.limit, q.cursor.as_deref())?;
     let page = state
-        .blocking(move |state| state.service.list_terrains(&caller, cursor, limit))
+        .blocking(move |state| state.service.terrains().list(&caller, cursor, limit))
         .await?;
     Ok(Json(page))
 }
@@ -344,7 +345,7 @@ pub async fn get_terrain(
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<Json<TerrainView>> {
     let record = state
-        .blocking(move |state| state.service.terrain(&caller, &id))
+        .blocking(move |state| state.service.terrains().get(&caller, &id))
         .await?;
     Ok(Json(record.view()))
 }
@@ -365,7 +366,7 @@ pub async fn delete_terrain(
     IdPath(id): IdPath<TerrainId>,
 ) -> ApiResult<StatusCode> {
     state
-        .blocking(move |state| state.service.delete_terrain(&caller, &id))
+        .blocking(move |state| state.service.terrains().delete(&caller, &id))
         .await?;
     Ok(StatusCode::NO_CONTENT)
 }
@@ -388,7 +389,7 @@ pub async fn elevation(
     ApiQuery(q): ApiQuery<ElevationQuery>,
 ) -> ApiResult<Json<ElevationResponse>> {
     let loaded = state
-        .blocking(move |state| state.service.load_terrain(&caller, &id))
+        .blocking(move |state| state.service.terrains().load(&caller, &id))
         .await?;
     let max = state.service.limits().max_elevation_samples;
     let points = match (q.points.as_deref(), q.line.as_deref()) {

@@ -379,9 +379,10 @@ pub struct PathResponse {
 /// `GET /v1/jobs/{id}`: the job and, on a geo-referenced terrain, its
 /// result's path in WGS 84.
 #[derive(Debug, Serialize, ToSchema)]
-pub struct JobView {
+#[schema(as = JobView)]
+pub struct JobDetail {
     #[serde(flatten)]
-    pub job: crate::jobs::Job,
+    pub job: crate::jobs::JobView,
     /// The result's `path` as WGS 84 [longitude, latitude, altitude]
     /// (degrees, degrees, metres above mean sea level as the DEM gives
     /// them); present when the job has a result on a geo-referenced terrain.

@@ -29,35 +29,29 @@ pub fn fan_out(study: &mut Study, recipe: &StudyRecipe) -> Vec<Job> {
     let mut jobs = Vec::with_capacity(recipe.algorithms.len() * study.runs);
     for (algorithm, spec) in recipe.algorithms.iter().enumerate() {
         for run in 0..study.runs {
-            jobs.push(Job {
-                id: JobId::fresh(),
-                run: RunInfo {
-                    label: None,
-                    status: JobStatus::Queued,
-                    seed: run_seed(study.run.seed, run),
-                    attempts: 0,
-                    // The study reports its end, not each run.
-                    callback_url: None,
-                    lease: None,
-                    timestamps: Timestamps {
-                        created_at,
-                        started_at: None,
-                        finished_at: None,
-                    },
-                    ..study.run.clone()
+            let run_info = RunInfo {
+                label: None,
+                status: JobStatus::Queued,
+                seed: run_seed(study.run.seed, run),
+                attempts: 0,
+                // The study reports its end, not each run.
+                callback_url: None,
+                lease: None,
+                timestamps: Timestamps {
+                    created_at,
+                    started_at: None,
+                    finished_at: None,
                 },
-                algorithm: spec.clone(),
-                progress: None,
-                cancel_requested: false,
-                stop_reason: None,
-                error: None,
-                result: None,
+                ..study.run.clone()
+            };
+            jobs.push(Job {
                 study_run: Some(StudyRun {
                     study: study.id,
                     algorithm,
                     run,
                     max_evaluations: recipe.evaluations,
                 }),
+                ..Job::new(JobId::fresh(), run_info, spec.clone())
             });
         }
     }

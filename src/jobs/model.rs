@@ -218,8 +218,9 @@ impl RunInfo {
     }
 }
 
-/// A planning job as the API shows it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+/// A planning job, or one run of a study, as the service keeps it (the
+/// API shows it as a [`crate::jobs::JobView`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Job {
     pub id: JobId,
     #[serde(flatten)]
@@ -242,7 +243,6 @@ pub struct Job {
     /// Set on the jobs a study fans out into, one per algorithm × run;
     /// the API never shows those jobs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(ignore)]
     pub study_run: Option<StudyRun>,
 }
 
@@ -260,6 +260,21 @@ pub struct StudyRun {
 }
 
 impl Job {
+    /// A job that has not run yet.
+    pub fn new(id: JobId, run: RunInfo, algorithm: AlgorithmSpec) -> Job {
+        Job {
+            id,
+            run,
+            algorithm,
+            progress: None,
+            cancel_requested: false,
+            stop_reason: None,
+            error: None,
+            result: None,
+            study_run: None,
+        }
+    }
+
     /// What the job plans with, within `budget` (the replica's deadline);
     /// a study's run also within the study's evaluations.
     pub fn plan_settings(&self, mut budget: Budget) -> PlanSettings {
@@ -314,8 +329,9 @@ pub struct StudyProgress {
     pub total_runs: usize,
 }
 
-/// A study (algorithms × seeded runs on one scenario) as the API shows it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+/// A study (algorithms × seeded runs on one scenario) as the service
+/// keeps it (the API shows it as a [`crate::jobs::StudyView`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Study {
     pub id: StudyId,
     #[serde(flatten)]
@@ -415,4 +431,14 @@ pub struct Page<T> {
     /// Pass as `cursor` to get the next page; absent on the last page.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub next_cursor: Option<String>,
+}
+
+impl<T> Page<T> {
+    /// The same page with each item made into a `U` (a record into its view).
+    pub fn map<U>(self, f: impl FnMut(T) -> U) -> Page<U> {
+        Page {
+            items: self.items.into_iter().map(f).collect(),
+            next_cursor: self.next_cursor,
+        }
+    }
 }

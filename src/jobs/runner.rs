@@ -18,9 +18,9 @@
 use super::events::JobEvents;
 use super::fan_out::{study_outcome, study_report, StudyOutcome};
 use super::ids::{JobId, StudyId, TerrainId};
+use super::limits::Limits;
 use super::model::{Job, JobProgress, JobStatus, Lease, RunInfo, Study, StudyRun};
 use super::pool::{PoolStats, SolverPool};
-use super::service::Limits;
 use super::store::{JobRecipe, Retention, Store, StoreError, StoreResult};
 use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
@@ -860,11 +860,18 @@ impl Runner {
         Ok(())
     }
 
-    /// The live progress of a job running here.
-    pub fn live_progress(&self, id: JobId) -> Option<JobProgress> {
-        lock(&self.jobs)
-            .get(&id)
-            .and_then(|live| live.updates.borrow().progress)
+    /// `job` with the progress it has made here since its last write to
+    /// the store, if it runs here.
+    pub fn with_live_progress(&self, job: &mut Job) {
+        if job.run.status.is_finished() {
+            return;
+        }
+        let live = lock(&self.jobs)
+            .get(&job.id)
+            .and_then(|live| live.updates.borrow().progress);
+        if let Some(progress) = live {
+            job.progress = Some(progress);
+        }
     }
 
     /// Updates of a job running here; `None` otherwise (read the store).

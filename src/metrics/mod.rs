@@ -268,7 +268,7 @@ impl Metrics {
         let cache = service.terrain_cache_stats();
         self.terrain_cache_bytes.set(cache.bytes as i64);
         self.terrain_cache_entries.set(cache.entries as i64);
-        if let Ok(usage) = service.terrain_usage() {
+        if let Ok(usage) = service.terrains().usage() {
             self.terrains_stored.set(usage.count as i64);
             self.terrain_stored_bytes.set(usage.bytes as i64);
         }

@@ -16,7 +16,9 @@
 use super::allow_list::CallbackPolicy;
 use super::signature::signature_header;
 use super::{ATTEMPT_HEADER, DELIVERY_HEADER, EVENT_HEADER, SIGNATURE_HEADER, TIMESTAMP_HEADER};
-use crate::jobs::{unix_ms, Job, JobEvents, Lease, PendingWebhook, Store, Study, Timestamp};
+use crate::jobs::{
+    unix_ms, Job, JobEvents, JobView, Lease, PendingWebhook, Store, Study, StudyView, Timestamp,
+};
 use crate::metrics::Metrics;
 use std::collections::HashSet;
 use std::sync::{Arc, Mutex, PoisonError};
@@ -160,7 +162,7 @@ impl JobEvents for WebhookNotifier {
         self.enqueue(
             job.run.callback_url.as_deref(),
             event,
-            serde_json::to_vec(job),
+            serde_json::to_vec(&JobView::from(job)),
         );
     }
 
@@ -169,7 +171,7 @@ impl JobEvents for WebhookNotifier {
         self.enqueue(
             study.run.callback_url.as_deref(),
             event,
-            serde_json::to_vec(study),
+            serde_json::to_vec(&StudyView::from(study)),
         );
     }
 }

@@ -75,17 +75,7 @@ fn fill(db: &Path) -> (Vec<TerrainId>, String) {
     };
     let job = store
         .insert_job(
-            &mut |id| Job {
-                id,
-                run: run.clone(),
-                algorithm: AlgorithmSpec::default(),
-                progress: None,
-                cancel_requested: false,
-                stop_reason: None,
-                error: None,
-                result: None,
-                study_run: None,
-            },
+            &mut |id| Job::new(id, run.clone(), AlgorithmSpec::default()),
             &JobRecipe { scenario },
             None,
         )

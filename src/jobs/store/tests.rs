@@ -84,17 +84,7 @@ fn job(id: JobId, status: JobStatus) -> Job {
     if status.is_finished() {
         run.finish(status);
     }
-    Job {
-        id,
-        run,
-        algorithm: AlgorithmSpec::default(),
-        progress: None,
-        cancel_requested: false,
-        stop_reason: None,
-        error: None,
-        result: None,
-        study_run: None,
-    }
+    Job::new(id, run, AlgorithmSpec::default())
 }
 
 fn study(id: StudyId, status: JobStatus) -> Study {
