@@ -6,8 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ridgeline::optim::{run, AlgorithmSpec, Budget, NoObserver, Problem, Sphere};
-use ridgeline::planning::presets::preset;
-use ridgeline::planning::{Scenario, UavProblem};
+use ridgeline::planning::{preset, Scenario, UavProblem};
 use ridgeline::terrain;
 use std::sync::Arc;
 
@@ -49,10 +48,9 @@ fn jobs(c: &mut Criterion) {
 /// 50 × 200 NQSMA, polishing) on one thread: the guided route (grid
 /// search, altitudes, exact checks, fitting) and the polishing pass.
 fn pipeline(c: &mut Criterion) {
-    use ridgeline::planning::guided::GuidedRoute;
-    use ridgeline::planning::plan::{plan, PlanSettings};
-    use ridgeline::planning::polish::{evaluation_allowance, polish};
-    use ridgeline::planning::Planner;
+    use ridgeline::planning::{
+        evaluation_allowance, plan, polish, GuidedRoute, PlanSettings, Planner,
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

@@ -6,10 +6,7 @@ use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criteri
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver, Problem};
-use ridgeline::planning::plan::{plan, PlanSettings};
-use ridgeline::planning::presets::preset;
-use ridgeline::planning::Point;
-use ridgeline::planning::{Initialization, Planner, UavProblem};
+use ridgeline::planning::{plan, preset, Initialization, PlanSettings, Planner, Point, UavProblem};
 use std::sync::Arc;
 
 fn problem(name: &str) -> UavProblem {

@@ -54,7 +54,7 @@ fn main() -> ExitCode {
     };
     // What the memory estimates are checked against (README, "Memory, quotas and crash loops").
     if std::env::var_os("RIDGELINE_REPORT_PEAK_RSS").is_some() {
-        if let Some(bytes) = ridgeline::optim::memory::peak_rss_bytes() {
+        if let Some(bytes) = ridgeline::optim::peak_rss_bytes() {
             eprintln!("peak RSS: {bytes} bytes");
         }
     }

@@ -7,8 +7,10 @@ use super::AppState;
 use crate::geo;
 use crate::jobs::{Caller, LoadedTerrain, NewRun, ServiceError, TerrainId};
 use crate::optim::{AlgorithmSpec, OptimError};
-use crate::planning::presets::{preset, DEFAULT_ITERATIONS, DEFAULT_POPULATION, PRESET_NAMES};
-use crate::planning::{Scenario, ScenarioSpec, ValidationErrors};
+use crate::planning::{
+    preset, Scenario, ScenarioSpec, ValidationErrors, DEFAULT_ITERATIONS, DEFAULT_POPULATION,
+    PRESET_NAMES,
+};
 use serde_json::Value;
 use std::sync::Arc;
 
@@ -105,10 +107,10 @@ pub async fn plan_scenario(
     let resolved = tokio::task::spawn_blocking(move || {
         let _permit = permit;
         let resolved = scenario(&state, &caller, value)?;
-        if !crate::planning::guided::reachable(&resolved.scenario) {
+        if !crate::planning::reachable(&resolved.scenario) {
             return Err(ApiError::invalid(
                 "/scenario/goal",
-                crate::planning::guided::UNREACHABLE,
+                crate::planning::UNREACHABLE,
             ));
         }
         Ok(resolved)
@@ -120,9 +122,9 @@ pub async fn plan_scenario(
 
 /// A scenario object with `coordinates: "wgs84"` or `point_altitudes`
 /// rewritten in local metres with absolute altitudes (see
-/// [`crate::geo::scenario`]); any other object is returned as it is.
+/// [`crate::geo::localize`]); any other object is returned as it is.
 fn localize(state: &AppState, caller: &Caller, mut value: Value) -> ApiResult<Value> {
-    if !geo::scenario::wants_localizing(&value) {
+    if !geo::wants_localizing(&value) {
         return Ok(value);
     }
     let id = value
@@ -132,7 +134,7 @@ fn localize(state: &AppState, caller: &Caller, mut value: Value) -> ApiResult<Va
         .to_string();
     let (_, loaded) = known_terrain(state, caller, &id)?;
     let frame = loaded.record.geo.as_ref();
-    geo::scenario::localize(&mut value, &loaded.grid, frame).map_err(|errs| {
+    geo::localize(&mut value, &loaded.grid, frame).map_err(|errs| {
         let mut errors = ValidationErrors::default();
         for (pointer, message) in errs {
             errors.push(format!("/scenario{pointer}"), message);

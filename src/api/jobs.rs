@@ -189,7 +189,7 @@ async fn finished_job(
     state: &AppState,
     caller: &Caller,
     id: JobId,
-) -> ApiResult<(Job, crate::planning::plan::PlanResult)> {
+) -> ApiResult<(Job, crate::planning::PlanResult)> {
     let caller = caller.clone();
     let mut job = state
         .blocking(move |state| state.service.job(&caller, id))

@@ -4,7 +4,7 @@ use super::error::ApiError;
 use super::types::Health;
 use super::AppState;
 use crate::optim::{catalogue, AlgorithmInfo};
-use crate::planning::presets::{presets, ScenarioPreset};
+use crate::planning::{presets, ScenarioPreset};
 use axum::extract::State;
 use axum::http::{StatusCode, Uri};
 use axum::response::{IntoResponse, Response};

@@ -122,7 +122,7 @@ pub fn point_list_schema() -> utoipa::openapi::schema::Array {
     ArrayBuilder::new()
         .items(point)
         .min_items(Some(2))
-        .max_items(Some(crate::planning::path::MAX_WAYPOINTS + 2))
+        .max_items(Some(crate::planning::MAX_WAYPOINTS + 2))
         .description(Some(
             "Start, waypoints and goal as [x, y, z]; the ends must be the scenario's \
              start and goal, the waypoint count is free (0–64).",

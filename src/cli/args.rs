@@ -81,7 +81,7 @@ pub struct ScenarioArgs {
     pub initialization: InitializationArg,
     /// Share of each initial population the guided path seeds, in (0, 1]
     /// (default 0.2; for experiments: see README "Feasible plans on real terrain").
-    #[arg(long, default_value_t = crate::planning::initialization::GUIDED_SHARE)]
+    #[arg(long, default_value_t = crate::planning::GUIDED_SHARE)]
     pub guided_share: f64,
     /// Override the scenario's constraint handling: `feasibility-rules`
     /// (Deb's) or `static-penalty` (the paper's λ·(1 + v)).

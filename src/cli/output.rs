@@ -1,8 +1,6 @@
 //! Text renderings for people; `--format json` prints the structs instead.
 
-use crate::planning::plan::PlanResult;
-use crate::planning::study::StudyReport;
-use crate::planning::PathReport;
+use crate::planning::{PathReport, PlanResult, StudyReport};
 use std::fmt::Write;
 
 pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
@@ -18,7 +16,7 @@ pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
         r.stop_reason,
         r.elapsed_seconds
     );
-    let stage = |name: &str, st: &crate::planning::plan::StageResult| {
+    let stage = |name: &str, st: &crate::planning::StageResult| {
         format!(
             "  {name:<10} cost {:>12.4}  {}  {} waypoints\n",
             st.cost,

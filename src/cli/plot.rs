@@ -1,8 +1,6 @@
 //! `--plot DIR`: the same pictures the HTTP API draws, written as files.
 
-use crate::planning::plan::PlanResult;
-use crate::planning::study::StudyReport;
-use crate::planning::Scenario;
+use crate::planning::{PlanResult, Scenario, StudyReport};
 use crate::plot::{self, Curve};
 use std::error::Error;
 use std::path::{Path, PathBuf};

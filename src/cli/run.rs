@@ -5,13 +5,11 @@ use crate::export::{ExportFormat, Mission};
 use crate::geo;
 use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
 use crate::planning::budget::{self, BudgetLimits, RunShape};
-use crate::planning::given_path::evaluate_given_path;
-use crate::planning::plan::{plan, PlanSettings};
-use crate::planning::presets::{self, preset, PRESET_NAMES};
-use crate::planning::real_terrain;
-use crate::planning::study::{run_study, StudySpec};
-use crate::planning::{guided, Planner};
-use crate::planning::{Scenario, ScenarioSpec};
+use crate::planning::{
+    evaluate_given_path, plan, preset, presets, reachable, real_terrain, run_study, PlanSettings,
+    Planner, Scenario, ScenarioSpec, StudySpec, DEFAULT_ITERATIONS, DEFAULT_POPULATION,
+    PRESET_NAMES, UNREACHABLE,
+};
 use crate::terrain::GeoFrame;
 use crate::terrain::{self, Terrain};
 use std::error::Error;
@@ -31,7 +29,7 @@ pub fn execute(cli: Cli) -> CliResult<()> {
         Command::Study(args) => study_command(args),
         Command::Evaluate(args) => evaluate_command(args),
         Command::Scenarios => {
-            println!("{}", serde_json::to_string_pretty(&presets::presets())?);
+            println!("{}", serde_json::to_string_pretty(&presets())?);
             Ok(())
         }
         Command::Algorithms => {
@@ -84,7 +82,7 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
                     .to_string(),
             };
             let (grid, frame) = resolve_terrain(&terrain_id, args.epsg)?;
-            geo::scenario::localize(&mut value, &grid, frame.as_ref()).map_err(|errors| {
+            geo::localize(&mut value, &grid, frame.as_ref()).map_err(|errors| {
                 let list: Vec<String> = errors.iter().map(|(p, m)| format!("{p}: {m}")).collect();
                 format!("{}: {}", path.display(), list.join("; "))
             })?;
@@ -95,8 +93,8 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
             (
                 path.display().to_string(),
                 spec,
-                presets::DEFAULT_POPULATION,
-                presets::DEFAULT_ITERATIONS,
+                DEFAULT_POPULATION,
+                DEFAULT_ITERATIONS,
             )
         }
         (None, None) => return Err("give --scenario or --scenario-file".into()),
@@ -136,8 +134,8 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
 /// The planner of a scenario to plan: one whose goal is reachable at all
 /// (the check the service answers with a 422).
 fn plannable(loaded: &Loaded) -> CliResult<Planner> {
-    if !guided::reachable(&loaded.scenario) {
-        return Err(format!("invalid scenario: /goal {}", guided::UNREACHABLE).into());
+    if !reachable(&loaded.scenario) {
+        return Err(format!("invalid scenario: /goal {}", UNREACHABLE).into());
     }
     Ok(Planner::new(Arc::clone(&loaded.scenario))?)
 }
@@ -178,7 +176,7 @@ fn resolve_terrain(id: &str, epsg: Option<u32>) -> CliResult<(Arc<Terrain>, Opti
                 .into()
             });
     }
-    let loaded = geo::file::load_dem_file(
+    let loaded = geo::load_dem_file(
         std::path::Path::new(id),
         epsg,
         &terrain::ReadLimits::default(),

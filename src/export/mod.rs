@@ -16,7 +16,7 @@ mod qgc;
 use serde::Deserialize;
 use serde_json::Value;
 
-use crate::planning::plan::PlanResult;
+use crate::planning::PlanResult;
 use crate::terrain::GeoFrame;
 use crate::terrain::{Terrain, TerrainError};
 

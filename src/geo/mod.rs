@@ -1,24 +1,26 @@
 //! Geo-referencing: from a DEM file's CRS to a metric local frame, and
 //! between that frame and WGS 84 longitude/latitude.
 //!
-//! - [`projection`]: [`Projector`] (grid CRS ↔ WGS 84, via `proj4rs`).
-//! - [`frame`]: building a terrain's [`GeoFrame`] from its file's CRS,
-//!   and the rule that classifies a file's CRS ([`frame::resolve`]).
-//! - [`resample`]: geographic grids onto the UTM zone of their centre.
-//! - [`scenario`]: scenarios given in WGS 84 (start, goal, obstacles in
+//! - `projection`: [`Projector`] (grid CRS ↔ WGS 84, via `proj4rs`).
+//! - `frame`: building a terrain's [`GeoFrame`] from its file's CRS,
+//!   and the rule that classifies a file's CRS (`frame::resolve`).
+//! - `resample`: geographic grids onto the UTM zone of their centre.
+//! - `scenario`: scenarios given in WGS 84 (start, goal, obstacles in
 //!   longitude/latitude, altitudes AMSL or above ground) made local.
 //!
 //! [`georeference`] applies the rule to a freshly read DEM: projected grids
 //! in metres are kept as they are, geographic grids are resampled onto UTM,
 //! grids without a CRS stay local-only.
 
-pub mod file;
-pub mod frame;
-pub mod projection;
-pub mod resample;
-pub mod scenario;
+mod file;
+mod frame;
+mod projection;
+mod resample;
+mod scenario;
 
-pub use projection::Projector;
+pub use file::load_dem_file;
+pub use projection::{proj_for_epsg, Projector};
+pub use scenario::{localize, wants_localizing};
 
 use crate::terrain::{GeoFrame, GeoReference, Terrain, TerrainError};
 

@@ -13,8 +13,7 @@ use super::ids::JobId;
 use super::model::{Job, JobStatus, RunInfo, Study, StudyRun, Timestamps};
 use super::store::StudyRecipe;
 use crate::optim::Budget;
-use crate::planning::initialization::GUIDED_SHARE;
-use crate::planning::study::{run_seed, StudyReport, StudySpec};
+use crate::planning::{run_seed, StudyReport, StudySpec, GUIDED_SHARE};
 
 /// Starts a queued study (queued → running, counted as an attempt, with
 /// no lease: its runs hold their own) and gives the jobs of its runs, in
@@ -154,10 +153,7 @@ mod tests {
     use crate::jobs::ids::{StudyId, TerrainId};
     use crate::jobs::model::StudyProgress;
     use crate::optim::{AlgorithmSpec, NoObserver};
-    use crate::planning::plan::{plan, PlanResult};
-    use crate::planning::presets::preset;
-    use crate::planning::study::run_study;
-    use crate::planning::{Initialization, Planner, Scenario};
+    use crate::planning::{plan, preset, run_study, Initialization, PlanResult, Planner, Scenario};
     use std::sync::Arc;
 
     fn recipe() -> StudyRecipe {

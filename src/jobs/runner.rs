@@ -26,9 +26,9 @@ use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{unix_ms, Timestamp};
 use crate::optim::{Budget, Control, Progress, StopReason};
-use crate::planning::plan::{plan, PlanResult, PlanSettings};
-use crate::planning::study::StudyReport;
-use crate::planning::{Planner, Scenario, ScenarioSpec};
+use crate::planning::{
+    plan, PlanResult, PlanSettings, Planner, Scenario, ScenarioSpec, StudyReport,
+};
 use crate::terrain::Terrain;
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};

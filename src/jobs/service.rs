@@ -51,7 +51,7 @@ pub struct Limits {
     pub retention: Option<Duration>,
     /// How long an `Idempotency-Key` is remembered.
     pub idempotency_window: Duration,
-    /// Estimated peak memory of one job or study ([`crate::optim::memory`]).
+    /// Estimated peak memory of one job or study ([`crate::optim::run_bytes`]).
     pub max_job_memory_bytes: u64,
     /// Times the service may stop while a run runs before the run fails.
     pub max_attempts: u32,

@@ -23,7 +23,7 @@ pub struct Budget {
 impl Budget {
     /// Largest population accepted: a cap of its own, whatever the
     /// evaluation budget (a population of a million with one iteration fits
-    /// any evaluation cap but not memory; see [`super::memory`]).
+    /// any evaluation cap but not memory; see [`super::run_bytes`]).
     pub const MAX_POPULATION: usize = 10_000;
 
     /// `population` members for `iterations` iterations, no other limit.

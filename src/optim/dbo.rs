@@ -250,11 +250,6 @@ impl Dbo {
         })
     }
 
-    /// Group sizes: rollers, brood balls, small beetles, thieves.
-    pub fn groups(&self) -> [usize; 4] {
-        self.groups
-    }
-
     fn roll(&self, i: usize, worst: &[f64], rng: &mut impl Rng) -> Vec<f64> {
         let p = &self.params;
         let px = &self.pbest[i];

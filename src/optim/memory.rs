@@ -13,10 +13,6 @@ use super::spec::AlgorithmSpec;
 /// Bytes of one member's position: the `Vec` header in its population's
 /// buffer plus the heap block of `dimension` f64 (malloc rounds a block
 /// up to 16 bytes with an 8-byte header).
-pub fn position_bytes(dimension: usize) -> u64 {
-    saturate(position(dimension as u128))
-}
-
 fn position(dimension: u128) -> u128 {
     let payload = dimension.saturating_mul(8).saturating_add(8);
     24 + payload.div_ceil(16).saturating_mul(16)
@@ -158,7 +154,7 @@ mod tests {
         // The convergence record counts for a run of many iterations.
         let woa = AlgorithmSpec::from_name("woa").expect("woa");
         assert!(run_bytes(&woa, 2, 30, 999_999) > 100_000_000);
-        assert_eq!(position_bytes(30), 24 + 256);
+        assert_eq!(position(30), 24 + 256);
     }
 
     #[test]

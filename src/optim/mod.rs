@@ -13,29 +13,29 @@
 //!   `ChaCha8Rng::seed_from_u64(seed)`; only evaluations run in parallel,
 //!   so the same seed gives bit-identical results on any thread count.
 
-pub mod budget;
-pub mod cmaes;
-pub mod context;
-pub mod dbo;
-pub mod error;
-pub mod executor;
-pub mod gwo;
-pub mod init;
-pub mod lshade;
-pub mod memory;
-pub mod mtbo;
+mod budget;
+mod cmaes;
+mod context;
+mod dbo;
+mod error;
+mod executor;
+mod gwo;
+mod init;
+mod lshade;
+mod memory;
+mod mtbo;
 pub mod nonfinite;
-pub mod nqsma;
-pub mod observer;
-pub mod outcome;
-pub mod population;
-pub mod problem;
-pub mod solver;
-pub mod spec;
-pub mod spso;
+mod nqsma;
+mod observer;
+mod outcome;
+mod population;
+mod problem;
+mod solver;
+mod spec;
+mod spso;
 pub mod tagged_schema;
-pub mod test_functions;
-pub mod woa;
+mod test_functions;
+mod woa;
 
 #[cfg(test)]
 mod tests;
@@ -48,6 +48,7 @@ pub use error::OptimError;
 pub use executor::{run, run_seeded, run_solver};
 pub use gwo::GwoParams;
 pub use lshade::LshadeParams;
+pub use memory::{convergence_bytes, peak_rss_bytes, result_bytes, run_bytes};
 pub use mtbo::MtboParams;
 pub use nqsma::NqsmaParams;
 pub use observer::{Control, NoObserver, Observer, Progress};

@@ -147,6 +147,7 @@ impl MtboEngine {
     }
 
     /// The current population (sorted by cost after every iteration).
+    #[cfg(test)]
     pub fn population(&self) -> &Population {
         &self.population
     }

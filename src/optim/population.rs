@@ -70,11 +70,6 @@ impl Population {
         self.costs.len()
     }
 
-    /// Whether there are no members.
-    pub fn is_empty(&self) -> bool {
-        self.costs.is_empty()
-    }
-
     /// Sorts members by ascending cost (stable, `total_cmp`).
     pub fn sort_by_cost(&mut self) {
         let order = order_by_cost(&self.costs);
@@ -96,11 +91,6 @@ impl Population {
     /// Index of the best member.
     pub fn best_index(&self) -> usize {
         argmin(&self.costs)
-    }
-
-    /// Index of the worst member.
-    pub fn worst_index(&self) -> usize {
-        argmax(&self.costs)
     }
 
     /// Mean position.

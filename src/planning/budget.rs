@@ -5,7 +5,7 @@
 //! limit, and the estimated peak memory within the memory limit.
 
 use super::error::ValidationErrors;
-use crate::optim::{memory, AlgorithmSpec, Budget};
+use crate::optim::{convergence_bytes, result_bytes, run_bytes, AlgorithmSpec, Budget};
 
 /// The limits one request must keep: a service's, or none (the CLI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,14 +64,14 @@ const MIB: u64 = 1024 * 1024;
 const STUDY_CURVE_BYTES_PER_POINT: u64 = 8 + 2 * 24;
 
 impl RunShape<'_> {
-    /// Estimated peak memory: a job is one run ([`memory::run_bytes`]); a
+    /// Estimated peak memory: a job is one run ([`run_bytes`]); a
     /// study runs up to `solver_threads` runs at once, keeps every finished
     /// run's result until the last ends, then its table's mean curves.
     pub fn peak_bytes(&self, solver_threads: usize) -> u64 {
         let per_run = self
             .algorithms
             .iter()
-            .map(|a| memory::run_bytes(a, self.population, self.dimension, self.iterations))
+            .map(|a| run_bytes(a, self.population, self.dimension, self.iterations))
             .max()
             .unwrap_or(0);
         if self.runs <= 1 {
@@ -81,9 +81,7 @@ impl RunShape<'_> {
         let points = self.iterations as u64 + 1;
         at_once
             .saturating_mul(per_run)
-            .saturating_add(
-                (self.runs as u64).saturating_mul(memory::result_bytes(self.iterations)),
-            )
+            .saturating_add((self.runs as u64).saturating_mul(result_bytes(self.iterations)))
             .saturating_add(
                 (self.algorithms.len() as u64)
                     .saturating_mul(points)
@@ -94,10 +92,10 @@ impl RunShape<'_> {
     /// Whether the convergence records, not the populations, make most of
     /// the estimate (the error then points at `/iterations`).
     fn driven_by_iterations(&self) -> bool {
-        let records = memory::convergence_bytes(self.iterations);
+        let records = convergence_bytes(self.iterations);
         self.algorithms.first().is_some_and(|a| {
             records.saturating_mul(2)
-                > memory::run_bytes(a, self.population, self.dimension, self.iterations)
+                > run_bytes(a, self.population, self.dimension, self.iterations)
         })
     }
 }

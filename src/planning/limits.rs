@@ -80,7 +80,7 @@ impl AltitudeLimits {
 
 /// Speed and acceleration limits of the vehicle (paper: v 5–30 m/s, a −5…5 m/s²).
 ///
-/// See [`super::dynamics`] for how they constrain a polyline.
+/// See `super::dynamics` for how they constrain a polyline.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleLimits {

@@ -13,7 +13,7 @@ use super::obstacle::Obstacle;
 use super::presets::{ScenarioPreset, DEFAULT_ITERATIONS, DEFAULT_POPULATION};
 use super::scenario::ScenarioSpec;
 use super::waypoint_count::WaypointCount;
-use crate::terrain::{builtin::real_dem, Terrain};
+use crate::terrain::{real_dem, Terrain};
 
 /// The suite's presets, in table order.
 pub const SUITE: &[&str] = &[

@@ -6,8 +6,7 @@ use super::axes::{self, Axes, Frame, Scale};
 use super::colour;
 use super::svg::{Anchor, Svg};
 use super::PlotError;
-use crate::planning::plan::PlanResult;
-use crate::planning::study::StudyReport;
+use crate::planning::{PlanResult, StudyReport};
 
 const WIDTH: f64 = 820.0;
 const HEIGHT: f64 = 420.0;

@@ -4,8 +4,7 @@
 use super::svg::{Anchor, Svg};
 use super::terrain_view::terrain_canvas;
 use super::PlotError;
-use crate::planning::obstacle::Obstacle;
-use crate::planning::scenario::Scenario;
+use crate::planning::{Obstacle, Scenario};
 
 const PATH_COLOUR: &str = "#0b3d91";
 const OBSTACLE_FILL: &str =

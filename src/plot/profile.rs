@@ -5,8 +5,7 @@
 use super::axes::{self, Axes, Frame, Scale};
 use super::svg::{Anchor, Svg};
 use super::PlotError;
-use crate::planning::limits::AltitudeReference;
-use crate::planning::scenario::Scenario;
+use crate::planning::{AltitudeReference, Scenario};
 
 const WIDTH: f64 = 820.0;
 const HEIGHT: f64 = 400.0;

@@ -16,22 +16,22 @@
 //! Conventions: node-registered samples, square cells, row 0 is the
 //! southernmost row, y grows northwards with the row index.
 
-pub mod asc;
-pub mod blocks;
+mod asc;
+mod blocks;
 pub mod bounds;
-pub mod builtin;
-pub mod crs;
-pub mod dem;
-pub mod error;
-pub mod fill;
-pub mod geo_frame;
-pub mod geotiff;
-pub mod grid;
-pub mod hgt;
-pub mod synthetic;
+mod builtin;
+mod crs;
+mod dem;
+mod error;
+mod fill;
+mod geo_frame;
+mod geotiff;
+mod grid;
+mod hgt;
+mod synthetic;
 
 pub use asc::{parse_asc, read_asc, ReadLimits};
-pub use builtin::{builtin, data_dir, spso_christmas, BUILTIN_NAMES};
+pub use builtin::{builtin, data_dir, real_dem, spso_christmas, BUILTIN_NAMES};
 pub use crs::{CrsKind, Ellipsoid, GeoReference, LinearUnit};
 pub use dem::{read_dem, DemFormat, DemSource};
 pub use error::{Cell, TerrainError};

@@ -1,6 +1,6 @@
 //! Projections against published coordinate pairs, and round trips.
 
-use ridgeline::geo::projection::{proj_for_epsg, Projector};
+use ridgeline::geo::{proj_for_epsg, Projector};
 
 /// Degrees from degrees, minutes, seconds (sign on the degrees).
 fn dms(d: f64, m: f64, s: f64) -> f64 {

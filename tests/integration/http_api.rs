@@ -6,9 +6,7 @@ use crate::support::{header, pointers, problem, violated};
 use reqwest::StatusCode;
 use ridgeline::config::Config;
 use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver};
-use ridgeline::planning::plan::{plan, PlanSettings};
-use ridgeline::planning::presets::preset;
-use ridgeline::planning::{Planner, Scenario};
+use ridgeline::planning::{plan, preset, PlanSettings, Planner, Scenario};
 use serde_json::{json, Value};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -570,7 +568,7 @@ async fn study_reports_the_cli_table() {
     assert_eq!(study["progress"]["total_runs"], 6);
     let done = s.poll(&location, 60, |st| st == "succeeded").await;
     assert_eq!(done["progress"]["completed_runs"], 6);
-    let spec = ridgeline::planning::study::StudySpec {
+    let spec = ridgeline::planning::StudySpec {
         algorithms: vec![
             AlgorithmSpec::default(),
             AlgorithmSpec::from_name("gwo").expect("gwo"),
@@ -580,10 +578,9 @@ async fn study_reports_the_cli_table() {
         budget: Budget::new(10, 8),
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
-        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
     };
-    let expected =
-        ridgeline::planning::study::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
+    let expected = ridgeline::planning::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
     let rows = done["result"]["algorithms"].as_array().expect("rows");
     assert_eq!(rows.len(), 2);
     for (row, want) in rows.iter().zip(&expected.algorithms) {
@@ -849,7 +846,7 @@ async fn evaluations_score_given_paths_and_name_bad_points() {
     assert_eq!(violated(&v), ["terrain_clearance", "obstacles"]);
     // Same numbers as the library.
     let p = paper_s1();
-    let lib = ridgeline::planning::given_path::evaluate_given_path(
+    let lib = ridgeline::planning::evaluate_given_path(
         p.scenario(),
         &[[100.0, 500.0, 100.0], [500.0, 100.0, 300.0]],
     )

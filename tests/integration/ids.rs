@@ -8,7 +8,7 @@ use crate::support::server::start;
 use crate::support::{pointers, problem};
 use reqwest::{Client, StatusCode};
 use ridgeline::config::Config;
-use ridgeline::planning::presets::preset;
+use ridgeline::planning::preset;
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 

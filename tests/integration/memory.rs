@@ -7,9 +7,9 @@ use crate::support::server::{small_config, start};
 use crate::support::{pointers, problem};
 use reqwest::StatusCode;
 use ridgeline::config::Config;
-use ridgeline::optim::{memory, AlgorithmSpec};
+use ridgeline::optim::{run_bytes, AlgorithmSpec};
 use ridgeline::planning::budget::{self, BudgetLimits, RunShape};
-use ridgeline::planning::presets::preset;
+use ridgeline::planning::preset;
 use serde_json::json;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -186,7 +186,7 @@ fn the_estimate_bounds_the_peak_rss_of_the_largest_accepted_jobs() {
         let baseline = run(spec.min_population());
         let peak = run(population);
         let used = peak.saturating_sub(baseline);
-        let estimate = memory::run_bytes(&spec, population, dimension, 1);
+        let estimate = run_bytes(&spec, population, dimension, 1);
         println!(
             "{name}: population {population}, estimate {:.1} MiB, measured {:.1} MiB \
              above a baseline of {:.1} MiB ({:.0} %)",
@@ -236,7 +236,7 @@ fn the_estimate_bounds_a_full_lshade_run() {
     };
     let baseline = run(4, 1);
     let used = run(population, iterations).saturating_sub(baseline);
-    let estimate = memory::run_bytes(&spec, population, 30, iterations);
+    let estimate = run_bytes(&spec, population, 30, iterations);
     println!(
         "lshade: population {population}, {iterations} iterations, 30 variables: estimate \
          {:.1} MiB, measured {:.1} MiB",
@@ -276,7 +276,7 @@ fn the_estimate_bounds_a_long_convergence_record() {
     let baseline = run(1);
     let iterations = 300_000;
     let used = run(iterations).saturating_sub(baseline);
-    let estimate = memory::run_bytes(&spec, 2, 30, iterations);
+    let estimate = run_bytes(&spec, 2, 30, iterations);
     println!(
         "woa: population 2, {iterations} iterations: estimate {:.1} MiB, measured {:.1} MiB",
         estimate as f64 / MIB,

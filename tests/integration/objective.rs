@@ -1,16 +1,15 @@
 //! The paper's objective term by term, on terrains and paths with known answers.
 
-use ridgeline::planning::objective::{EvalContext, Objective};
 use ridgeline::planning::{
-    evaluate_path, AltitudeLimits, AltitudeReference, Obstacle, Point, Scenario, ScenarioSpec,
-    VehicleLimits, Weights,
+    evaluate_path, AltitudeLimits, AltitudeReference, EvalContext, Objective, Obstacle, Point,
+    Scenario, ScenarioSpec, VehicleLimits, Weights,
 };
-use ridgeline::terrain::{synthetic, Terrain};
+use ridgeline::terrain::{self, Terrain};
 use std::sync::Arc;
 
 /// 1000 × 1000 m of flat ground at 20 m, 10 m cells.
 fn flat() -> Arc<Terrain> {
-    Arc::new(synthetic::flat(101, 101, 10.0, 20.0).unwrap())
+    Arc::new(terrain::flat(101, 101, 10.0, 20.0).unwrap())
 }
 
 fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
@@ -185,7 +184,7 @@ fn absolute_and_above_ground_altitude_limits() {
 
     // A slope z = 0.1·x with a 120 m AGL ceiling: climbing to 200 m at once
     // is 185 m above the ground at x = 150; following the slope is not.
-    let slope = Arc::new(synthetic::plane(101, 101, 10.0, (0.0, 0.0), 0.0, 0.1, 0.0).unwrap());
+    let slope = Arc::new(terrain::plane(101, 101, 10.0, (0.0, 0.0), 0.0, 0.1, 0.0).unwrap());
     let mut sp = spec(vec![]);
     sp.altitude = AltitudeLimits {
         reference: AltitudeReference::AboveGround,

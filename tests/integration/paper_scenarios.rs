@@ -2,10 +2,10 @@
 //! seeded run, and results do not depend on the thread count.
 
 use ridgeline::optim::{AlgorithmSpec, Budget};
-use ridgeline::planning::plan::{plan, PlanSettings};
-use ridgeline::planning::presets::preset;
-use ridgeline::planning::study::{run_study, run_study_with, StudySpec};
-use ridgeline::planning::{Initialization, Planner, Scenario};
+use ridgeline::planning::{
+    plan, preset, run_study, run_study_with, Initialization, PlanSettings, Planner, Scenario,
+    StudySpec,
+};
 use ridgeline::terrain;
 use std::sync::Arc;
 
@@ -51,7 +51,7 @@ fn random_initialization_reproduces_the_recorded_paper_studies_bit_for_bit() {
             budget: Budget::new(50, 200),
             initialization: Initialization::Random,
             polish: false,
-            guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
+            guided_share: ridgeline::planning::GUIDED_SHARE,
         };
         let report = run_study(&problem(name), name, &spec).expect("study");
         for a in &report.algorithms {
@@ -75,7 +75,7 @@ fn assert_all_feasible(name: &str) {
         budget: Budget::new(50, 200),
         initialization: Initialization::Random,
         polish: false,
-        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
     };
     let report = run_study(&problem(name), name, &spec).expect("study");
     for a in &report.algorithms {
@@ -171,10 +171,10 @@ fn a_stopped_study_ends_early_without_a_table() {
         budget: Budget::new(30, 1_000_000),
         initialization: Initialization::Guided,
         polish: false,
-        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
     };
     let finished = AtomicUsize::new(0);
-    let on_run = |_: &ridgeline::planning::plan::PlanResult| {
+    let on_run = |_: &ridgeline::planning::PlanResult| {
         finished.fetch_add(1, Ordering::Relaxed);
     };
     let started = std::time::Instant::now();

@@ -67,12 +67,12 @@ fn study_body() -> Value {
 }
 
 /// The study of [`study_body`] on one machine, through the library.
-fn expected_study() -> ridgeline::planning::study::StudyReport {
+fn expected_study() -> ridgeline::planning::StudyReport {
     study_on_one_machine(3, 20, 60)
 }
 
 /// The table `rows` of a study's JSON is `want`'s, but for wall times.
-fn assert_same_table(rows: &Value, want: &ridgeline::planning::study::StudyReport) {
+fn assert_same_table(rows: &Value, want: &ridgeline::planning::StudyReport) {
     let rows = rows.as_array().expect("rows");
     assert_eq!(rows.len(), want.algorithms.len());
     for (row, want) in rows.iter().zip(&want.algorithms) {
@@ -91,16 +91,16 @@ fn study_on_one_machine(
     runs: usize,
     population: usize,
     iterations: usize,
-) -> ridgeline::planning::study::StudyReport {
+) -> ridgeline::planning::StudyReport {
     use ridgeline::optim::{AlgorithmSpec, Budget};
-    let p = ridgeline::planning::presets::preset("paper-s1").expect("preset");
+    let p = ridgeline::planning::preset("paper-s1").expect("preset");
     let terrain = ridgeline::terrain::builtin("paper").expect("terrain");
     let planner = ridgeline::planning::Planner::new(std::sync::Arc::new(
         ridgeline::planning::Scenario::new(p.scenario, std::sync::Arc::new(terrain))
             .expect("scenario"),
     ))
     .expect("planner");
-    let spec = ridgeline::planning::study::StudySpec {
+    let spec = ridgeline::planning::StudySpec {
         algorithms: vec![
             AlgorithmSpec::from_name("gwo").expect("gwo"),
             AlgorithmSpec::from_name("woa").expect("woa"),
@@ -110,10 +110,9 @@ fn study_on_one_machine(
         budget: Budget::new(population, iterations),
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
-        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
     };
-    let mut report =
-        ridgeline::planning::study::run_study(&planner, "paper-s1", &spec).expect("study");
+    let mut report = ridgeline::planning::run_study(&planner, "paper-s1", &spec).expect("study");
     report.compare_with("gwo").expect("reference");
     report
 }

@@ -1,10 +1,8 @@
 //! The SPSO benchmark's profile, term by term, against known values.
 
-use ridgeline::planning::given_path::evaluate_given_path;
-use ridgeline::planning::presets::preset;
 use ridgeline::planning::{
-    AltitudeLimits, AltitudeReference, EncodingKind, ObjectiveSpec, Obstacle, Scenario,
-    ScenarioSpec, SpsoCostParams, UavProblem, VehicleLimits, Weights,
+    evaluate_given_path, preset, AltitudeLimits, AltitudeReference, EncodingKind, ObjectiveSpec,
+    Obstacle, Scenario, ScenarioSpec, SpsoCostParams, UavProblem, VehicleLimits, Weights,
 };
 use ridgeline::terrain::{self, Terrain};
 use std::sync::Arc;
@@ -171,7 +169,7 @@ fn spherical_decoding_clamps_to_the_map_and_band() {
 #[test]
 fn spso_christmas_study_in_ci_size() {
     use ridgeline::optim::{AlgorithmSpec, Budget};
-    use ridgeline::planning::study::{run_study, StudySpec};
+    use ridgeline::planning::{run_study, StudySpec};
     let problem = ridgeline::planning::Planner::new(Arc::new(christmas())).expect("planner");
     let spec = StudySpec {
         algorithms: AlgorithmSpec::NAMES
@@ -183,7 +181,7 @@ fn spso_christmas_study_in_ci_size() {
         budget: Budget::new(60, 40),
         initialization: ridgeline::planning::Initialization::Random,
         polish: false,
-        guided_share: ridgeline::planning::initialization::GUIDED_SHARE,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
     };
     let mut report = run_study(&problem, "spso-christmas", &spec).expect("study");
     report.compare_with("spso").expect("reference");

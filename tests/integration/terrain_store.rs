@@ -14,7 +14,7 @@ use ridgeline::jobs::{
     Job, JobRecipe, NewTerrain, RunInfo, SqliteStore, Store, TerrainId, TerrainQuota,
 };
 use ridgeline::optim::AlgorithmSpec;
-use ridgeline::planning::presets::preset;
+use ridgeline::planning::preset;
 use serde_json::{json, Value};
 use std::path::Path;
 use std::sync::Arc;

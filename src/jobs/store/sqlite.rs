@@ -33,7 +33,7 @@ use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use crate::jobs::owner::Owner;
 use crate::jobs::time::{unix_ms, Timestamp};
-use crate::planning::plan::PlanResult;
+use crate::planning::PlanResult;
 use crate::terrain::Terrain;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Transaction};
 use schema::{migrate, TerrainMeta};

@@ -9,10 +9,9 @@ use crate::jobs::model::{RunInfo, StudyProgress};
 use crate::jobs::owner::Owner;
 use crate::jobs::time::Timestamp;
 use crate::optim::{AlgorithmSpec, Budget, NoObserver};
-use crate::planning::plan::{plan, PlanResult, PlanSettings};
-use crate::planning::presets::preset;
-use crate::planning::study::{run_study, StudySpec};
-use crate::planning::{Initialization, Planner, Scenario};
+use crate::planning::{
+    plan, preset, run_study, Initialization, PlanResult, PlanSettings, Planner, Scenario, StudySpec,
+};
 use crate::terrain::Terrain;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -234,7 +233,7 @@ fn studies_page_newest_first_without_their_tables() {
         budget: Budget::new(5, 2),
         initialization: Initialization::Guided,
         polish: false,
-        guided_share: crate::planning::initialization::GUIDED_SHARE,
+        guided_share: crate::planning::GUIDED_SHARE,
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     each_store(|store| {
@@ -316,7 +315,7 @@ fn every_record_round_trips() {
             budget: Budget::new(5, 2),
             initialization: Initialization::Guided,
             polish: false,
-            guided_share: crate::planning::initialization::GUIDED_SHARE,
+            guided_share: crate::planning::GUIDED_SHARE,
         };
         let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
         let done = store
@@ -1623,7 +1622,7 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
             let r = run.study_run.expect("a study's run");
             assert_eq!((r.study, r.max_evaluations), (second.id, Some(500)));
             assert_eq!(run.algorithm, study_recipe().algorithms[r.algorithm]);
-            assert_eq!(run.run.seed, crate::planning::study::run_seed(0, r.run));
+            assert_eq!(run.run.seed, crate::planning::run_seed(0, r.run));
             assert_eq!(run.run.status, JobStatus::Queued);
             assert_eq!(run.run.scenario, "paper-s2");
             assert_eq!(run.run.callback_url, None);

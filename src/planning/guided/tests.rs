@@ -3,12 +3,12 @@
 use super::*;
 use crate::planning::limits::{AltitudeLimits, VehicleLimits, Weights};
 use crate::planning::{ConstraintHandling, ScenarioSpec};
-use crate::terrain::{synthetic, Terrain};
+use crate::terrain::{self, Terrain};
 use std::sync::Arc;
 
 /// 1000 × 1000 m at 20 m, 10 m cells.
 fn flat() -> Arc<Terrain> {
-    Arc::new(synthetic::flat(101, 101, 10.0, 20.0).unwrap())
+    Arc::new(terrain::flat(101, 101, 10.0, 20.0).unwrap())
 }
 
 /// Flat at 20 m with a Gaussian ridge of `peak` m (σ 120 m) along x = 500,

@@ -4,9 +4,7 @@
 use super::header;
 use reqwest::{Client, Response, StatusCode};
 use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver};
-use ridgeline::planning::plan::{plan, PlanResult, PlanSettings};
-use ridgeline::planning::presets::preset;
-use ridgeline::planning::Scenario;
+use ridgeline::planning::{plan, preset, PlanResult, PlanSettings, Scenario};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
