@@ -6,8 +6,7 @@
 use super::ids::{JobId, StudyId};
 use super::model::{Job, JobProgress, RunInfo, Study, StudyProgress};
 use crate::optim::{AlgorithmSpec, StopReason};
-use crate::planning::plan::PlanResult;
-use crate::planning::study::StudyReport;
+use crate::planning::{PlanResult, StudyReport};
 use serde::Serialize;
 use utoipa::ToSchema;
 
