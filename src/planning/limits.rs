@@ -80,7 +80,8 @@ impl AltitudeLimits {
 
 /// Speed and acceleration limits of the vehicle (paper: v 5–30 m/s, a −5…5 m/s²).
 ///
-/// See `super::dynamics` for how they constrain a polyline.
+/// The dynamic model checks them along the path: the speed profile the
+/// turns allow, and the climb and descent angles.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleLimits {
