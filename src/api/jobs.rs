@@ -339,6 +339,22 @@ pub async fn job_convergence(
 /// How often an event stream reads the store for a job not running here.
 const STORE_POLL: std::time::Duration = std::time::Duration::from_millis(500);
 
+/// Waits until an event stream should read the store again: after
+/// [`STORE_POLL`], or as soon as a `queued` job starts on this replica, so
+/// that its stream follows it live from its first iteration (a short job
+/// would otherwise end unseen within one poll).
+async fn next_store_read(state: &AppState, id: JobId, queued: bool) {
+    const LOCAL_POLL: std::time::Duration = std::time::Duration::from_millis(25);
+    let deadline = tokio::time::Instant::now() + STORE_POLL;
+    while queued && tokio::time::Instant::now() < deadline {
+        if state.service.subscribe(id).is_some() {
+            return;
+        }
+        tokio::time::sleep(LOCAL_POLL).await;
+    }
+    tokio::time::sleep_until(deadline).await;
+}
+
 /// An event named `name` with `data` as its JSON (the event alone if
 /// `data` cannot be written).
 fn named_event(name: JobEventName, data: impl serde::Serialize) -> Event {
@@ -431,7 +447,7 @@ pub async fn job_events(
             }
             // Queued, running on another replica (which writes its progress
             // every heartbeat), or just ended: read the store.
-            tokio::time::sleep(STORE_POLL).await;
+            next_store_read(&state, id, last.0 == crate::jobs::JobStatus::Queued).await;
             let asker = caller.clone();
             let Ok(job) = state
                 .blocking(move |state| state.service.job(&asker, id))
