@@ -1,24 +1,20 @@
-//! `/v1/jobs`: submit, read, list, cancel, path, convergence, events.
+//! `/v1/jobs`: submit, read, list, cancel, path, convergence (events are
+//! in `job_events.rs`).
 
 use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems};
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::types::{
-    ConvergenceResponse, JobDetail, JobEvent, JobEventName, JobRequest, ListQuery, PathQuery,
-    PathResponse,
+    ConvergenceResponse, JobDetail, JobRequest, ListQuery, PathQuery, PathResponse,
 };
 use super::AppState;
 use crate::export::{ExportFormat, Mission};
 use crate::jobs::{Caller, Job, JobId, JobView, NewJob, Page};
 use axum::extract::State;
 use axum::http::{header, HeaderValue, StatusCode};
-use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use futures_util::Stream;
-use std::convert::Infallible;
-use tokio::sync::mpsc;
 
 /// `201`/`202` with `Location` and the body.
 pub fn created<T: serde::Serialize>(status: StatusCode, location: String, body: T) -> Response {
@@ -334,143 +330,4 @@ pub async fn job_convergence(
         status: job.run.status,
         convergence: result.convergence,
     }))
-}
-
-/// How often an event stream reads the store for a job not running here.
-const STORE_POLL: std::time::Duration = std::time::Duration::from_millis(500);
-
-/// Waits until an event stream should read the store again: after
-/// [`STORE_POLL`], or as soon as a `queued` job starts on this replica, so
-/// that its stream follows it live from its first iteration (a short job
-/// would otherwise end unseen within one poll).
-async fn next_store_read(state: &AppState, id: JobId, queued: bool) {
-    const LOCAL_POLL: std::time::Duration = std::time::Duration::from_millis(25);
-    let deadline = tokio::time::Instant::now() + STORE_POLL;
-    while queued && tokio::time::Instant::now() < deadline {
-        if state.service.subscribe(id).is_some() {
-            return;
-        }
-        tokio::time::sleep(LOCAL_POLL).await;
-    }
-    tokio::time::sleep_until(deadline).await;
-}
-
-/// An event named `name` with `data` as its JSON (the event alone if
-/// `data` cannot be written).
-fn named_event(name: JobEventName, data: impl serde::Serialize) -> Event {
-    Event::default()
-        .event(name.as_str())
-        .json_data(data)
-        .unwrap_or_else(|_| Event::default().event(name.as_str()))
-}
-
-fn progress_event(p: crate::jobs::JobProgress) -> Event {
-    named_event(JobEventName::Progress, p)
-}
-
-/// Sends the events of a job running on this replica until its channel
-/// closes or says it ended (the final status is then read from the store);
-/// `Err` once the client has gone. `last` is what was sent last.
-async fn follow_live(
-    state: &AppState,
-    caller: &Caller,
-    id: JobId,
-    mut updates: tokio::sync::watch::Receiver<crate::jobs::LiveState>,
-    tx: &mpsc::Sender<Event>,
-    last: &mut (crate::jobs::JobStatus, Option<crate::jobs::JobProgress>),
-) -> Result<(), ()> {
-    loop {
-        let closed = updates.changed().await.is_err();
-        let live = *updates.borrow_and_update();
-        if closed || live.status.is_finished() {
-            return Ok(());
-        }
-        if live.status != last.0 {
-            last.0 = live.status;
-            let caller = caller.clone();
-            if let Ok(job) = state
-                .blocking(move |state| state.service.job(&caller, id))
-                .await
-            {
-                tx.send(status_event(&job)).await.map_err(|_| ())?;
-            }
-        }
-        if let Some(p) = live.progress.filter(|p| Some(*p) != last.1) {
-            last.1 = Some(p);
-            tx.send(progress_event(p)).await.map_err(|_| ())?;
-        }
-    }
-}
-
-fn status_event(job: &Job) -> Event {
-    named_event(JobEventName::Status, JobView::from(job.summary()))
-}
-
-/// Server-sent events of a job.
-///
-/// `status` events (the job without its result) when the status changes,
-/// `progress` events (iteration, evaluations, best cost) as iterations
-/// complete (intermediate ones may be skipped under load); the stream
-/// ends after the `status` event of the final status.
-#[utoipa::path(
-    get, path = "/v1/jobs/{id}/events", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
-    responses(
-        (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = JobEvent),
-        (status = 404, description = "No such job (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
-    )
-)]
-pub async fn job_events(
-    State(state): State<AppState>,
-    Authenticated(caller): Authenticated,
-    IdPath(id): IdPath<JobId>,
-) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
-    let asker = caller.clone();
-    let job = state
-        .blocking(move |state| state.service.job(&asker, id))
-        .await?;
-    let (tx, rx) = mpsc::channel::<Event>(16);
-    tokio::spawn(async move {
-        if tx.send(status_event(&job)).await.is_err() || job.run.status.is_finished() {
-            return;
-        }
-        let mut last = (job.run.status, job.progress);
-        loop {
-            // Running here: follow it live until its channel says it ended.
-            if let Some(updates) = state.service.subscribe(id) {
-                if follow_live(&state, &caller, id, updates, &tx, &mut last)
-                    .await
-                    .is_err()
-                {
-                    return;
-                }
-            }
-            // Queued, running on another replica (which writes its progress
-            // every heartbeat), or just ended: read the store.
-            next_store_read(&state, id, last.0 == crate::jobs::JobStatus::Queued).await;
-            let asker = caller.clone();
-            let Ok(job) = state
-                .blocking(move |state| state.service.job(&asker, id))
-                .await
-            else {
-                return;
-            };
-            if job.run.status != last.0 {
-                last.0 = job.run.status;
-                if tx.send(status_event(&job)).await.is_err() || job.run.status.is_finished() {
-                    return;
-                }
-            }
-            if let Some(p) = job.progress.filter(|p| Some(*p) != last.1) {
-                last.1 = Some(p);
-                if tx.send(progress_event(p)).await.is_err() {
-                    return;
-                }
-            }
-        }
-    });
-    let stream = futures_util::stream::unfold(rx, |mut rx| async move {
-        rx.recv().await.map(|event| (Ok(event), rx))
-    });
-    Ok(Sse::new(stream).keep_alive(KeepAlive::default()))
 }

@@ -11,6 +11,7 @@ mod examples;
 mod extract;
 mod healthcheck;
 mod input;
+mod job_events;
 mod jobs;
 mod metrics;
 mod ops;
@@ -106,7 +107,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(jobs::get_job, jobs::cancel_job))
         .routes(routes!(jobs::job_path))
         .routes(routes!(jobs::job_convergence))
-        .routes(routes!(jobs::job_events))
+        .routes(routes!(job_events::job_events))
         .routes(routes!(terrains::create_terrain, terrains::list_terrains))
         .routes(routes!(terrains::get_terrain, terrains::delete_terrain))
         .routes(routes!(terrains::elevation))

@@ -378,6 +378,9 @@ pub struct PathResponse {
 
 /// `GET /v1/jobs/{id}`: the job and, on a geo-referenced terrain, its
 /// result's path in WGS 84.
+///
+/// Its OpenAPI name is `JobView`, the name clients were generated with
+/// (the Rust `jobs::JobView` is the schema `Job`).
 #[derive(Debug, Serialize, ToSchema)]
 #[schema(as = JobView)]
 pub struct JobDetail {

@@ -32,7 +32,6 @@ use super::store::{cancel_run, Store, StoreError};
 use super::submission::{NewJob, NewStudy, Queue, Submission};
 use super::terrain_cache::CacheStats;
 use super::terrain_registry::TerrainRegistry;
-use crate::planning::budget::{BudgetLimits, RunShape};
 use crate::planning::Scenario;
 use std::sync::Arc;
 use tokio::sync::watch;
@@ -190,17 +189,6 @@ impl JobService {
             runner: &self.runner,
             limits: &self.limits,
         }
-    }
-
-    /// Checks what a job or study asks for against the limits
-    /// ([`crate::planning::budget::check`]: population, evaluations, memory).
-    pub fn check_budget(&self, shape: &RunShape<'_>) -> ServiceResult<()> {
-        self.queue().check_budget(shape)
-    }
-
-    /// What the service's limits allow one request.
-    pub fn budget_limits(&self) -> BudgetLimits {
-        self.queue().budget_limits()
     }
 
     // ---- submission -----------------------------------------------------

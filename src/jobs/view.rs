@@ -1,7 +1,11 @@
 //! Jobs and studies as clients see them (API responses, event streams,
 //! webhook bodies), built from the stored records: what the service keeps
-//! to run and settle a run (a study run's link to its study) stays out,
-//! and the records can change without changing the contract.
+//! to run and settle a run (a study run's link to its study) stays out.
+//! Both still flatten the stored [`RunInfo`], so a change there is still a
+//! change of the contract.
+//!
+//! Their OpenAPI names are `Job` and `Study`, the names clients were
+//! generated with (`api::types::JobDetail` is the schema `JobView`).
 
 use super::ids::{JobId, StudyId};
 use super::model::{Job, JobProgress, RunInfo, Study, StudyProgress};

@@ -417,6 +417,120 @@ async fn event_stream_reports_progress_and_ends_with_the_final_status() {
     assert_eq!(events[0].1["status"], "succeeded");
 }
 
+/// `(event, id, data)` triples of a server-sent event stream.
+fn sse_with_ids(text: &str) -> Vec<(String, String, Value)> {
+    text.split("\n\n")
+        .filter_map(|block| {
+            let (mut event, mut id, mut data) = (None, None, String::new());
+            for line in block.lines() {
+                if let Some(e) = line.strip_prefix("event:") {
+                    event = Some(e.trim().to_string());
+                } else if let Some(i) = line.strip_prefix("id:") {
+                    id = Some(i.trim().to_string());
+                } else if let Some(d) = line.strip_prefix("data:") {
+                    data.push_str(d.trim_start());
+                }
+            }
+            Some((event?, id?, serde_json::from_str(&data).ok()?))
+        })
+        .collect()
+}
+
+/// Reads `r`'s body until it holds a complete `progress` event.
+async fn until_a_progress_event(mut r: reqwest::Response) -> String {
+    let mut text = String::new();
+    while !text.contains("event: progress") || !text.ends_with("\n\n") {
+        let chunk = tokio::time::timeout(Duration::from_secs(60), r.chunk())
+            .await
+            .expect("an event within 60 s")
+            .expect("body")
+            .expect("the stream ended before a progress event");
+        text.push_str(std::str::from_utf8(&chunk).expect("UTF-8"));
+    }
+    text
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_event_stream_resumes_after_its_last_event_id() {
+    let s = start(small_config()).await;
+    let job = s
+        .submit(&json!({"scenario": "paper-s1", "population": 20, "iterations": 90000}))
+        .await;
+    let id = job["id"].as_str().expect("id");
+    let events_url = s.url(&format!("/v1/jobs/{id}/events"));
+    let r = s.get(&format!("/v1/jobs/{id}/events")).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    // Gateways must pass events on, not buffer the response.
+    assert_eq!(header(&r, "x-accel-buffering"), "no");
+    let first = sse_with_ids(&until_a_progress_event(r).await);
+    let (kind, last_id, progress) = first.last().expect("events");
+    assert_eq!(kind, "progress");
+    let iteration = progress["iteration"].as_u64().expect("iteration");
+    assert_eq!(*last_id, format!("1-running-{iteration}"));
+    assert!(first.iter().all(|(_, id, _)| !id.is_empty()));
+
+    // Reconnecting with the last id: no status again (still running), only
+    // later iterations.
+    let r = s
+        .client
+        .get(&events_url)
+        .header("Last-Event-ID", last_id.as_str())
+        .send()
+        .await
+        .expect("GET");
+    assert_eq!(r.status(), StatusCode::OK);
+    let resumed = sse_with_ids(&until_a_progress_event(r).await);
+    assert_eq!(resumed[0].0, "progress", "{resumed:?}");
+    assert!(resumed[0].2["iteration"].as_u64().expect("iteration") > iteration);
+
+    // Cancelled: a stream resumed from a progress id ends with the final
+    // status; one resumed from that status's id has nothing left to send.
+    assert_eq!(
+        s.delete(&format!("/v1/jobs/{id}")).await.status(),
+        StatusCode::ACCEPTED
+    );
+    let text = s
+        .client
+        .get(&events_url)
+        .header("Last-Event-ID", last_id.as_str())
+        .send()
+        .await
+        .expect("GET")
+        .text()
+        .await
+        .expect("body");
+    let tail = sse_with_ids(&text);
+    let (kind, end_id, end) = tail.last().expect("events");
+    assert_eq!(
+        (kind.as_str(), end["status"].as_str()),
+        ("status", Some("cancelled")),
+        "{text}"
+    );
+    assert_eq!(end_id, "1-cancelled");
+    let after_end = s
+        .client
+        .get(&events_url)
+        .header("Last-Event-ID", end_id.as_str())
+        .send()
+        .await
+        .expect("GET")
+        .text()
+        .await
+        .expect("body");
+    assert!(sse_with_ids(&after_end).is_empty(), "{after_end}");
+
+    // An id this API never sends is refused, naming the header.
+    let r = s
+        .client
+        .get(&events_url)
+        .header("Last-Event-ID", "42")
+        .send()
+        .await
+        .expect("GET");
+    let body = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(pointers(&body), ["Last-Event-ID"], "{body}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_bad_input_is_a_problem() {
     let s = start({
