@@ -458,6 +458,12 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         .await;
     let id = job["id"].as_str().expect("id");
     let events_url = s.url(&format!("/v1/jobs/{id}/events"));
+    let resume_from = |last_id: &str| {
+        s.client
+            .get(&events_url)
+            .header("Last-Event-ID", last_id)
+            .send()
+    };
     let r = s.get(&format!("/v1/jobs/{id}/events")).await;
     assert_eq!(r.status(), StatusCode::OK);
     // Gateways must pass events on, not buffer the response.
@@ -471,13 +477,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
 
     // Reconnecting with the last id: no status again (still running), only
     // later iterations.
-    let r = s
-        .client
-        .get(&events_url)
-        .header("Last-Event-ID", last_id.as_str())
-        .send()
-        .await
-        .expect("GET");
+    let r = resume_from(last_id).await.expect("GET");
     assert_eq!(r.status(), StatusCode::OK);
     let resumed = sse_with_ids(&until_a_progress_event(r).await);
     assert_eq!(resumed[0].0, "progress", "{resumed:?}");
@@ -489,11 +489,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         s.delete(&format!("/v1/jobs/{id}")).await.status(),
         StatusCode::ACCEPTED
     );
-    let text = s
-        .client
-        .get(&events_url)
-        .header("Last-Event-ID", last_id.as_str())
-        .send()
+    let text = resume_from(last_id)
         .await
         .expect("GET")
         .text()
@@ -507,11 +503,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         "{text}"
     );
     assert_eq!(end_id, "1-cancelled");
-    let after_end = s
-        .client
-        .get(&events_url)
-        .header("Last-Event-ID", end_id.as_str())
-        .send()
+    let after_end = resume_from(end_id)
         .await
         .expect("GET")
         .text()
@@ -520,13 +512,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
     assert!(sse_with_ids(&after_end).is_empty(), "{after_end}");
 
     // An id this API never sends is refused, naming the header.
-    let r = s
-        .client
-        .get(&events_url)
-        .header("Last-Event-ID", "42")
-        .send()
-        .await
-        .expect("GET");
+    let r = resume_from("42").await.expect("GET");
     let body = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
     assert_eq!(pointers(&body), ["Last-Event-ID"], "{body}");
 }
