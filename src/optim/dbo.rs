@@ -23,8 +23,10 @@
 //! - The dance angle is an integer number of degrees in 1..=180 as in
 //!   `DBO.m` (`randperm(180,1)`); at 90° and 180° the roller stays at its
 //!   personal best (`DBO.m` intends this but then overwrites it).
-//! - `DBO.m` hard-codes group boundaries for N = 30 (6/6/7/11); here they
-//!   are fractions of N, each group non-empty.
+//! - `DBO.m` hard-codes the group boundaries at members 12 and 19, after
+//!   `round(0.2·N)` rollers (6/6/7/11 at N = 30, 10/2/7/31 at N = 50); by
+//!   default they are fractions of N, each group non-empty
+//!   ([`GroupSplit`] selects `DBO.m`'s).
 //! - Where `X*(1−R) > X*(1+R)` (negative coordinates) the two are swapped
 //!   before clamping to the box (`DBO.m` does not swap).
 
@@ -38,7 +40,7 @@ use super::init::uniform_population;
 use super::population::{argmax, argmin, Elite};
 use super::problem::{clip_between, Bounds};
 use super::solver::Solver;
-use super::spec::{NumberParam, ParameterInfo};
+use super::spec::{choice_info, NumberParam, ParameterInfo};
 
 /// DBO parameters. Defaults are the official code's constants.
 ///
@@ -65,6 +67,36 @@ pub struct DboParams {
     pub obstacle_probability: f64,
     /// Probability that the roller's deflection sign α is +1 (0.9).
     pub alpha_sign_probability: f64,
+    /// Group split.
+    #[schema(inline)]
+    pub group_split: GroupSplit,
+}
+
+/// How the population is split into rollers, brood balls, small beetles and
+/// thieves. Default `proportional`: `round(N·fraction)` of each, at least
+/// one each, thieves the rest (the official 6/6/7/11 at N = 30).
+/// `reference`: the official DBO.m's hard-coded member indices, rollers
+/// `1..round(N·roller_fraction)` (DBO.m: `pNum = round(pop·0.2)`), brood
+/// balls up to member 12, small beetles 13..19, thieves 20..N (10/2/7/31 at
+/// N = 50); `brood_fraction` and `small_fraction` are unused. DBO.m's split
+/// holds exactly for N in 20..=57 at the default `roller_fraction`; other N
+/// are clamped so that every group keeps a member: the small beetles end
+/// at member min(19, N − 1), the brood balls at min(12, that − 1), and at
+/// most all but one of those are rollers (N = 60: 11/1/7/41, N = 10:
+/// 2/6/1/1): clamped, never scaled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GroupSplit {
+    /// Group sizes proportional to N (the three fractions).
+    #[default]
+    Proportional,
+    /// DBO.m's fixed member indices 12 and 19, clamped to N.
+    Reference,
+}
+
+impl GroupSplit {
+    /// Every variant, the default first.
+    pub const ALL: [GroupSplit; 2] = [GroupSplit::Proportional, GroupSplit::Reference];
 }
 
 impl Default for DboParams {
@@ -81,6 +113,7 @@ impl Default for DboParams {
             s: 0.5,
             obstacle_probability: 0.1,
             alpha_sign_probability: 0.9,
+            group_split: GroupSplit::Proportional,
         }
     }
 }
@@ -172,13 +205,21 @@ impl DboParams {
             S.info(d.s),
             OBSTACLE.info(d.obstacle_probability),
             ALPHA_SIGN.info(d.alpha_sign_probability),
+            choice_info(
+                "group_split",
+                d.group_split,
+                &GroupSplit::ALL,
+                "How the population is split into rollers, brood balls, small beetles and \
+                 thieves: `proportional` (default) by the three fractions; `reference` by the \
+                 official DBO.m's fixed member indices (rollers round(N·roller_fraction), \
+                 brood balls to member 12, small beetles 13-19, thieves 20-N: 10/2/7/31 at \
+                 N = 50), clamped so that every group keeps a member.",
+            ),
         ]
     }
 
     /// Sizes of the rollers, brood balls, small beetles and thieves for a
-    /// population of `n >= 4`: `round(n·fraction)`, at least 1 each; while
-    /// no thief is left, the largest of the first three groups (the first
-    /// among equals) gives up a member. N = 30 gives the official 6/6/7/11.
+    /// population of `n >= 4`, each at least 1, as `group_split` says.
     pub fn group_sizes(&self, n: usize) -> Result<[usize; 4], OptimError> {
         if n < 4 {
             return Err(OptimError::budget(
@@ -186,6 +227,16 @@ impl DboParams {
                 format!("must be at least 4 for dbo (four non-empty groups), got {n}"),
             ));
         }
+        Ok(match self.group_split {
+            GroupSplit::Proportional => self.proportional_sizes(n),
+            GroupSplit::Reference => self.reference_sizes(n),
+        })
+    }
+
+    /// `round(n·fraction)`, at least 1 each; while no thief is left, the
+    /// largest of the first three groups (the first among equals) gives up
+    /// a member. N = 30 gives the official 6/6/7/11.
+    fn proportional_sizes(&self, n: usize) -> [usize; 4] {
         let mut g = [
             self.roller_fraction,
             self.brood_fraction,
@@ -201,7 +252,23 @@ impl DboParams {
             }
             g[largest] -= 1;
         }
-        Ok([g[0], g[1], g[2], n - g.iter().sum::<usize>()])
+        [g[0], g[1], g[2], n - g.iter().sum::<usize>()]
+    }
+
+    /// DBO.m's boundaries (1-based members): rollers `1..=pNum`, brood
+    /// balls to 12, small beetles to 19, thieves to n; each end clamped so
+    /// that every group keeps a member (see [`GroupSplit::Reference`]).
+    fn reference_sizes(&self, n: usize) -> [usize; 4] {
+        let small_end = 19.min(n - 1);
+        let brood_end = 12.min(small_end - 1);
+        let p_num = (n as f64 * self.roller_fraction).round() as usize;
+        let rollers = p_num.clamp(1, brood_end - 1);
+        [
+            rollers,
+            brood_end - rollers,
+            small_end - brood_end,
+            n - small_end,
+        ]
     }
 }
 
@@ -400,6 +467,38 @@ mod tests {
         };
         for n in 4..200 {
             let g = greedy.group_sizes(n).unwrap();
+            assert_eq!(g.iter().sum::<usize>(), n);
+            assert!(g.iter().all(|&s| s >= 1), "{n}: {g:?}");
+        }
+    }
+
+    #[test]
+    fn reference_split_is_dbo_m_indices() {
+        let p = DboParams {
+            group_split: GroupSplit::Reference,
+            ..DboParams::default()
+        };
+        // DBO.m: pNum = round(0.2·N); brood pNum+1..12, small 13..19,
+        // thieves 20..N.
+        assert_eq!(p.group_sizes(50).unwrap(), [10, 2, 7, 31]);
+        assert_eq!(p.group_sizes(30).unwrap(), [6, 6, 7, 11]);
+        assert_eq!(p.group_sizes(20).unwrap(), [4, 8, 7, 1]);
+        assert_eq!(p.group_sizes(57).unwrap(), [11, 1, 7, 38]);
+        // Clamped: DBO.m would leave the brood balls (N = 60) or the
+        // thieves (N = 19) empty, and index past the population below 19.
+        assert_eq!(p.group_sizes(60).unwrap(), [11, 1, 7, 41]);
+        assert_eq!(p.group_sizes(200).unwrap(), [11, 1, 7, 181]);
+        assert_eq!(p.group_sizes(19).unwrap(), [4, 8, 6, 1]);
+        assert_eq!(p.group_sizes(10).unwrap(), [2, 6, 1, 1]);
+        assert_eq!(p.group_sizes(4).unwrap(), [1, 1, 1, 1]);
+        assert!(p.group_sizes(3).is_err());
+        // roller_fraction is DBO.m's P_percent; the other two are unused.
+        let mut other = p.clone();
+        other.roller_fraction = 0.1;
+        other.brood_fraction = 0.5;
+        assert_eq!(other.group_sizes(50).unwrap(), [5, 7, 7, 31]);
+        for n in 4..300 {
+            let g = p.group_sizes(n).unwrap();
             assert_eq!(g.iter().sum::<usize>(), n);
             assert!(g.iter().all(|&s| s >= 1), "{n}: {g:?}");
         }

@@ -2,6 +2,7 @@
 //! chaotic map and refraction opposition-based learning.
 
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use super::problem::Bounds;
 
@@ -68,12 +69,58 @@ fn redraw(alpha: f64, recent: [f64; 2], rng: &mut impl Rng) -> f64 {
     c
 }
 
-/// NQSMA's chaotic initialisation: member i's coordinates are
-/// `lb_j + c_j·(ub_j − lb_j)` along its own guarded SEL0 orbit.
-pub fn sel0_population(bounds: &Bounds, n: usize, alpha: f64, rng: &mut impl Rng) -> Vec<Vec<f64>> {
-    (0..n)
-        .map(|_| {
-            let c = sel0_sequence(alpha, bounds.dimension(), rng);
+/// Which way the SEL0 map runs through the population's chaotic values
+/// `c_ij` (member i, coordinate j). Default `per_individual`: the paper's
+/// formula `x_ij = f(x_i,j−1)`, one orbit per member chained along its
+/// dimensions, `c_i1 = f(c_i0)`, `c_ij = f(c_i,j−1)`, a fresh `c_i0 ~ U(0,1)`
+/// per member. `per_coordinate`: one orbit per coordinate chained across
+/// the members, `c_1j = f(c_0j)`, `c_ij = f(c_i−1,j)`, a fresh `c_0j` per
+/// coordinate (the formula read with i and j swapped; the paper publishes
+/// no code to settle it). Both guard the orbit the same way and map
+/// `x_ij = lb_j + c_ij·(ub_j − lb_j)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Sel0Orbit {
+    /// One orbit per member, along its dimensions (the paper's formula).
+    #[default]
+    PerIndividual,
+    /// One orbit per coordinate, across the members.
+    PerCoordinate,
+}
+
+impl Sel0Orbit {
+    /// Every variant, the default first.
+    pub const ALL: [Sel0Orbit; 2] = [Sel0Orbit::PerIndividual, Sel0Orbit::PerCoordinate];
+}
+
+/// NQSMA's chaotic initialisation: `x_ij = lb_j + c_ij·(ub_j − lb_j)`, the
+/// `c_ij` from guarded SEL0 orbits running as `orbit` says. Draw order:
+/// member by member (`per_individual`) or coordinate by coordinate
+/// (`per_coordinate`), each orbit's start and re-draws in turn.
+pub fn sel0_population(
+    bounds: &Bounds,
+    n: usize,
+    alpha: f64,
+    orbit: Sel0Orbit,
+    rng: &mut impl Rng,
+) -> Vec<Vec<f64>> {
+    let dimension = bounds.dimension();
+    let chaos: Vec<Vec<f64>> = match orbit {
+        Sel0Orbit::PerIndividual => (0..n)
+            .map(|_| sel0_sequence(alpha, dimension, rng))
+            .collect(),
+        Sel0Orbit::PerCoordinate => {
+            let columns: Vec<Vec<f64>> = (0..dimension)
+                .map(|_| sel0_sequence(alpha, n, rng))
+                .collect();
+            (0..n)
+                .map(|i| columns.iter().map(|column| column[i]).collect())
+                .collect()
+        }
+    };
+    chaos
+        .into_iter()
+        .map(|c| {
             let mut x: Vec<f64> = bounds
                 .lower()
                 .iter()
@@ -138,8 +185,63 @@ mod tests {
     fn sel0_population_stays_in_box() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let bounds = Bounds::new(vec![-5.0, 0.0, 10.0], vec![5.0, 1.0, 10.0]).unwrap();
-        for x in sel0_population(&bounds, 500, 0.7, &mut rng) {
-            assert!(bounds.contains(&x), "{x:?}");
+        for orbit in Sel0Orbit::ALL {
+            for x in sel0_population(&bounds, 500, 0.7, orbit, &mut rng) {
+                assert!(bounds.contains(&x), "{x:?}");
+            }
+        }
+    }
+
+    /// A generator whose every `f64` draw is 0.25 (an `f64` is the top 53
+    /// bits of a `u64` times 2^-53), so every orbit starts at c_0 = 0.25.
+    struct Constant;
+
+    impl rand::RngCore for Constant {
+        fn next_u32(&mut self) -> u32 {
+            (self.next_u64() >> 32) as u32
+        }
+        fn next_u64(&mut self) -> u64 {
+            1 << 62
+        }
+        fn fill_bytes(&mut self, dst: &mut [u8]) {
+            rand::rand_core::impls::fill_bytes_via_next(self, dst)
+        }
+    }
+
+    #[test]
+    fn sel0_orbits_run_along_members_or_across_them() {
+        // α = 0.7 from c_0 = 0.25: c ≤ α maps to c/α, so 0.357, 0.510,
+        // 0.729.
+        assert_eq!(Constant.random::<f64>(), 0.25);
+        let c1 = 0.25 / 0.7;
+        let c2 = c1 / 0.7;
+        let c3 = c2 / 0.7;
+        assert!(c2 <= 0.7 && c3 > 0.7);
+        let unit = Bounds::cube(3, 0.0, 1.0).unwrap();
+        // Per individual: each member is the orbit c1, c2, c3.
+        assert_eq!(
+            sel0_population(&unit, 2, 0.7, Sel0Orbit::PerIndividual, &mut Constant),
+            vec![vec![c1, c2, c3], vec![c1, c2, c3]]
+        );
+        // Per coordinate: member i has c_i in every coordinate.
+        assert_eq!(
+            sel0_population(&unit, 2, 0.7, Sel0Orbit::PerCoordinate, &mut Constant),
+            vec![vec![c1, c1, c1], vec![c2, c2, c2]]
+        );
+        // And from a real generator: the map links consecutive
+        // coordinates of a member, or a coordinate of consecutive members.
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let along = sel0_population(&unit, 4, 0.7, Sel0Orbit::PerIndividual, &mut rng);
+        let across = sel0_population(&unit, 4, 0.7, Sel0Orbit::PerCoordinate, &mut rng);
+        for i in 0..4 {
+            for j in 0..3 {
+                if j > 0 {
+                    assert_eq!(along[i][j], sel0_step(along[i][j - 1], 0.7));
+                }
+                if i > 0 {
+                    assert_eq!(across[i][j], sel0_step(across[i - 1][j], 0.7));
+                }
+            }
         }
     }
 

@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use super::context::Context;
 use super::error::OptimError;
-use super::init::{refraction_opposite, sel0_population, uniform_population};
+use super::init::{refraction_opposite, sel0_population, uniform_population, Sel0Orbit};
 use super::population::{Elite, Population};
 use super::problem::Bounds;
 use super::solver::Solver;
@@ -72,6 +72,8 @@ pub enum Initialisation {
     Chaotic {
         /// Map parameter in (0, 1).
         alpha: f64,
+        /// Which way the map runs through the population.
+        orbit: Sel0Orbit,
     },
 }
 
@@ -224,7 +226,9 @@ impl Solver for MtboEngine {
         let bounds = ctx.bounds();
         let mut positions = match self.strategies.initialisation {
             Initialisation::Uniform => uniform_population(bounds, n, ctx.rng()),
-            Initialisation::Chaotic { alpha } => sel0_population(bounds, n, alpha, ctx.rng()),
+            Initialisation::Chaotic { alpha, orbit } => {
+                sel0_population(bounds, n, alpha, orbit, ctx.rng())
+            }
         };
         // Seeds take the place of the first members; opposition then
         // applies to the whole initial set, as the paper defines it.

@@ -5,8 +5,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::OptimError;
+use super::init::Sel0Orbit;
 use super::mtbo::{DisasterPhase, Initialisation, ReplacementPhase, Strategies};
-use super::spec::{bool_info, NumberParam, ParameterInfo};
+use super::spec::{bool_info, choice_info, NumberParam, ParameterInfo};
 
 /// NQSMA parameters (defaults: the paper's Table 1, all improvements on).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -16,6 +17,9 @@ pub struct NqsmaParams {
     pub chaotic_init: bool,
     /// SEL0 chaos parameter α in (0, 1).
     pub alpha: f64,
+    /// SEL0 orbit.
+    #[schema(inline)]
+    pub sel0_orbit: Sel0Orbit,
     /// Refraction opposition-based learning at initialisation.
     pub refraction_opposition: bool,
     /// Refraction coefficient k > 0.
@@ -35,6 +39,7 @@ impl Default for NqsmaParams {
         NqsmaParams {
             chaotic_init: true,
             alpha: 0.7,
+            sel0_orbit: Sel0Orbit::PerIndividual,
             refraction_opposition: true,
             k: 0.5,
             sine_cosine: true,
@@ -97,6 +102,15 @@ impl NqsmaParams {
                 "SEL0 chaotic-map initialisation instead of uniform sampling.",
             ),
             ALPHA.info(d.alpha),
+            choice_info(
+                "sel0_orbit",
+                d.sel0_orbit,
+                &Sel0Orbit::ALL,
+                "Which way the SEL0 map runs: `per_individual` (default) one orbit per member \
+                 chained along its dimensions, x_ij = f(x_i,j-1) as the paper's formula reads; \
+                 `per_coordinate` one orbit per coordinate chained across the members, \
+                 x_ij = f(x_i-1,j).",
+            ),
             bool_info(
                 "refraction_opposition",
                 d.refraction_opposition,
@@ -123,7 +137,10 @@ impl NqsmaParams {
     pub fn strategies(&self) -> Strategies {
         Strategies {
             initialisation: if self.chaotic_init {
-                Initialisation::Chaotic { alpha: self.alpha }
+                Initialisation::Chaotic {
+                    alpha: self.alpha,
+                    orbit: self.sel0_orbit,
+                }
             } else {
                 Initialisation::Uniform
             },

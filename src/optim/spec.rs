@@ -161,7 +161,7 @@ impl AlgorithmSpec {
             AlgorithmSpec::Nqsma(p) => Box::new(MtboEngine::new(p.strategies(), population)),
             AlgorithmSpec::Mtbo(p) => Box::new(MtboEngine::new(p.strategies(), population)),
             AlgorithmSpec::Dbo(p) => Box::new(Dbo::new(p.clone(), population)?),
-            AlgorithmSpec::Gwo(_) => Box::new(Gwo::new(population)),
+            AlgorithmSpec::Gwo(p) => Box::new(Gwo::new(p.clone(), population)),
             AlgorithmSpec::Woa(p) => Box::new(Woa::new(p.clone(), population)),
             AlgorithmSpec::Spso(p) => Box::new(Spso::new(p.clone(), population)),
             AlgorithmSpec::Cmaes(p) => Box::new(Cmaes::new(p.clone(), population)),
@@ -188,7 +188,7 @@ pub struct AlgorithmInfo {
 pub struct ParameterInfo {
     /// Field name in the request.
     pub name: &'static str,
-    /// `"number"` or `"boolean"`.
+    /// `"number"`, `"boolean"` or `"string"` (one of `choices`).
     pub kind: &'static str,
     /// Default value.
     pub default: serde_json::Value,
@@ -196,6 +196,8 @@ pub struct ParameterInfo {
     pub minimum: Option<f64>,
     /// Largest allowed value (see `description` for open/closed ends).
     pub maximum: Option<f64>,
+    /// The allowed values of a `"string"` parameter (else none).
+    pub choices: Option<Vec<String>>,
     /// What it does, including the allowed range.
     pub description: String,
 }
@@ -327,6 +329,7 @@ impl NumberParam {
             default: serde_json::json!(default),
             minimum: self.min.is_finite().then_some(self.min),
             maximum: self.max.is_finite().then_some(self.max),
+            choices: None,
             description: format!("{} Allowed: {}.", self.description, self.interval()),
         }
     }
@@ -340,6 +343,32 @@ pub(crate) fn bool_info(name: &'static str, default: bool, description: &str) ->
         default: serde_json::Value::Bool(default),
         minimum: None,
         maximum: None,
+        choices: None,
+        description: description.to_string(),
+    }
+}
+
+/// Catalogue entry of a parameter that names one of a few variants: `all`
+/// lists them, each as its JSON (snake_case) string.
+pub(crate) fn choice_info<C: Serialize>(
+    name: &'static str,
+    default: C,
+    all: &[C],
+    description: &str,
+) -> ParameterInfo {
+    let label = |c: &C| {
+        serde_json::json!(c)
+            .as_str()
+            .unwrap_or_default()
+            .to_string()
+    };
+    ParameterInfo {
+        name,
+        kind: "string",
+        default: serde_json::Value::String(label(&default)),
+        minimum: None,
+        maximum: None,
+        choices: Some(all.iter().map(label).collect()),
         description: description.to_string(),
     }
 }
@@ -347,6 +376,7 @@ pub(crate) fn bool_info(name: &'static str, default: bool, description: &str) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optim::{RandomWhale, SpiralL};
 
     #[test]
     fn parses_partial_params_with_defaults() {
@@ -359,7 +389,21 @@ mod tests {
         let spec: AlgorithmSpec = serde_json::from_str(r#"{"name":"mtbo"}"#).unwrap();
         assert_eq!(spec, AlgorithmSpec::Mtbo(MtboParams::default()));
         let spec: AlgorithmSpec = serde_json::from_str(r#"{"name":"woa","spiral_b":2}"#).unwrap();
-        assert_eq!(spec, AlgorithmSpec::Woa(WoaParams { spiral_b: 2.0 }));
+        let expected = WoaParams {
+            spiral_b: 2.0,
+            ..WoaParams::default()
+        };
+        assert_eq!(spec, AlgorithmSpec::Woa(expected));
+        let spec: AlgorithmSpec = serde_json::from_str(
+            r#"{"name":"woa","spiral_l":"reference","random_whale":"per_dimension"}"#,
+        )
+        .unwrap();
+        let expected = WoaParams {
+            spiral_l: SpiralL::Reference,
+            random_whale: RandomWhale::PerDimension,
+            ..WoaParams::default()
+        };
+        assert_eq!(spec, AlgorithmSpec::Woa(expected));
     }
 
     #[test]
@@ -370,6 +414,9 @@ mod tests {
             r#"{"name":"gwo","a":2}"#,
             r#"{"name":"dbo","rolling_ball_ratio":0.5}"#,
             r#"{"name":"woa","b":1}"#,
+            r#"{"name":"woa","spiral_l":"mirjalili"}"#,
+            r#"{"name":"gwo","leader_update":"Replace"}"#,
+            r#"{"name":"dbo","group_split":0}"#,
             r#"{"name":"pso"}"#,
             r#"{"alpha":0.6}"#,
             r#"{"name":"nqsma","alpha":"high"}"#,
@@ -409,7 +456,10 @@ mod tests {
             matches!(err, OptimError::InvalidParameter { ref field, .. } if field == "nqsma.alpha")
         );
 
-        let nan = AlgorithmSpec::Woa(WoaParams { spiral_b: f64::NAN });
+        let nan = AlgorithmSpec::Woa(WoaParams {
+            spiral_b: f64::NAN,
+            ..WoaParams::default()
+        });
         assert!(nan
             .validate()
             .unwrap_err()
@@ -442,7 +492,7 @@ mod tests {
         let alpha = nqsma.parameters.iter().find(|p| p.name == "alpha").unwrap();
         assert_eq!(alpha.default, serde_json::json!(0.7));
         assert_eq!((alpha.minimum, alpha.maximum), (Some(0.0), Some(1.0)));
-        assert_eq!(nqsma.parameters.len(), 8);
+        assert_eq!(nqsma.parameters.len(), 9);
         let woa = &cat[4];
         assert_eq!(woa.parameters[0].default, serde_json::json!(1.0));
         // Every catalogue default parses back into the algorithm's params.
@@ -450,12 +500,28 @@ mod tests {
             let mut obj = serde_json::Map::new();
             obj.insert("name".into(), info.name.into());
             for p in &info.parameters {
-                assert!(p.kind == "number" || p.kind == "boolean");
+                assert!(["number", "boolean", "string"].contains(&p.kind));
+                assert_eq!(p.kind == "string", p.choices.is_some(), "{}", p.name);
                 obj.insert(p.name.into(), p.default.clone());
             }
-            let spec: AlgorithmSpec = serde_json::from_value(obj.into()).unwrap();
+            let spec: AlgorithmSpec = serde_json::from_value(obj.clone().into()).unwrap();
             assert_eq!(spec, AlgorithmSpec::from_name(info.name).unwrap());
+            // Every listed choice parses, and changes the parameters.
+            for p in info.parameters.iter().filter(|p| p.kind == "string") {
+                let choices = p.choices.as_ref().unwrap();
+                assert_eq!(choices[0], p.default, "{}: default first", p.name);
+                for choice in &choices[1..] {
+                    let mut other = obj.clone();
+                    other.insert(p.name.into(), choice.as_str().into());
+                    let spec: AlgorithmSpec = serde_json::from_value(other.into()).unwrap();
+                    assert_ne!(spec, AlgorithmSpec::from_name(info.name).unwrap());
+                }
+            }
         }
+        let gwo = &cat[3].parameters[0];
+        assert_eq!((gwo.name, gwo.kind), ("leader_update", "string"));
+        assert_eq!(gwo.default, serde_json::json!("demote"));
+        assert_eq!(gwo.choices, Some(vec!["demote".into(), "replace".into()]));
         serde_json::to_string(&cat).unwrap();
     }
 }

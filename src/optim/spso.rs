@@ -18,7 +18,7 @@ use super::error::OptimError;
 use super::init::uniform_population;
 use super::population::Elite;
 use super::solver::Solver;
-use super::spec::{NumberParam, ParameterInfo};
+use super::spec::{bool_info, NumberParam, ParameterInfo};
 
 /// Swarm parameters (defaults: the benchmark's `SPSO_MAIN.m`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -109,17 +109,13 @@ impl SpsoParams {
             C1.info(d.c1),
             C2.info(d.c2),
             VELOCITY_LIMIT.info(d.velocity_limit),
-            ParameterInfo {
-                name: "synchronous",
-                kind: "boolean",
-                default: serde_json::Value::Bool(d.synchronous),
-                minimum: None,
-                maximum: None,
-                description: "Move the whole swarm, then evaluate it as one parallel batch \
-                              (false: each particle in turn, following the global best at once, \
-                              as the reference does)."
-                    .into(),
-            },
+            bool_info(
+                "synchronous",
+                d.synchronous,
+                "Move the whole swarm, then evaluate it as one parallel batch \
+                 (false: each particle in turn, following the global best at once, \
+                 as the reference does).",
+            ),
         ]
     }
 }

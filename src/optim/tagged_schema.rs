@@ -5,6 +5,11 @@
 //! referenced `Params` says `additionalProperties: false`, so no object
 //! carrying the tag can validate. These helpers write each variant out as
 //! one object: the tag, the variant's own properties, nothing else.
+//!
+//! utoipa also writes an inlined enum field with a doc comment or a
+//! default as `allOf: [{enum…}, {description, default, type: object}]`,
+//! which no string satisfies (the second part demands an object); the
+//! variant's properties are folded back into one schema.
 
 use utoipa::openapi::schema::{AdditionalProperties, Object, ObjectBuilder, OneOf, Schema, Type};
 use utoipa::openapi::RefOr;
@@ -22,6 +27,9 @@ pub fn variant<P: PartialSchema>(tag_field: &str, tag: &str, description: &str) 
 /// `object` (its own properties) with the required tag added and every
 /// other property refused.
 pub fn tagged(mut object: Object, tag_field: &str, tag: &str, description: &str) -> Object {
+    for property in object.properties.values_mut() {
+        fold_field_notes(property);
+    }
     let tag_schema = ObjectBuilder::new()
         .schema_type(Type::String)
         .enum_values(Some([tag]))
@@ -36,10 +44,72 @@ pub fn tagged(mut object: Object, tag_field: &str, tag: &str, description: &str)
     object
 }
 
+/// `allOf: [schema, notes]`, where `notes` only carries the field's
+/// description and default, as one schema: the field's description first,
+/// then the type's. Anything else is left as it is.
+fn fold_field_notes(property: &mut RefOr<Schema>) {
+    let RefOr::T(Schema::AllOf(all)) = property else {
+        return;
+    };
+    let [RefOr::T(Schema::Object(schema)), RefOr::T(Schema::Object(notes))] = all.items.as_slice()
+    else {
+        return;
+    };
+    if !notes.properties.is_empty() || notes.enum_values.is_some() {
+        return;
+    }
+    let mut folded = schema.clone();
+    folded.default = notes.default.clone().or(folded.default);
+    folded.description = match (&notes.description, &schema.description) {
+        (Some(field), Some(kind)) => Some(format!("{field} {kind}")),
+        (field, kind) => field.clone().or(kind.clone()),
+    };
+    *property = RefOr::T(Schema::Object(folded));
+}
+
 /// One of `variants`, described as a whole by `description`.
 pub fn one_of(variants: Vec<Object>, description: &str) -> RefOr<Schema> {
     let mut one_of = OneOf::new();
     one_of.items = variants.into_iter().map(Into::into).collect();
     one_of.description = Some(description.to_string());
     RefOr::T(Schema::OneOf(one_of))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::AlgorithmSpec;
+    use serde_json::json;
+
+    #[test]
+    fn variant_fields_validate_as_their_json_strings() {
+        let schema = serde_json::to_value(<AlgorithmSpec as utoipa::PartialSchema>::schema())
+            .expect("schema");
+        let validator = jsonschema::validator_for(&schema).expect("valid schema");
+        for good in [
+            json!({"name": "woa", "spiral_l": "reference", "random_whale": "per_dimension"}),
+            json!({"name": "woa", "spiral_l": "paper", "random_whale": "per_whale"}),
+            json!({"name": "gwo", "leader_update": "replace"}),
+            json!({"name": "dbo", "group_split": "reference"}),
+            json!({"name": "nqsma", "sel0_orbit": "per_coordinate"}),
+        ] {
+            assert!(validator.is_valid(&good), "{good}");
+            serde_json::from_value::<AlgorithmSpec>(good).expect("parses");
+        }
+        for bad in [
+            json!({"name": "woa", "spiral_l": "mirjalili"}),
+            json!({"name": "gwo", "leader_update": {}}),
+            json!({"name": "dbo", "group_split": 1}),
+        ] {
+            assert!(!validator.is_valid(&bad), "{bad}");
+        }
+        // One schema per field: the field's note, then the type's, and the
+        // default.
+        let woa = &schema["oneOf"][4]["properties"]["spiral_l"];
+        assert_eq!(woa["type"], "string");
+        assert_eq!(woa["default"], "paper");
+        assert_eq!(woa["enum"], json!(["paper", "reference"]));
+        let description = woa["description"].as_str().expect("description");
+        assert!(description.starts_with("Spiral parameter l. How"));
+        assert!(description.contains("WOA.m"), "{description}");
+    }
 }

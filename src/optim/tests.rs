@@ -622,3 +622,83 @@ fn extreme_boxes_do_not_panic_or_leave_the_box() {
         assert!(!o.best_cost.is_nan(), "{name}");
     }
 }
+
+// ---------------------------------------------------------------------------
+// Reference-code variants
+// ---------------------------------------------------------------------------
+
+/// Best costs (as bits) of seeded default runs, recorded before the
+/// reference-code variants were added: the defaults draw the same random
+/// numbers in the same order, so they must not change by a single bit.
+/// Shifted 10-D Rastrigin, N 30, T 60, seed 11; shifted Sphere, N 50, T 40,
+/// seed 5.
+const RECORDED_DEFAULT_COSTS: [(&str, u64, u64); 8] = [
+    ("nqsma", 0x4045ff2b5201057d, 0x40334d9c21e4e10a),
+    ("mtbo", 0x4033e49fc36fc3da, 0x4019ed59af12e89d),
+    ("dbo", 0x403fba42093bf1e8, 0x40140ec67635d5dd),
+    ("gwo", 0x404696999b9538cc, 0x3fd799776d5ec98c),
+    ("woa", 0x40474078dc3d550e, 0x4094d1a386429425),
+    ("spso", 0x402dfd6235b76644, 0x3ff4c765a41a67f6),
+    ("cmaes", 0x4046122176fe4b74, 0x3fe1a7cf4ddcba11),
+    ("lshade", 0x404214d952f3b803, 0x405e17fc59773f9e),
+];
+
+#[test]
+fn default_parameters_reproduce_the_recorded_best_costs() {
+    let (rastrigin, sphere) = (rastrigin(true), sphere(true));
+    for (name, rastrigin_bits, sphere_bits) in RECORDED_DEFAULT_COSTS {
+        let cases: [(&dyn Problem, Budget, u64, u64); 2] = [
+            (&rastrigin, Budget::new(30, 60), 11, rastrigin_bits),
+            (&sphere, Budget::new(50, 40), 5, sphere_bits),
+        ];
+        for (problem, budget, seed, bits) in cases {
+            let cost = solve(problem, &spec(name), &budget, seed).best_cost;
+            assert_eq!(
+                cost.to_bits(),
+                bits,
+                "{name}: {cost:e} vs recorded {:e}",
+                f64::from_bits(bits)
+            );
+        }
+    }
+}
+
+/// Every reference-code variant, as a request would name it.
+fn variants() -> Vec<AlgorithmSpec> {
+    [
+        r#"{"name": "woa", "spiral_l": "reference"}"#,
+        r#"{"name": "woa", "random_whale": "per_dimension"}"#,
+        r#"{"name": "dbo", "group_split": "reference"}"#,
+        r#"{"name": "gwo", "leader_update": "replace"}"#,
+        r#"{"name": "nqsma", "sel0_orbit": "per_coordinate"}"#,
+    ]
+    .iter()
+    .map(|json| serde_json::from_str(json).unwrap())
+    .collect()
+}
+
+#[test]
+fn every_variant_changes_the_run_and_stays_deterministic() {
+    let problem = rastrigin(true);
+    let budget = Budget::new(50, 30);
+    for variant in variants() {
+        let name = variant.name();
+        let default = timeless(solve(&problem, &spec(name), &budget, 2));
+        let one = in_pool(1, || timeless(solve(&problem, &variant, &budget, 2)));
+        let four = in_pool(4, || timeless(solve(&problem, &variant, &budget, 2)));
+        assert_eq!(one, four, "{variant:?}: 1 vs 4 threads");
+        assert_ne!(one.best_position, default.best_position, "{variant:?}");
+        assert_eq!(one.evaluations, default.evaluations, "{variant:?}");
+    }
+}
+
+#[test]
+fn every_variant_converges_on_sphere() {
+    // Unshifted Sphere, where each default reaches float resolution.
+    for variant in variants() {
+        let costs: Vec<f64> = (0..3)
+            .map(|seed| solve(&sphere(false), &variant, &Budget::new(50, 500), seed).best_cost)
+            .collect();
+        assert!(costs.iter().all(|&c| c < HIT), "{variant:?}: {costs:?}");
+    }
+}
