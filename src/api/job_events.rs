@@ -6,7 +6,7 @@
 //! client that reconnects with `Last-Event-ID` gets only what is newer.
 
 use super::auth::Authenticated;
-use super::error::{ApiError, ApiResult, Problem};
+use super::error::{ApiResult, Problem};
 use super::extract::IdPath;
 use super::types::{JobEvent, JobEventName};
 use super::AppState;
@@ -297,13 +297,12 @@ async fn stream_job(
         ("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"),
         ("Last-Event-ID" = Option<String>, Header, pattern = r"^[0-9]{1,10}-(queued|running|succeeded|failed|cancelled)(-[0-9]{1,19})?$",
          example = "1-running-153",
-         description = "The id of the last event received (`{attempt}-{status}[-{iteration}]`): resume after it"),
+         description = "The id of the last event received (`{attempt}-{status}[-{iteration}]`): resume after it; any other value is ignored"),
     ),
     responses(
         (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = JobEvent,
          headers(("X-Accel-Buffering" = String, description = "`no`: proxies must pass events on at once"))),
         (status = 404, description = "No such job (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "`Last-Event-ID` is not an event id of this API (pointer `Last-Event-ID`)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn job_events(
@@ -312,21 +311,12 @@ pub async fn job_events(
     IdPath(id): IdPath<JobId>,
     headers: HeaderMap,
 ) -> ApiResult<Response> {
-    let seen = match headers.get("last-event-id") {
-        None => None,
-        Some(value) => Some(
-            value
-                .to_str()
-                .ok()
-                .and_then(|v| v.parse::<Seen>().ok())
-                .ok_or_else(|| {
-                    ApiError::invalid(
-                        "Last-Event-ID",
-                        "must be an event id this stream sent: {attempt}-{status}[-{iteration}]",
-                    )
-                })?,
-        ),
-    };
+    // An id this API did not send (another server's, or none) resumes
+    // nothing: the stream starts from the job's current status.
+    let seen = headers
+        .get("last-event-id")
+        .and_then(|value| value.to_str().ok())
+        .and_then(|value| value.parse::<Seen>().ok());
     let asker = caller.clone();
     let job = state
         .blocking(move |state| state.service.job(&asker, id))

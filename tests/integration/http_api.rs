@@ -511,10 +511,16 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         .expect("body");
     assert!(sse_with_ids(&after_end).is_empty(), "{after_end}");
 
-    // An id this API never sends is refused, naming the header.
-    let r = resume_from("42").await.expect("GET");
-    let body = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
-    assert_eq!(pointers(&body), ["Last-Event-ID"], "{body}");
+    // An id this API never sends resumes nothing: the whole stream.
+    let whole = resume_from("null")
+        .await
+        .expect("GET")
+        .text()
+        .await
+        .expect("body");
+    let whole = sse_with_ids(&whole);
+    assert_eq!(whole.len(), 1, "{whole:?}");
+    assert_eq!(whole[0].1, "1-cancelled");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
