@@ -290,15 +290,12 @@ async fn stream_job(
 /// one of a run is sent); the stream ends after the `status` event of the
 /// final status. Every event has an `id`; a client that reconnects with
 /// `Last-Event-ID` (as browsers' `EventSource` does) gets only the events
-/// newer than that one, so a finished job's stream is then empty.
+/// newer than that one, so a finished job's stream is then empty (an id
+/// this API did not send is ignored). The header is not listed as a
+/// parameter: browsers send it on their own, whatever the document says.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/events", tag = "jobs",
-    params(
-        ("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"),
-        ("Last-Event-ID" = Option<String>, Header, pattern = r"^[0-9]{1,10}-(queued|running|succeeded|failed|cancelled)(-[0-9]{1,19})?$",
-         example = "1-running-153",
-         description = "The id of the last event received (`{attempt}-{status}[-{iteration}]`): resume after it; any other value is ignored"),
-    ),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
         (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = JobEvent,
          headers(("X-Accel-Buffering" = String, description = "`no`: proxies must pass events on at once"))),
