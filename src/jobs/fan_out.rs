@@ -18,8 +18,8 @@ use crate::planning::{run_seed, StudyReport, StudySpec, GUIDED_SHARE};
 /// Starts a queued study (queued → running, counted as an attempt, with
 /// no lease: its runs hold their own) and gives the jobs of its runs, in
 /// (algorithm, run) order, queued; empty unless it was queued. The runs
-/// keep the study's creation time: they are as old as the request that
-/// made them, so no study queued after it fans out before they run.
+/// keep the study's creation time (they are as old as the request that
+/// made them), and stores claim them in the study's turn.
 pub fn fan_out(study: &mut Study, recipe: &StudyRecipe) -> Vec<Job> {
     if !study.run.start() {
         return Vec::new();

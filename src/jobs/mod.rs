@@ -13,6 +13,7 @@ mod limits;
 mod model;
 mod owner;
 mod pool;
+mod run;
 mod runner;
 mod service;
 mod store;
@@ -33,12 +34,14 @@ pub use model::{
 };
 pub use owner::{Caller, Owner};
 pub use pool::{PoolStats, QueueFull, SolverPool};
+pub use run::{Run, RunId, RunKind};
 pub use runner::{LiveState, Reaped, ReplicaSettings};
 pub use service::JobService;
 pub use store::{
     BadDatabaseUrl, DatabaseUrl, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
-    MemoryStore, NewTerrain, PendingWebhook, PgOptions, PgStore, Retention, SqliteStore, Store,
-    StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage, DEFAULT_POOL_SIZE,
+    MemoryStore, NewTerrain, PendingWebhook, PgOptions, PgStore, Recipe, Retention, SqliteStore,
+    Store, StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage, TypedRuns,
+    DEFAULT_POOL_SIZE,
 };
 pub use submission::{NewJob, NewRun, NewStudy};
 pub use terrain_cache::CacheStats;

@@ -21,7 +21,7 @@ use super::ids::{JobId, StudyId, TerrainId};
 use super::limits::Limits;
 use super::model::{Job, JobProgress, JobStatus, Lease, RunInfo, Study, StudyRun};
 use super::pool::{PoolStats, SolverPool};
-use super::store::{JobRecipe, Retention, Store, StoreError, StoreResult};
+use super::store::{JobRecipe, Retention, Store, StoreError, StoreResult, TypedRuns};
 use super::store_health::StoreHealth;
 use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{unix_ms, Timestamp};

@@ -28,7 +28,7 @@ use super::model::{Job, JobStatus, Page, Study};
 use super::owner::Caller;
 use super::pool::{PoolStats, SolverPool};
 use super::runner::{LiveState, Reaped, ReplicaSettings, Runner};
-use super::store::{cancel_run, Store, StoreError};
+use super::store::{cancel_run, Store, StoreError, TypedRuns};
 use super::submission::{NewJob, NewStudy, Queue, Submission};
 use super::terrain_cache::CacheStats;
 use super::terrain_registry::TerrainRegistry;

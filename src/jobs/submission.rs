@@ -9,7 +9,7 @@ use super::limits::Limits;
 use super::model::{Job, RunInfo, Study, StudyProgress};
 use super::owner::Owner;
 use super::runner::Runner;
-use super::store::{JobRecipe, KeyRecord, KeyScope, Store, StudyRecipe};
+use super::store::{JobRecipe, KeyRecord, KeyScope, Store, StudyRecipe, TypedRuns};
 use crate::optim::AlgorithmSpec;
 use crate::planning::budget::{self, BudgetLimits, RunShape};
 use crate::planning::{Initialization, Scenario, ValidationErrors};

@@ -2,10 +2,11 @@
 //! within its owner's view and the terrain quotas.
 
 use super::error::{not_found, ServiceError, ServiceResult};
-use super::ids::{JobId, StudyId, TerrainId};
+use super::ids::TerrainId;
 use super::limits::Limits;
 use super::model::{stored_bytes, LoadedTerrain, Page, TerrainRecord, TerrainView};
 use super::owner::Caller;
+use super::run::{RunId, RunKind};
 use super::runner::Runner;
 use super::store::{
     DeleteError, InsertTerrainError, NewTerrain, Store, TerrainQuota, TerrainUsage,
@@ -232,18 +233,12 @@ impl TerrainRegistry {
         if caller.scope().is_none() {
             return true;
         }
-        let owner = if let Ok(job) = id.parse::<JobId>() {
-            self.store
-                .job(job)
-                .ok()
-                .flatten()
-                .filter(|j| j.study_run.is_none())
-                .map(|j| j.run.owner)
-        } else if let Ok(study) = id.parse::<StudyId>() {
-            self.store.study(study).ok().flatten().map(|s| s.run.owner)
-        } else {
-            None
-        };
+        let owner = id
+            .parse::<RunId>()
+            .ok()
+            .and_then(|id| self.store.run(id).ok().flatten())
+            .filter(|run| run.kind() != RunKind::StudyRun)
+            .map(|run| run.info().owner.clone());
         owner.is_some_and(|owner| caller.sees(owner.as_ref()))
     }
 }

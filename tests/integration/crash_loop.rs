@@ -36,7 +36,7 @@ async fn until_run_started(db: &Path, attempt: i64) {
         let conn = rusqlite::Connection::open(db).expect("open the database");
         let run: Option<(String, i64)> = conn
             .query_row(
-                "SELECT status, attempts FROM jobs WHERE study IS NOT NULL",
+                "SELECT status, attempts FROM runs WHERE kind = 'study_run'",
                 [],
                 |row| Ok((row.get(0)?, row.get(1)?)),
             )

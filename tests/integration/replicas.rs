@@ -199,7 +199,7 @@ fn replicas_running_runs_of(url: &str, study: &str) -> std::collections::BTreeSe
     loop {
         let rows = client
             .query(
-                "SELECT record::json->'lease'->>'replica' FROM jobs
+                "SELECT record::json->'lease'->>'replica' FROM runs
                  WHERE study = $1 AND status = 'running'",
                 &[&study],
             )
@@ -207,7 +207,7 @@ fn replicas_running_runs_of(url: &str, study: &str) -> std::collections::BTreeSe
         seen.extend(rows.iter().filter_map(|r| r.get::<_, Option<String>>(0)));
         let ended: bool = client
             .query_one(
-                "SELECT status NOT IN ('queued', 'running') FROM studies WHERE id = $1",
+                "SELECT status NOT IN ('queued', 'running') FROM runs WHERE id = $1",
                 &[&study],
             )
             .expect("study")

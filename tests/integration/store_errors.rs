@@ -23,7 +23,7 @@ async fn a_corrupt_record_is_a_500_problem_and_the_service_goes_on() {
         conn.busy_timeout(std::time::Duration::from_secs(5))
             .expect("timeout");
         conn.execute(
-            "UPDATE jobs SET record = 'not json' WHERE id = ?1",
+            "UPDATE runs SET record = 'not json' WHERE id = ?1",
             [&broken],
         )
         .expect("corrupt");

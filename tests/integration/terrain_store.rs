@@ -11,7 +11,7 @@ use crate::support::process::{free_port, Service, TempDir};
 use crate::support::server::{small_config, start};
 use reqwest::StatusCode;
 use ridgeline::jobs::{
-    Job, JobRecipe, NewTerrain, RunInfo, SqliteStore, Store, TerrainId, TerrainQuota,
+    Job, JobRecipe, NewTerrain, RunInfo, SqliteStore, Store, TerrainId, TerrainQuota, TypedRuns,
 };
 use ridgeline::optim::AlgorithmSpec;
 use ridgeline::planning::preset;

@@ -1,10 +1,60 @@
-//! How the persistent stores write records: JSON text for jobs, studies
-//! and recipes (new fields round-trip without schema changes), little-endian
-//! `f32` bytes for terrain heights, and the columns derived from a run.
+//! How the persistent stores write records: JSON text for runs and
+//! recipes (new fields round-trip without schema changes), a run's result
+//! in a column of its own (listings never read it), little-endian `f32`
+//! bytes for terrain heights, and the columns derived from a run.
 
-use super::{StoreError, StoreResult};
-use crate::jobs::model::{JobStatus, RunInfo};
+use super::{JobRecipe, Recipe, StoreError, StoreResult, StudyRecipe};
+use crate::jobs::model::{Job, JobStatus, RunInfo, Study};
+use crate::jobs::run::{Run, RunKind};
+use crate::planning::{PlanResult, StudyReport};
 use serde::{de::DeserializeOwned, Serialize};
+
+/// A run's `record` (without its result) and `result` columns.
+pub fn run_columns(run: &Run) -> StoreResult<(String, Option<String>)> {
+    match run {
+        Run::Job(job) => Ok((
+            to_json(&job.summary())?,
+            job.result.as_ref().map(to_json).transpose()?,
+        )),
+        Run::Study(study) => Ok((
+            to_json(&study.summary())?,
+            study.result.as_ref().map(to_json).transpose()?,
+        )),
+    }
+}
+
+/// A run of the `kind` column's kind from its `record` and `result`.
+pub fn run_of(kind: &str, record: &str, result: Option<&str>) -> StoreResult<Run> {
+    if kind == RunKind::Study.as_str() {
+        let mut study: Study = from_json("a study", record)?;
+        if let Some(result) = result {
+            study.result = Some(from_json::<StudyReport>("a study's table", result)?);
+        }
+        Ok(Run::Study(study))
+    } else {
+        let mut job: Job = from_json("a job", record)?;
+        if let Some(result) = result {
+            job.result = Some(from_json::<PlanResult>("a job's result", result)?);
+        }
+        Ok(Run::Job(job))
+    }
+}
+
+pub fn recipe_column(recipe: &Recipe) -> StoreResult<String> {
+    match recipe {
+        Recipe::Job(recipe) => to_json(recipe),
+        Recipe::Study(recipe) => to_json(recipe),
+    }
+}
+
+/// The recipe of a run of the `kind` column's kind.
+pub fn recipe_of(kind: &str, text: &str) -> StoreResult<Recipe> {
+    if kind == RunKind::Study.as_str() {
+        from_json::<StudyRecipe>("a study's recipe", text).map(Recipe::Study)
+    } else {
+        from_json::<JobRecipe>("a job's recipe", text).map(Recipe::Job)
+    }
+}
 
 pub fn to_json<T: Serialize>(value: &T) -> StoreResult<String> {
     serde_json::to_string(value)

@@ -3,16 +3,15 @@
 
 use super::collection::Collection;
 use super::{
-    cancel_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
-    NewTerrain, PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe,
+    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord,
+    KeyScope, NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult,
     TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
-use crate::jobs::model::{
-    stored_bytes, Job, JobStatus, Lease, Page, RunInfo, Study, TerrainRecord,
-};
+use crate::jobs::model::{stored_bytes, Job, JobStatus, Lease, Page, TerrainRecord};
 use crate::jobs::owner::Owner;
+use crate::jobs::run::{Run, RunId, RunKind};
 use crate::jobs::time::unix_ms;
 use crate::terrain::Terrain;
 use std::collections::{BTreeMap, HashMap};
@@ -26,17 +25,17 @@ struct StoredTerrain {
     grid: Arc<Terrain>,
 }
 
-/// A job or study with what it takes to run it again.
+/// A run with what it takes to run it again.
 #[derive(Clone, Debug)]
-struct Entry<T, R> {
-    record: T,
-    recipe: R,
+struct Entry {
+    record: Run,
+    recipe: Recipe,
 }
 
 #[derive(Debug)]
 struct Inner {
-    jobs: Collection<JobId, Entry<Job, JobRecipe>>,
-    studies: Collection<StudyId, Entry<Study, StudyRecipe>>,
+    /// Jobs, studies and the runs of studies, in the order they were stored.
+    runs: Collection<RunId, Entry>,
     terrains: Collection<TerrainId, StoredTerrain>,
     keys: HashMap<(&'static str, String), KeyRecord>,
     /// Pending webhooks by insertion number (oldest first).
@@ -56,8 +55,7 @@ impl Default for MemoryStore {
     fn default() -> Self {
         MemoryStore {
             inner: RwLock::new(Inner {
-                jobs: Collection::new(),
-                studies: Collection::new(),
+                runs: Collection::new(),
                 terrains: Collection::new(),
                 keys: HashMap::new(),
                 webhooks: BTreeMap::new(),
@@ -96,20 +94,37 @@ impl Inner {
         }
     }
 
+    /// The queued run to claim first: the oldest of the first turn (a
+    /// study's runs take their study's turn: they are as old as the
+    /// request that made them).
+    fn first_queued(&self) -> Option<RunId> {
+        self.runs
+            .values()
+            .filter(|e| e.record.info().status == JobStatus::Queued)
+            .filter_map(|e| {
+                let id = e.record.id();
+                let seq = self.runs.seq(&id)?;
+                let turn = e.record.study().and_then(|s| self.runs.seq(&s.into()));
+                Some(((turn.unwrap_or(seq), seq), id))
+            })
+            .min_by_key(|(order, _)| *order)
+            .map(|(_, id)| id)
+    }
+
     /// Forgets the runs of studies that are gone.
     fn forget_orphaned_runs(&mut self) {
-        let orphaned: Vec<JobId> = self
-            .jobs
+        let orphaned: Vec<RunId> = self
+            .runs
             .values()
             .filter(|e| {
                 e.record
-                    .study_run
-                    .is_some_and(|r| self.studies.seq(&r.study).is_none())
+                    .study()
+                    .is_some_and(|study| self.runs.seq(&study.into()).is_none())
             })
-            .map(|e| e.record.id)
+            .map(|e| e.record.id())
             .collect();
         for id in orphaned {
-            self.jobs.remove(&id);
+            self.runs.remove(&id);
         }
     }
 
@@ -137,67 +152,70 @@ impl MemoryStore {
 }
 
 impl Store for MemoryStore {
-    fn insert_job(
-        &self,
-        build: &mut (dyn FnMut(JobId) -> Job + Send),
-        recipe: &JobRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Job> {
+    fn insert_run(&self, run: &Run, recipe: &Recipe, key: Option<&KeyRecord>) -> StoreResult<()> {
+        recipe.check_fits(run)?;
         let mut inner = self.write();
         if let Some(key) = key {
             inner.check_key(key)?;
         }
-        let id = JobId::fresh();
-        let entry = inner.jobs.insert(
-            id,
+        inner.runs.insert(
+            run.id(),
             Entry {
-                record: build(id),
+                record: run.clone(),
                 recipe: recipe.clone(),
             },
         );
         if let Some(key) = key {
-            inner.keep_key(key, &entry.record.id.to_string());
+            inner.keep_key(key, &run.id().to_string());
         }
-        Ok(entry.record)
-    }
-
-    fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
-        Ok(self.read().jobs.get(&id).map(|e| e.record.clone()))
-    }
-
-    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
-        Ok(self.read().jobs.get(&id).map(|e| e.recipe.clone()))
-    }
-
-    fn remove_job(&self, id: JobId) -> StoreResult<()> {
-        self.write().jobs.remove(&id);
         Ok(())
     }
 
-    fn update_job(
-        &self,
-        id: JobId,
-        change: &mut (dyn FnMut(&mut Job) + Send),
-    ) -> StoreResult<Option<Job>> {
-        Ok(self
-            .write()
-            .jobs
-            .update(&id, &mut |e| change(&mut e.record))
-            .map(|e| e.record))
+    fn run(&self, id: RunId) -> StoreResult<Option<Run>> {
+        Ok(self.read().runs.get(&id).map(|e| e.record.clone()))
     }
 
-    fn list_jobs(
+    fn recipe(&self, id: RunId) -> StoreResult<Option<Recipe>> {
+        Ok(self.read().runs.get(&id).map(|e| e.recipe.clone()))
+    }
+
+    fn update_run(
         &self,
+        id: RunId,
+        change: &mut (dyn FnMut(&mut Run) + Send),
+    ) -> StoreResult<Option<Run>> {
+        let mut inner = self.write();
+        let Some(entry) = inner.runs.get(&id) else {
+            return Ok(None);
+        };
+        let mut changed = entry.record.clone();
+        change(&mut changed);
+        check_same_run(&entry.record, &changed)?;
+        inner.runs.update(&id, &mut |e| e.record = changed.clone());
+        Ok(Some(changed))
+    }
+
+    fn remove_run(&self, id: RunId) -> StoreResult<()> {
+        let mut inner = self.write();
+        inner.runs.remove(&id);
+        inner.forget_orphaned_runs();
+        Ok(())
+    }
+
+    fn list_runs(
+        &self,
+        kind: RunKind,
         status: Option<JobStatus>,
         owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
-    ) -> StoreResult<Page<Job>> {
-        let page = self.read().jobs.page(
+    ) -> StoreResult<Page<Run>> {
+        let page = self.read().runs.page(
             |e| {
-                e.record.study_run.is_none()
-                    && status.is_none_or(|s| e.record.run.status == s)
-                    && owner.is_none_or(|o| e.record.run.owner.as_ref() == Some(o))
+                let info = e.record.info();
+                e.record.kind() == kind
+                    && status.is_none_or(|s| info.status == s)
+                    && owner.is_none_or(|o| info.owner.as_ref() == Some(o))
             },
             |e| e.record.summary(),
             cursor,
@@ -209,113 +227,106 @@ impl Store for MemoryStore {
     fn running_jobs(&self) -> StoreResult<Vec<Job>> {
         Ok(self
             .read()
-            .jobs
+            .runs
             .values()
-            .filter(|e| e.record.run.status == JobStatus::Running)
-            .map(|e| e.record.summary())
-            .collect())
-    }
-
-    fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
-        Ok(self
-            .read()
-            .jobs
-            .values()
-            .filter(|e| !e.record.run.status.is_finished())
-            .map(|e| (e.record.clone(), e.recipe.clone()))
+            .filter_map(|e| match &e.record {
+                Run::Job(job) if job.run.status == JobStatus::Running => Some(job.summary()),
+                _ => None,
+            })
             .collect())
     }
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
         let mut inner = self.write();
         loop {
-            // The first queued job and study, and when each was made.
-            let job = inner
-                .jobs
-                .values()
-                .find(|e| e.record.run.status == JobStatus::Queued)
-                .map(|e| (e.record.run.timestamps.created_at, e.record.id));
-            let study = inner
-                .studies
-                .values()
-                .find(|e| e.record.run.status == JobStatus::Queued)
-                .map(|e| (e.record.run.timestamps.created_at, e.record.id));
-            match (job, study) {
-                (j, Some((created_at, id))) if j.is_none_or(|j| created_at < j.0) => {
-                    let mut runs = Vec::new();
-                    let started = inner.studies.update(&id, &mut |e| {
-                        runs = fan_out(&mut e.record, &e.recipe);
+            let Some(id) = inner.first_queued() else {
+                return Ok(None);
+            };
+            let mut runs = Vec::new();
+            let claimed = inner
+                .runs
+                .update(&id, &mut |e| match (&mut e.record, &e.recipe) {
+                    (Run::Study(study), Recipe::Study(recipe)) => runs = fan_out(study, recipe),
+                    (Run::Job(job), _) => {
+                        job.run.claim(lease);
+                    }
+                    // A study with a job's recipe cannot be stored.
+                    (Run::Study(_), Recipe::Job(_)) => {}
+                });
+            let Some(claimed) = claimed else {
+                return Ok(None);
+            };
+            match (claimed.record, claimed.recipe) {
+                (Run::Job(job), Recipe::Job(recipe)) => {
+                    return Ok(Some(Claimed { job, recipe }));
+                }
+                (Run::Study(_), Recipe::Study(recipe)) => {
+                    let recipe = Recipe::Job(JobRecipe {
+                        scenario: recipe.scenario,
                     });
-                    let recipe = JobRecipe {
-                        scenario: started.map(|e| e.recipe.scenario).ok_or_else(|| {
-                            StoreError::permanent("a queued study vanished while it was claimed")
-                        })?,
-                    };
                     for job in runs {
-                        inner.jobs.insert(
-                            job.id,
+                        inner.runs.insert(
+                            job.id.into(),
                             Entry {
-                                record: job,
+                                record: Run::Job(job),
                                 recipe: recipe.clone(),
                             },
                         );
                     }
                 }
-                (Some((_, id)), _) => {
-                    let entry = inner.jobs.update(&id, &mut |e| {
-                        e.record.run.claim(lease);
-                    });
-                    return Ok(entry.map(|e| Claimed {
-                        job: e.record,
-                        recipe: e.recipe,
-                    }));
+                _ => {
+                    return Err(StoreError::permanent(format!(
+                        "{id} is stored with another kind's recipe"
+                    )))
                 }
-                (None, _) => return Ok(None),
             }
         }
     }
 
     fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
-        let inner = self.read();
-        let queued = |run: &RunInfo| {
-            run.status == JobStatus::Queued && owner.is_none_or(|o| run.owner.as_ref() == Some(o))
-        };
-        Ok(inner
-            .jobs
+        Ok(self
+            .read()
+            .runs
             .values()
-            .filter(|e| e.record.study_run.is_none() && queued(&e.record.run))
-            .count()
-            + inner
-                .studies
-                .values()
-                .filter(|e| queued(&e.record.run))
-                .count())
+            .filter(|e| {
+                let info = e.record.info();
+                e.record.kind() != RunKind::StudyRun
+                    && info.status == JobStatus::Queued
+                    && owner.is_none_or(|o| info.owner.as_ref() == Some(o))
+            })
+            .count())
     }
 
     fn queued_study_runs(&self) -> StoreResult<usize> {
         Ok(self
             .read()
-            .jobs
+            .runs
             .values()
-            .filter(|e| e.record.study_run.is_some() && e.record.run.status == JobStatus::Queued)
+            .filter(|e| {
+                e.record.kind() == RunKind::StudyRun && e.record.info().status == JobStatus::Queued
+            })
             .count())
     }
 
     fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>> {
         let mut inner = self.write();
-        let ids: Vec<JobId> = inner
-            .jobs
+        let ids: Vec<RunId> = inner
+            .runs
             .values()
-            .filter(|e| e.record.study_run.is_some_and(|r| r.study == study))
-            .map(|e| e.record.id)
+            .filter(|e| e.record.study() == Some(study))
+            .map(|e| e.record.id())
             .collect();
         let mut running = Vec::new();
         for id in ids {
-            let changed = inner.jobs.update(&id, &mut |e| {
-                cancel_run(&mut e.record);
+            let changed = inner.runs.update(&id, &mut |e| {
+                if let Run::Job(job) = &mut e.record {
+                    cancel_run(job);
+                }
             });
-            if changed.is_some_and(|e| e.record.run.status == JobStatus::Running) {
-                running.push(id);
+            if let Some(Run::Job(job)) = changed.map(|e| e.record) {
+                if job.run.status == JobStatus::Running {
+                    running.push(job.id);
+                }
             }
         }
         Ok(running)
@@ -324,99 +335,17 @@ impl Store for MemoryStore {
     fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>> {
         let inner = self.read();
         let mut runs: Vec<Job> = inner
-            .jobs
+            .runs
             .values()
-            .filter(|e| e.record.study_run.is_some_and(|r| r.study == study))
-            .map(|e| {
-                if results {
-                    e.record.clone()
-                } else {
-                    e.record.summary()
+            .filter_map(|e| match &e.record {
+                Run::Job(job) if job.study_run.is_some_and(|r| r.study == study) => {
+                    Some(if results { job.clone() } else { job.summary() })
                 }
+                _ => None,
             })
             .collect();
         runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
         Ok(runs)
-    }
-
-    fn insert_study(
-        &self,
-        build: &mut (dyn FnMut(StudyId) -> Study + Send),
-        recipe: &StudyRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Study> {
-        let mut inner = self.write();
-        if let Some(key) = key {
-            inner.check_key(key)?;
-        }
-        let id = StudyId::fresh();
-        let entry = inner.studies.insert(
-            id,
-            Entry {
-                record: build(id),
-                recipe: recipe.clone(),
-            },
-        );
-        if let Some(key) = key {
-            inner.keep_key(key, &entry.record.id.to_string());
-        }
-        Ok(entry.record)
-    }
-
-    fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
-        Ok(self.read().studies.get(&id).map(|e| e.record.clone()))
-    }
-
-    fn list_studies(
-        &self,
-        status: Option<JobStatus>,
-        owner: Option<&Owner>,
-        cursor: Option<u64>,
-        limit: usize,
-    ) -> StoreResult<Page<Study>> {
-        let page = self.read().studies.page(
-            |e| {
-                status.is_none_or(|s| e.record.run.status == s)
-                    && owner.is_none_or(|o| e.record.run.owner.as_ref() == Some(o))
-            },
-            |e| e.record.summary(),
-            cursor,
-            limit,
-        );
-        Ok(page)
-    }
-
-    fn remove_study(&self, id: StudyId) -> StoreResult<()> {
-        let mut inner = self.write();
-        inner.studies.remove(&id);
-        inner.forget_orphaned_runs();
-        Ok(())
-    }
-
-    fn update_study(
-        &self,
-        id: StudyId,
-        change: &mut (dyn FnMut(&mut Study) + Send),
-    ) -> StoreResult<Option<Study>> {
-        Ok(self
-            .write()
-            .studies
-            .update(&id, &mut |e| change(&mut e.record))
-            .map(|e| e.record))
-    }
-
-    fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>> {
-        Ok(self
-            .read()
-            .studies
-            .values()
-            .filter(|e| !e.record.run.status.is_finished())
-            .map(|e| (e.record.clone(), e.recipe.clone()))
-            .collect())
-    }
-
-    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
-        Ok(self.read().studies.get(&id).map(|e| e.recipe.clone()))
     }
 
     fn insert_terrain(
@@ -498,18 +427,17 @@ impl Store for MemoryStore {
             Some(t) if t.record.builtin => return Err(DeleteError::Builtin),
             Some(_) => {}
         }
-        let uses = |run: &RunInfo| run.terrain == *id && !run.status.is_finished();
-        let job_user = inner
-            .jobs
+        let user = inner
+            .runs
             .values()
-            .find(|e| e.record.study_run.is_none() && uses(&e.record.run))
-            .map(|e| e.record.id.to_string());
-        let study_user = inner
-            .studies
-            .values()
-            .find(|e| uses(&e.record.run))
-            .map(|e| e.record.id.to_string());
-        if let Some(user) = job_user.or(study_user) {
+            .map(|e| &e.record)
+            .find(|r| {
+                r.kind() != RunKind::StudyRun
+                    && r.info().terrain == *id
+                    && !r.info().status.is_finished()
+            })
+            .map(|r| r.id().to_string());
+        if let Some(user) = user {
             return Err(DeleteError::InUse(user));
         }
         inner.terrains.remove(id);
@@ -535,41 +463,22 @@ impl Store for MemoryStore {
         let mut inner = self.write();
         let before = retention.finished_before;
         // A study's runs go with their study, not by themselves.
-        let mut forgotten = inner.jobs.prune(
-            |e| {
-                e.record
-                    .study_run
-                    .is_none()
-                    .then(|| e.record.run.ended_at())?
-            },
+        let forgotten = inner.runs.prune(
+            |e| (e.record.kind() != RunKind::StudyRun).then(|| e.record.info().ended_at())?,
             retention.keep,
             before,
         );
-        forgotten += inner
-            .studies
-            .prune(|e| e.record.run.ended_at(), retention.keep, before);
         inner.forget_orphaned_runs();
-        let Inner {
-            jobs,
-            studies,
-            keys,
-            ..
-        } = &mut *inner;
+        let Inner { runs, keys, .. } = &mut *inner;
         keys.retain(|_, k| {
             let current = retention
                 .keys_before
                 .is_none_or(|before| k.created_at >= before);
-            let exists = match k.scope {
-                KeyScope::Jobs => k
-                    .resource
-                    .parse::<JobId>()
-                    .is_ok_and(|id| jobs.seq(&id).is_some()),
-                KeyScope::Studies => k
-                    .resource
-                    .parse::<StudyId>()
-                    .is_ok_and(|id| studies.seq(&id).is_some()),
+            let made: Option<RunId> = match k.scope {
+                KeyScope::Jobs => k.resource.parse::<JobId>().ok().map(RunId::from),
+                KeyScope::Studies => k.resource.parse::<StudyId>().ok().map(RunId::from),
             };
-            current && exists
+            current && made.is_some_and(|id| runs.seq(&id).is_some())
         });
         Ok(forgotten)
     }

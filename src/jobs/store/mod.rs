@@ -22,14 +22,17 @@ mod sqlite;
 mod test_db;
 #[cfg(test)]
 mod tests;
+mod typed;
 
 pub use memory::MemoryStore;
 pub use postgres::{BadDatabaseUrl, DatabaseUrl, PgOptions, PgStore, DEFAULT_POOL_SIZE};
 pub use sqlite::SqliteStore;
+pub use typed::TypedRuns;
 
 use super::ids::{JobId, StudyId, TerrainId};
-use super::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
+use super::model::{Job, JobStatus, Lease, Page, TerrainRecord};
 use super::owner::Owner;
+use super::run::{Run, RunId, RunKind};
 use super::time::Timestamp;
 use crate::optim::AlgorithmSpec;
 use crate::planning::ScenarioSpec;
@@ -105,6 +108,41 @@ pub struct StudyRecipe {
     pub reference: String,
 }
 
+/// What it takes to run a run again: its kind's recipe.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Recipe {
+    /// A plan job's or a study run's.
+    Job(JobRecipe),
+    Study(StudyRecipe),
+}
+
+impl Recipe {
+    /// Fails unless it is the recipe of a run of `run`'s kind.
+    pub fn check_fits(&self, run: &Run) -> StoreResult<()> {
+        match (self, run) {
+            (Recipe::Job(_), Run::Job(_)) | (Recipe::Study(_), Run::Study(_)) => Ok(()),
+            _ => Err(StoreError::permanent(format!(
+                "{} cannot be stored with another kind's recipe",
+                run.id()
+            ))),
+        }
+    }
+
+    pub fn into_job(self) -> Option<JobRecipe> {
+        match self {
+            Recipe::Job(recipe) => Some(recipe),
+            Recipe::Study(_) => None,
+        }
+    }
+
+    pub fn into_study(self) -> Option<StudyRecipe> {
+        match self {
+            Recipe::Study(recipe) => Some(recipe),
+            Recipe::Job(_) => None,
+        }
+    }
+}
+
 /// A job a replica has just claimed, with what it takes to run it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Claimed {
@@ -124,6 +162,19 @@ pub fn cancel_run(job: &mut Job) -> bool {
         job.run.finish(JobStatus::Cancelled);
     }
     true
+}
+
+/// Fails unless `after`, a change of `before`, is still the same run (its
+/// id and kind): a store writes a change in the place of the run it read.
+pub fn check_same_run(before: &Run, after: &Run) -> StoreResult<()> {
+    if before.id() == after.id() && before.kind() == after.kind() {
+        Ok(())
+    } else {
+        Err(StoreError::permanent(format!(
+            "a change of {} may not make it another run",
+            before.id()
+        )))
+    }
 }
 
 /// Which POST an idempotency key was used on: keys are per endpoint.
@@ -194,52 +245,48 @@ pub struct Retention {
 /// may run them on a thread of its own, inside its transaction (the
 /// PostgreSQL store does when it is called from async code).
 pub trait Store: Send + Sync {
-    /// Stores a new job built from its id (durably, before it returns),
-    /// with what it takes to run it again and, in the same transaction, the
-    /// idempotency key it was submitted under (its `resource` set to the
-    /// new id), so a crash cannot keep one without the other.
-    fn insert_job(
+    /// Stores a new run (durably, before it returns) after every run so
+    /// far, with what it takes to run it again (its kind's recipe) and, in
+    /// the same transaction, the idempotency key it was submitted under
+    /// (its `resource` set to the run's id), so a crash cannot keep one
+    /// without the other.
+    fn insert_run(&self, run: &Run, recipe: &Recipe, key: Option<&KeyRecord>) -> StoreResult<()>;
+    /// A run with its result.
+    fn run(&self, id: RunId) -> StoreResult<Option<Run>>;
+    /// What a run was made from (its scenario; a study's algorithms,
+    /// budget and reference), for running or drawing it after it was read
+    /// back without one.
+    fn recipe(&self, id: RunId) -> StoreResult<Option<Recipe>>;
+    /// Applies `change` to a run atomically and returns the result (a
+    /// change of its id or kind is not kept).
+    fn update_run(
         &self,
-        build: &mut (dyn FnMut(JobId) -> Job + Send),
-        recipe: &JobRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Job>;
-    fn job(&self, id: JobId) -> StoreResult<Option<Job>>;
-    /// Forgets a job (one the queue refused).
-    fn remove_job(&self, id: JobId) -> StoreResult<()>;
-    /// Applies `change` to a job atomically and returns the result.
-    fn update_job(
+        id: RunId,
+        change: &mut (dyn FnMut(&mut Run) + Send),
+    ) -> StoreResult<Option<Run>>;
+    /// Forgets a run (one the queue refused); a study's runs go with it.
+    fn remove_run(&self, id: RunId) -> StoreResult<()>;
+    /// Runs of one kind newest first (without results), optionally with
+    /// one status and one owner only, after `cursor`.
+    fn list_runs(
         &self,
-        id: JobId,
-        change: &mut (dyn FnMut(&mut Job) + Send),
-    ) -> StoreResult<Option<Job>>;
-    /// Jobs newest first (without results), optionally with one status
-    /// and one owner only, after `cursor`; the runs of studies are left
-    /// out.
-    fn list_jobs(
-        &self,
+        kind: RunKind,
         status: Option<JobStatus>,
         owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
-    ) -> StoreResult<Page<Job>>;
+    ) -> StoreResult<Page<Run>>;
     /// Every running job, a study's runs included, oldest first, without
     /// results (what the reaper looks at: a few per replica).
     fn running_jobs(&self) -> StoreResult<Vec<Job>>;
-    /// Queued and running jobs with their recipes, oldest first (recovery).
-    fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>>;
-    /// What a job was made from (its scenario), for drawing it after it
-    /// was read back without one.
-    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>>;
 
-    /// Claims the first queued job (in the order they were stored) for
-    /// `lease.replica`: queued → running ([`crate::jobs::RunInfo::claim`])
-    /// in one step, so replicas claiming at the same moment take different
-    /// jobs, or none. The first queued study, if it was made before that
-    /// job (the job first on a tie), is first fanned out in the same
-    /// transaction
-    /// (the study starts and the jobs of
-    /// its runs are stored, queued), and the claim goes on from there.
+    /// Claims the first queued job for `lease.replica`: queued → running
+    /// ([`crate::jobs::RunInfo::claim`]) in one step, so replicas claiming
+    /// at the same moment take different jobs, or none. Runs are claimed in
+    /// the order their requests were stored, a study's runs in their
+    /// study's turn (then in table order). A queued study met first is
+    /// fanned out in the same transaction (the study starts and the jobs
+    /// of its runs are stored, queued), and the claim goes on from there.
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>>;
     /// How many jobs and studies wait to be claimed (every replica's), of
     /// one owner only or of all; a study's runs are not counted.
@@ -255,35 +302,6 @@ pub trait Store: Send + Sync {
     /// transaction ([`cancel_run`]); gives the runs left running (their
     /// replicas stop them).
     fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>>;
-
-    /// [`Store::insert_job`] for a study.
-    fn insert_study(
-        &self,
-        build: &mut (dyn FnMut(StudyId) -> Study + Send),
-        recipe: &StudyRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Study>;
-    fn study(&self, id: StudyId) -> StoreResult<Option<Study>>;
-    /// Studies newest first (without results), optionally with one status
-    /// and one owner only, after `cursor`.
-    fn list_studies(
-        &self,
-        status: Option<JobStatus>,
-        owner: Option<&Owner>,
-        cursor: Option<u64>,
-        limit: usize,
-    ) -> StoreResult<Page<Study>>;
-    /// Forgets a study (one the queue refused) and its runs.
-    fn remove_study(&self, id: StudyId) -> StoreResult<()>;
-    fn update_study(
-        &self,
-        id: StudyId,
-        change: &mut (dyn FnMut(&mut Study) + Send),
-    ) -> StoreResult<Option<Study>>;
-    /// Queued and running studies with their recipes, oldest first.
-    fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>>;
-    /// What a study was made from (its algorithms, budget and reference).
-    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>>;
 
     /// Stores an uploaded terrain under a new random id, unless the
     /// uploaded terrains, or its owner's, would then exceed `quota`

@@ -7,8 +7,7 @@
 //! but the built-in terrains this process registered (they come from the
 //! code), so several processes on one database see the same rows.
 //!
-//! Atomicity: every change is one transaction. `update_job` and
-//! `update_study` lock the row (`SELECT … FOR UPDATE`) while the closure
+//! Atomicity: every change is one transaction. `update_run` locks the row (`SELECT … FOR UPDATE`) while the closure
 //! runs; an upload locks the terrains table against other writers while
 //! it checks the quota and inserts, so concurrent uploads from several
 //! processes cannot overshoot it; a terrain is deleted in the transaction
@@ -27,19 +26,20 @@ mod url;
 pub use url::{BadDatabaseUrl, DatabaseUrl};
 
 use super::encoding::{
-    finished_at, from_json, heights_blob, heights_of, parse_id, seq_param, status_name, to_json,
+    finished_at, from_json, heights_blob, heights_of, parse_id, recipe_column, recipe_of,
+    run_columns, run_of, seq_param, status_name, to_json,
 };
 use super::{
-    cancel_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
-    NewTerrain, PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe,
-    TerrainQuota, TerrainUsage,
+    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord,
+    KeyScope, NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult,
+    StudyRecipe, TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
 use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
 use crate::jobs::owner::Owner;
+use crate::jobs::run::{Run, RunId, RunKind};
 use crate::jobs::time::{unix_ms, Timestamp};
-use crate::planning::{PlanResult, StudyReport};
 use crate::terrain::GeoFrame;
 use crate::terrain::{Terrain, TerrainInfo};
 use error::{db_error, pool_error};
@@ -47,7 +47,6 @@ use off_runtime::{off_runtime, DropOffRuntime};
 use postgres::types::FromSql;
 use postgres::{Client, GenericClient, NoTls, Row, Transaction};
 use r2d2_postgres::PostgresConnectionManager;
-use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::sync::{Arc, PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
@@ -180,36 +179,6 @@ fn to_page<T>(mut items: Vec<(u64, T)>, limit: usize) -> Page<T> {
     }
 }
 
-/// One page of `sql` (`seq, record` rows, newest first, with parameters
-/// `$1` the cursor, `$2` the status or NULL, `$3` the row limit, `$4` the
-/// owner or NULL).
-fn read_page<T: DeserializeOwned>(
-    client: &mut Client,
-    sql: &str,
-    what: &str,
-    status: Option<JobStatus>,
-    owner: Option<&Owner>,
-    cursor: Option<u64>,
-    limit: usize,
-) -> StoreResult<Page<T>> {
-    let rows = client
-        .query(
-            sql,
-            &[
-                &page_upper(cursor),
-                &status.map(status_name),
-                &page_limit(limit),
-                &owner.map(Owner::as_str),
-            ],
-        )
-        .map_err(db_error)?;
-    let mut items = Vec::with_capacity(rows.len());
-    for row in &rows {
-        items.push((unsigned(row, 0)?, from_json::<T>(what, get(row, 1)?)?));
-    }
-    Ok(to_page(items, limit))
-}
-
 /// Takes the next number of `sequence` (never reused, even when the
 /// transaction that took it rolls back).
 fn next_seq(tx: &mut Transaction<'_>, sequence: &'static str) -> StoreResult<u64> {
@@ -246,163 +215,116 @@ fn keep_key(tx: &mut Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreR
     Ok(())
 }
 
-/// A job as stored: its record with its result. `lock` takes the row
-/// lock until the transaction ends.
-fn read_job(client: &mut impl GenericClient, id: JobId, lock: bool) -> StoreResult<Option<Job>> {
-    let sql = if lock {
-        "SELECT record, result FROM jobs WHERE id = $1 FOR UPDATE"
-    } else {
-        "SELECT record, result FROM jobs WHERE id = $1"
-    };
+/// The columns a run is read from, in [`run_from`]'s order.
+const RUN_COLUMNS: &str = "kind, record, result";
+
+/// A run from a row of [`RUN_COLUMNS`].
+fn run_from(row: &Row) -> StoreResult<Run> {
+    run_of(get(row, 0)?, get(row, 1)?, get::<Option<&str>>(row, 2)?)
+}
+
+/// A run as stored: its record with its result. `lock` takes the row lock
+/// until the transaction ends.
+fn read_run(client: &mut impl GenericClient, id: RunId, lock: bool) -> StoreResult<Option<Run>> {
+    let lock = if lock { " FOR UPDATE" } else { "" };
+    let sql = format!("SELECT {RUN_COLUMNS} FROM runs WHERE id = $1{lock}");
     let Some(row) = client
-        .query_opt(sql, &[&id.to_string()])
+        .query_opt(&sql, &[&id.to_string()])
         .map_err(db_error)?
     else {
         return Ok(None);
     };
-    job_of(&row).map(Some)
+    run_from(&row).map(Some)
 }
 
-/// A job from a row of its record and its result column.
-fn job_of(row: &Row) -> StoreResult<Job> {
-    let mut job: Job = from_json("a job", get(row, 0)?)?;
-    if let Some(result) = get::<Option<&str>>(row, 1)? {
-        job.result = Some(from_json::<PlanResult>("a job's result", result)?);
-    }
-    Ok(job)
-}
-
-/// [`read_job`] for a study.
-fn read_study(
-    client: &mut impl GenericClient,
-    id: StudyId,
-    lock: bool,
-) -> StoreResult<Option<Study>> {
-    let sql = if lock {
-        "SELECT record, result FROM studies WHERE id = $1 FOR UPDATE"
-    } else {
-        "SELECT record, result FROM studies WHERE id = $1"
-    };
-    let Some(row) = client
-        .query_opt(sql, &[&id.to_string()])
-        .map_err(db_error)?
-    else {
-        return Ok(None);
-    };
-    let mut study: Study = from_json("a study", get(&row, 0)?)?;
-    if let Some(result) = get::<Option<&str>>(&row, 1)? {
-        study.result = Some(from_json::<StudyReport>("a study's table", result)?);
-    }
-    Ok(Some(study))
-}
-
-/// Writes a job's columns back (the record without its result, which has
-/// a column of its own).
-fn write_job(tx: &mut Transaction<'_>, job: &Job) -> StoreResult<()> {
-    let record = to_json(&job.summary())?;
-    let result = job.result.as_ref().map(to_json).transpose()?;
-    tx.execute(
-        "UPDATE jobs SET status = $2, finished_at = $3, record = $4, result = $5 WHERE id = $1",
-        &[
-            &job.id.to_string(),
-            &status_name(job.run.status),
-            &finished_at(&job.run),
-            &record,
-            &result,
-        ],
-    )
-    .map_err(db_error)?;
-    Ok(())
-}
-
-/// Stores a new job (its recipe as JSON) after every row so far.
-fn insert_job_row(tx: &mut Transaction<'_>, job: &Job, recipe: &str) -> StoreResult<()> {
-    let seq = next_seq(tx, "job_numbers")?;
-    tx.execute(
-        "INSERT INTO jobs
-         (seq, id, status, terrain, finished_at, record, result, recipe, owner, study)
-         VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5, $6, $7)",
-        &[
-            &seq_param(seq),
-            &job.id.to_string(),
-            &status_name(job.run.status),
-            &job.run.terrain.to_string(),
-            &recipe,
-            &job.run.owner.as_ref().map(Owner::as_str),
-            &job.study_run.map(|r| r.study.to_string()),
-        ],
-    )
-    .map_err(db_error)?;
-    write_job(tx, job)
-}
-
-/// Starts a queued study (its row locked by [`oldest_queued`]) and queues
-/// the jobs of its runs ([`fan_out`]).
-fn fan_out_study(tx: &mut Transaction<'_>, queued: &QueuedRow) -> StoreResult<()> {
-    let mut study: Study = from_json("a study", &queued.record)?;
-    let recipe: StudyRecipe = from_json("a study's recipe", &queued.recipe)?;
-    let runs = fan_out(&mut study, &recipe);
-    write_study(tx, &study)?;
-    let run_recipe = to_json(&JobRecipe {
-        scenario: recipe.scenario,
-    })?;
-    for job in &runs {
-        insert_job_row(tx, job, &run_recipe)?;
-    }
-    Ok(())
-}
-
-/// [`write_job`] for a study.
-fn write_study(tx: &mut Transaction<'_>, study: &Study) -> StoreResult<()> {
-    let record = to_json(&study.summary())?;
-    let result = study.result.as_ref().map(to_json).transpose()?;
-    tx.execute(
-        "UPDATE studies SET status = $2, finished_at = $3, record = $4, result = $5
-         WHERE id = $1",
-        &[
-            &study.id.to_string(),
-            &status_name(study.run.status),
-            &finished_at(&study.run),
-            &record,
-            &result,
-        ],
-    )
-    .map_err(db_error)?;
-    Ok(())
-}
-
-/// A queued row, locked until the transaction ends.
-struct QueuedRow {
-    created_at: Timestamp,
-    record: String,
-    recipe: String,
-}
-
-/// The oldest queued row of `table` no other transaction has locked.
-fn oldest_queued(tx: &mut Transaction<'_>, table: &str) -> StoreResult<Option<QueuedRow>> {
-    let Some(row) = tx
+fn read_recipe(client: &mut impl GenericClient, id: RunId) -> StoreResult<Option<Recipe>> {
+    let row = client
         .query_opt(
-            &format!(
-                "SELECT record, recipe FROM {table} WHERE status = 'queued'
-                 ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED"
-            ),
-            &[],
+            "SELECT kind, recipe FROM runs WHERE id = $1",
+            &[&id.to_string()],
         )
-        .map_err(db_error)?
-    else {
-        return Ok(None);
-    };
-    let record: String = get(&row, 0)?;
-    #[derive(serde::Deserialize)]
-    struct Created {
-        created_at: Timestamp,
+        .map_err(db_error)?;
+    row.map(|row| recipe_of(get(&row, 0)?, get(&row, 1)?))
+        .transpose()
+}
+
+/// Writes a run's columns back (the record without its result, which has
+/// a column of its own).
+fn write_run(tx: &mut Transaction<'_>, run: &Run) -> StoreResult<()> {
+    let (record, result) = run_columns(run)?;
+    let info = run.info();
+    tx.execute(
+        "UPDATE runs SET status = $2, finished_at = $3, record = $4, result = $5 WHERE id = $1",
+        &[
+            &run.id().to_string(),
+            &status_name(info.status),
+            &finished_at(info),
+            &record,
+            &result,
+        ],
+    )
+    .map_err(db_error)?;
+    Ok(())
+}
+
+/// Stores a new run (its recipe as JSON) after every row so far, to be
+/// claimed in its own turn or, for a study's run, in `turn` (its study's
+/// number).
+fn insert_run_row(
+    tx: &mut Transaction<'_>,
+    run: &Run,
+    recipe: &str,
+    turn: Option<i64>,
+) -> StoreResult<()> {
+    let seq = seq_param(next_seq(tx, "run_numbers")?);
+    let info = run.info();
+    tx.execute(
+        "INSERT INTO runs
+         (seq, id, kind, status, terrain, finished_at, record, result, recipe, owner, study,
+          turn)
+         VALUES ($1, $2, $3, $4, $5, NULL, '{}', NULL, $6, $7, $8, $9)",
+        &[
+            &seq,
+            &run.id().to_string(),
+            &run.kind().as_str(),
+            &status_name(info.status),
+            &info.terrain.to_string(),
+            &recipe,
+            &info.owner.as_ref().map(Owner::as_str),
+            &run.study().map(|s| s.to_string()),
+            &turn.unwrap_or(seq),
+        ],
+    )
+    .map_err(db_error)?;
+    write_run(tx, run)
+}
+
+/// Starts a queued study (its row locked by the claim) and queues the jobs
+/// of its runs ([`fan_out`]).
+fn fan_out_study(
+    tx: &mut Transaction<'_>,
+    mut study: Study,
+    recipe: &StudyRecipe,
+    turn: i64,
+) -> StoreResult<()> {
+    let runs = fan_out(&mut study, recipe);
+    write_run(tx, &Run::Study(study))?;
+    let run_recipe = recipe_column(&Recipe::Job(JobRecipe {
+        scenario: recipe.scenario.clone(),
+    }))?;
+    for job in runs {
+        insert_run_row(tx, &Run::Job(job), &run_recipe, Some(turn))?;
     }
-    let created: Created = from_json("a queued run", &record)?;
-    Ok(Some(QueuedRow {
-        created_at: created.created_at,
-        record,
-        recipe: get(&row, 1)?,
-    }))
+    Ok(())
+}
+
+/// The jobs among `rows` of [`RUN_COLUMNS`] (a study's runs, the running).
+fn jobs_from(rows: &[Row]) -> StoreResult<Vec<Job>> {
+    let runs = rows
+        .iter()
+        .map(run_from)
+        .collect::<StoreResult<Vec<Run>>>()?;
+    Ok(runs.into_iter().filter_map(Run::into_job).collect())
 }
 
 /// The channel a transaction that leaves a run queued notifies, so idle
@@ -423,31 +345,6 @@ fn user_terrain(id: &str, created_at: Timestamp, meta: &str) -> StoreResult<Terr
         geo: meta.geo,
         owner: meta.owner,
     })
-}
-
-/// Queued and running rows of `table` with their recipes, oldest first.
-fn unfinished<T: DeserializeOwned, R: DeserializeOwned>(
-    client: &mut Client,
-    table: &str,
-    what: &str,
-) -> StoreResult<Vec<(T, R)>> {
-    let rows = client
-        .query(
-            &format!(
-                "SELECT record, recipe FROM {table}
-                 WHERE status IN ('queued', 'running') ORDER BY seq"
-            ),
-            &[],
-        )
-        .map_err(db_error)?;
-    let mut out = Vec::with_capacity(rows.len());
-    for row in &rows {
-        out.push((
-            from_json(what, get(row, 0)?)?,
-            from_json(what, get(row, 1)?)?,
-        ));
-    }
-    Ok(out)
 }
 
 impl PgStore {
@@ -575,90 +472,94 @@ impl PgStore {
 }
 
 impl Store for PgStore {
-    fn insert_job(
-        &self,
-        build: &mut (dyn FnMut(JobId) -> Job + Send),
-        recipe: &JobRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Job> {
-        let recipe = to_json(recipe)?;
-        let made = self.write(|tx| {
-            let job = build(JobId::fresh());
-            insert_job_row(tx, &job, &recipe)?;
+    fn insert_run(&self, run: &Run, recipe: &Recipe, key: Option<&KeyRecord>) -> StoreResult<()> {
+        recipe.check_fits(run)?;
+        let recipe = recipe_column(recipe)?;
+        self.write(|tx| {
+            insert_run_row(tx, run, &recipe, None)?;
             if let Some(key) = key {
-                keep_key(tx, key, &job.id.to_string())?;
+                keep_key(tx, key, &run.id().to_string())?;
             }
-            Ok(job)
+            Ok(())
         })?;
         self.notify_queued();
-        Ok(made)
+        Ok(())
     }
 
-    fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
-        self.client(|client| read_job(client, id, false))
+    fn run(&self, id: RunId) -> StoreResult<Option<Run>> {
+        self.client(|client| read_run(client, id, false))
     }
 
-    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
-        self.client(|client| {
-            let row = client
-                .query_opt("SELECT recipe FROM jobs WHERE id = $1", &[&id.to_string()])
-                .map_err(db_error)?;
-            row.map(|row| from_json("a job's recipe", get(&row, 0)?))
-                .transpose()
-        })
+    fn recipe(&self, id: RunId) -> StoreResult<Option<Recipe>> {
+        self.client(|client| read_recipe(client, id))
     }
 
-    fn remove_job(&self, id: JobId) -> StoreResult<()> {
-        self.client(|client| {
-            client
-                .execute("DELETE FROM jobs WHERE id = $1", &[&id.to_string()])
-                .map_err(db_error)?;
-            Ok(())
-        })
-    }
-
-    fn update_job(
+    fn update_run(
         &self,
-        id: JobId,
-        change: &mut (dyn FnMut(&mut Job) + Send),
-    ) -> StoreResult<Option<Job>> {
+        id: RunId,
+        change: &mut (dyn FnMut(&mut Run) + Send),
+    ) -> StoreResult<Option<Run>> {
         let changed = self.write(|tx| {
-            let Some(mut job) = read_job(tx, id, true)? else {
+            let Some(before) = read_run(tx, id, true)? else {
                 return Ok(None);
             };
-            change(&mut job);
-            write_job(tx, &job)?;
-            Ok(Some(job))
+            let mut run = before.clone();
+            change(&mut run);
+            check_same_run(&before, &run)?;
+            write_run(tx, &run)?;
+            Ok(Some(run))
         })?;
         if changed
             .as_ref()
-            .is_some_and(|r| r.run.status == JobStatus::Queued)
+            .is_some_and(|r| r.info().status == JobStatus::Queued)
         {
             self.notify_queued();
         }
         Ok(changed)
     }
 
-    fn list_jobs(
+    fn remove_run(&self, id: RunId) -> StoreResult<()> {
+        self.client(|client| {
+            client
+                .execute(
+                    "DELETE FROM runs WHERE id = $1 OR study = $1",
+                    &[&id.to_string()],
+                )
+                .map_err(db_error)?;
+            Ok(())
+        })
+    }
+
+    fn list_runs(
         &self,
+        kind: RunKind,
         status: Option<JobStatus>,
         owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
-    ) -> StoreResult<Page<Job>> {
+    ) -> StoreResult<Page<Run>> {
         self.client(|client| {
-            read_page(
-                client,
-                "SELECT seq, record FROM jobs
-                 WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
-                     AND ($4::text IS NULL OR owner = $4) AND study IS NULL
-                 ORDER BY seq DESC LIMIT $3",
-                "a job",
-                status,
-                owner,
-                cursor,
-                limit,
-            )
+            let rows = client
+                .query(
+                    "SELECT seq, kind, record FROM runs
+                     WHERE kind = $1 AND seq < $2 AND ($3::text IS NULL OR status = $3)
+                         AND ($4::text IS NULL OR owner = $4)
+                     ORDER BY seq DESC LIMIT $5",
+                    &[
+                        &kind.as_str(),
+                        &page_upper(cursor),
+                        &status.map(status_name),
+                        &owner.map(Owner::as_str),
+                        &page_limit(limit),
+                    ],
+                )
+                .map_err(db_error)?;
+            let mut items = Vec::with_capacity(rows.len());
+            for row in &rows {
+                let run = run_of(get(row, 1)?, get(row, 2)?, None)?;
+                items.push((unsigned(row, 0)?, run));
+            }
+            Ok(to_page(items, limit))
         })
     }
 
@@ -666,38 +567,49 @@ impl Store for PgStore {
         self.client(|client| {
             let rows = client
                 .query(
-                    "SELECT record FROM jobs WHERE status = 'running' ORDER BY seq",
+                    "SELECT kind, record, NULL FROM runs
+                     WHERE status = 'running' AND kind != 'study' ORDER BY seq",
                     &[],
                 )
                 .map_err(db_error)?;
-            rows.iter()
-                .map(|row| from_json("a job", get(row, 0)?))
-                .collect()
+            jobs_from(&rows)
         })
-    }
-
-    fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
-        self.client(|client| unfinished(client, "jobs", "a job"))
     }
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
         let mut fanned_out = false;
         let claimed = self.write(|tx| loop {
             // Rows another replica is claiming are skipped, not waited for.
-            let job = oldest_queued(tx, "jobs")?;
-            match (job, oldest_queued(tx, "studies")?) {
-                (j, Some(s)) if j.as_ref().is_none_or(|j| s.created_at < j.created_at) => {
-                    fan_out_study(tx, &s)?;
+            let Some(row) = tx
+                .query_opt(
+                    "SELECT kind, record, recipe, turn FROM runs WHERE status = 'queued'
+                     ORDER BY turn, seq LIMIT 1 FOR UPDATE SKIP LOCKED",
+                    &[],
+                )
+                .map_err(db_error)?
+            else {
+                return Ok(None);
+            };
+            let kind: &str = get(&row, 0)?;
+            match (
+                run_of(kind, get(&row, 1)?, None)?,
+                recipe_of(kind, get(&row, 2)?)?,
+            ) {
+                (Run::Study(study), Recipe::Study(recipe)) => {
+                    fan_out_study(tx, study, &recipe, get(&row, 3)?)?;
                     fanned_out = true;
                 }
-                (Some(j), _) => {
-                    let mut job: Job = from_json("a job", &j.record)?;
+                (Run::Job(mut job), Recipe::Job(recipe)) => {
                     job.run.claim(lease);
-                    write_job(tx, &job)?;
-                    let recipe = from_json("a job's recipe", &j.recipe)?;
+                    write_run(tx, &Run::Job(job.clone()))?;
                     return Ok(Some(Claimed { job, recipe }));
                 }
-                (None, _) => return Ok(None),
+                (run, _) => {
+                    return Err(StoreError::permanent(format!(
+                        "{} is stored with another kind's recipe",
+                        run.id()
+                    )))
+                }
             }
         })?;
         // The other replicas may claim the study's other runs at once.
@@ -711,11 +623,9 @@ impl Store for PgStore {
         self.client(|client| {
             let row = client
                 .query_one(
-                    "SELECT (SELECT count(*) FROM jobs
-                             WHERE status = 'queued' AND study IS NULL
-                                 AND ($1::text IS NULL OR owner = $1))
-                          + (SELECT count(*) FROM studies
-                             WHERE status = 'queued' AND ($1::text IS NULL OR owner = $1))",
+                    "SELECT count(*) FROM runs
+                     WHERE status = 'queued' AND kind != 'study_run'
+                         AND ($1::text IS NULL OR owner = $1)",
                     &[&owner.map(Owner::as_str)],
                 )
                 .map_err(db_error)?;
@@ -727,19 +637,18 @@ impl Store for PgStore {
         self.write(|tx| {
             let rows = tx
                 .query(
-                    "SELECT record, result FROM jobs WHERE study = $1
+                    "SELECT kind, record, result FROM runs WHERE study = $1
                      AND status IN ('queued', 'running') ORDER BY seq FOR UPDATE",
                     &[&study.to_string()],
                 )
                 .map_err(db_error)?;
             let mut running = Vec::new();
-            for row in &rows {
-                let mut job = job_of(row)?;
+            for mut job in jobs_from(&rows)? {
                 if cancel_run(&mut job) {
-                    write_job(tx, &job)?;
                     if job.run.status == JobStatus::Running {
                         running.push(job.id);
                     }
+                    write_run(tx, &Run::Job(job))?;
                 }
             }
             Ok(running)
@@ -750,7 +659,7 @@ impl Store for PgStore {
         self.client(|client| {
             let row = client
                 .query_one(
-                    "SELECT count(*) FROM jobs WHERE status = 'queued' AND study IS NOT NULL",
+                    "SELECT count(*) FROM runs WHERE status = 'queued' AND kind = 'study_run'",
                     &[],
                 )
                 .map_err(db_error)?;
@@ -762,125 +671,14 @@ impl Store for PgStore {
         self.client(|client| {
             let rows = client
                 .query(
-                    "SELECT record, CASE WHEN $2 THEN result END FROM jobs
+                    "SELECT kind, record, CASE WHEN $2 THEN result END FROM runs
                      WHERE study = $1 ORDER BY seq",
                     &[&study.to_string(), &results],
                 )
                 .map_err(db_error)?;
-            let mut runs = rows.iter().map(job_of).collect::<StoreResult<Vec<Job>>>()?;
+            let mut runs = jobs_from(&rows)?;
             runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
             Ok(runs)
-        })
-    }
-
-    fn insert_study(
-        &self,
-        build: &mut (dyn FnMut(StudyId) -> Study + Send),
-        recipe: &StudyRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Study> {
-        let recipe = to_json(recipe)?;
-        let made = self.write(|tx| {
-            let seq = next_seq(tx, "study_numbers")?;
-            let study = build(StudyId::fresh());
-            let id = study.id.to_string();
-            tx.execute(
-                "INSERT INTO studies
-                 (seq, id, status, terrain, finished_at, record, result, recipe, owner)
-                 VALUES ($1, $2, $3, $4, NULL, '{}', NULL, $5, $6)",
-                &[
-                    &seq_param(seq),
-                    &id,
-                    &status_name(study.run.status),
-                    &study.run.terrain.to_string(),
-                    &recipe,
-                    &study.run.owner.as_ref().map(Owner::as_str),
-                ],
-            )
-            .map_err(db_error)?;
-            write_study(tx, &study)?;
-            if let Some(key) = key {
-                keep_key(tx, key, &id)?;
-            }
-            Ok(study)
-        })?;
-        self.notify_queued();
-        Ok(made)
-    }
-
-    fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
-        self.client(|client| read_study(client, id, false))
-    }
-
-    fn list_studies(
-        &self,
-        status: Option<JobStatus>,
-        owner: Option<&Owner>,
-        cursor: Option<u64>,
-        limit: usize,
-    ) -> StoreResult<Page<Study>> {
-        self.client(|client| {
-            read_page(
-                client,
-                "SELECT seq, record FROM studies
-                 WHERE seq < $1 AND ($2::text IS NULL OR status = $2)
-                     AND ($4::text IS NULL OR owner = $4)
-                 ORDER BY seq DESC LIMIT $3",
-                "a study",
-                status,
-                owner,
-                cursor,
-                limit,
-            )
-        })
-    }
-
-    fn remove_study(&self, id: StudyId) -> StoreResult<()> {
-        self.write(|tx| {
-            tx.execute("DELETE FROM studies WHERE id = $1", &[&id.to_string()])
-                .map_err(db_error)?;
-            tx.execute("DELETE FROM jobs WHERE study = $1", &[&id.to_string()])
-                .map_err(db_error)?;
-            Ok(())
-        })
-    }
-
-    fn update_study(
-        &self,
-        id: StudyId,
-        change: &mut (dyn FnMut(&mut Study) + Send),
-    ) -> StoreResult<Option<Study>> {
-        let changed = self.write(|tx| {
-            let Some(mut study) = read_study(tx, id, true)? else {
-                return Ok(None);
-            };
-            change(&mut study);
-            write_study(tx, &study)?;
-            Ok(Some(study))
-        })?;
-        if changed
-            .as_ref()
-            .is_some_and(|r| r.run.status == JobStatus::Queued)
-        {
-            self.notify_queued();
-        }
-        Ok(changed)
-    }
-
-    fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>> {
-        self.client(|client| unfinished(client, "studies", "a study"))
-    }
-
-    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
-        self.client(|client| {
-            let row = client
-                .query_opt(
-                    "SELECT recipe FROM studies WHERE id = $1",
-                    &[&id.to_string()],
-                )
-                .map_err(db_error)?;
-            row.map(|row| from_json("a study's recipe", get(&row, 0)?))
-                .transpose()
         })
     }
 
@@ -1097,14 +895,10 @@ impl Store for PgStore {
             }
             let user = tx
                 .query_opt(
-                    "SELECT id FROM (
-                         SELECT id, seq, 0 AS kind FROM jobs
-                         WHERE terrain = $1 AND status IN ('queued', 'running')
-                             AND study IS NULL
-                         UNION ALL
-                         SELECT id, seq, 1 AS kind FROM studies
-                         WHERE terrain = $1 AND status IN ('queued', 'running')) AS users
-                     ORDER BY kind, seq LIMIT 1",
+                    "SELECT id FROM runs
+                     WHERE terrain = $1 AND status IN ('queued', 'running')
+                         AND kind != 'study_run'
+                     ORDER BY kind = 'study', seq LIMIT 1",
                     &[&name],
                 )
                 .map_err(db_error)?;
@@ -1157,34 +951,30 @@ impl Store for PgStore {
             }
             let mut forgotten = 0;
             // A study's runs go with their study, not by themselves.
-            for (table, counted) in [("jobs", "study IS NULL"), ("studies", "TRUE")] {
-                if let Some(before) = retention.finished_before.map(|at| at.to_string()) {
-                    forgotten += tx
-                        .execute(
-                            &format!(
-                                "DELETE FROM {table}
-                                 WHERE finished_at IS NOT NULL AND finished_at < $1
-                                     AND {counted}"
-                            ),
-                            &[&before],
-                        )
-                        .map_err(db_error)?;
-                }
+            if let Some(before) = retention.finished_before.map(|at| at.to_string()) {
                 forgotten += tx
                     .execute(
-                        &format!(
-                            "DELETE FROM {table} WHERE seq IN (
-                                 SELECT seq FROM {table} WHERE finished_at IS NOT NULL
-                                     AND {counted}
-                                 ORDER BY seq DESC OFFSET $1)"
-                        ),
-                        &[&keep],
+                        "DELETE FROM runs
+                         WHERE finished_at IS NOT NULL AND finished_at < $1
+                             AND kind != 'study_run'",
+                        &[&before],
+                    )
+                    .map_err(db_error)?;
+            }
+            // `keep` of each kind: the newest finished plan jobs and studies.
+            for kind in [RunKind::Plan, RunKind::Study] {
+                forgotten += tx
+                    .execute(
+                        "DELETE FROM runs WHERE seq IN (
+                             SELECT seq FROM runs WHERE finished_at IS NOT NULL AND kind = $2
+                             ORDER BY seq DESC OFFSET $1)",
+                        &[&keep, &kind.as_str()],
                     )
                     .map_err(db_error)?;
             }
             tx.execute(
-                "DELETE FROM jobs j WHERE j.study IS NOT NULL
-                     AND NOT EXISTS (SELECT 1 FROM studies s WHERE s.id = j.study)",
+                "DELETE FROM runs r WHERE r.study IS NOT NULL
+                     AND NOT EXISTS (SELECT 1 FROM runs s WHERE s.id = r.study)",
                 &[],
             )
             .map_err(db_error)?;
@@ -1196,10 +986,8 @@ impl Store for PgStore {
                 .map_err(db_error)?;
             }
             tx.batch_execute(
-                "DELETE FROM idempotency_keys k WHERE k.scope = 'jobs'
-                     AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.id = k.resource);
-                 DELETE FROM idempotency_keys k WHERE k.scope = 'studies'
-                     AND NOT EXISTS (SELECT 1 FROM studies s WHERE s.id = k.resource);",
+                "DELETE FROM idempotency_keys k
+                 WHERE NOT EXISTS (SELECT 1 FROM runs r WHERE r.id = k.resource);",
             )
             .map_err(db_error)?;
             Ok(forgotten as usize)

@@ -1,9 +1,10 @@
 //! The durable store: an embedded SQLite file (WAL mode).
 //!
-//! Jobs and studies are JSON text columns (so new fields round-trip without
-//! schema changes) beside indexed `status` / `finished_at` / `terrain`
-//! columns and their `attempts`; a job's result is a column of its own so
-//! listings never read it. Uploaded terrains keep their heights as a
+//! Runs (plan jobs, studies and the runs of studies) share one table: each
+//! is a JSON text column (so new fields round-trip without schema changes)
+//! beside its kind, indexed `status` / `finished_at` / `terrain` columns
+//! and its `attempts`; a run's result is a column of its own so listings
+//! never read it. Uploaded terrains keep their heights as a
 //! little-endian `f32` blob beside their metadata (size, statistics, CRS);
 //! only the metadata is held in memory, and a grid is decoded when asked
 //! for ([`Store::terrain_grid`]; the job service caches decoded grids).
@@ -21,23 +22,23 @@ pub(super) mod schema;
 
 use super::collection::Collection;
 use super::encoding::{
-    finished_at, from_json, heights_blob, heights_of, parse_id, seq_param, status_name, to_json,
+    finished_at, from_json, heights_blob, heights_of, parse_id, recipe_column, recipe_of,
+    run_columns, run_of, seq_param, status_name, to_json,
 };
 use super::{
-    cancel_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord, KeyScope,
-    NewTerrain, PendingWebhook, Retention, Store, StoreError, StoreResult, StudyRecipe,
+    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord,
+    KeyScope, NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult,
     TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
-use crate::jobs::model::{Job, JobStatus, Lease, Page, Study, TerrainRecord};
+use crate::jobs::model::{Job, JobStatus, Lease, Page, TerrainRecord};
 use crate::jobs::owner::Owner;
+use crate::jobs::run::{Run, RunId, RunKind};
 use crate::jobs::time::{unix_ms, Timestamp};
-use crate::planning::PlanResult;
 use crate::terrain::Terrain;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Transaction};
 use schema::{migrate, TerrainMeta};
-use serde::de::DeserializeOwned;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
@@ -131,49 +132,6 @@ fn next_seq(tx: &Transaction<'_>, name: &str) -> StoreResult<u64> {
     .map_err(db_error)
 }
 
-/// One page of `sql` (`seq, record` rows, newest first, with parameters
-/// `?1` the cursor, `?2` the status or NULL, `?3` the row limit, `?4` the
-/// owner or NULL): one row more than `limit` is read to know whether
-/// another page follows.
-fn read_page<T: DeserializeOwned>(
-    conn: &Connection,
-    sql: &str,
-    what: &str,
-    status: Option<JobStatus>,
-    owner: Option<&Owner>,
-    cursor: Option<u64>,
-    limit: usize,
-) -> StoreResult<Page<T>> {
-    let upper = cursor.map_or(i64::MAX, |c| c.min(i64::MAX as u64) as i64);
-    let mut stmt = conn.prepare(sql).map_err(db_error)?;
-    let rows = stmt
-        .query_map(
-            params![
-                upper,
-                status.map(status_name),
-                (limit as i64).saturating_add(1),
-                owner.map(Owner::as_str)
-            ],
-            |row| Ok((row.get::<_, i64>(0)?, row.get::<_, String>(1)?)),
-        )
-        .map_err(db_error)?;
-    let mut items = Vec::new();
-    for row in rows {
-        let (seq, record) = row.map_err(db_error)?;
-        items.push((seq, from_json::<T>(what, &record)?));
-    }
-    let more = items.len() > limit;
-    items.truncate(limit);
-    Ok(Page {
-        next_cursor: if more {
-            items.last().map(|(seq, _)| seq.to_string())
-        } else {
-            None
-        },
-        items: items.into_iter().map(|(_, item)| item).collect(),
-    })
-}
-
 fn open_connection(path: &Path, flags: OpenFlags) -> StoreResult<Connection> {
     let conn = Connection::open_with_flags(path, flags).map_err(db_error)?;
     conn.busy_timeout(Duration::from_secs(5))
@@ -251,141 +209,108 @@ impl SqliteStore {
         Ok(value)
     }
 
-    fn read_job(conn: &Connection, id: JobId) -> StoreResult<Option<Job>> {
+    fn read_run(conn: &Connection, id: RunId) -> StoreResult<Option<Run>> {
         let row = conn
             .query_row(
-                "SELECT json_set(record, '$.attempts', attempts), result FROM jobs WHERE id = ?1",
+                &format!("SELECT {RUN_COLUMNS} FROM runs WHERE id = ?1"),
                 params![id.to_string()],
-                |row| Ok((row.get::<_, String>(0)?, row.get::<_, Option<String>>(1)?)),
+                run_row,
             )
             .optional()
             .map_err(db_error)?;
-        row.map(|(record, result)| job_from(&record, result.as_deref()))
+        row.map(|(kind, record, result)| run_of(&kind, &record, result.as_deref()))
             .transpose()
     }
 
-    /// The recipe of row `id` of `table` (`what` names it in errors).
-    fn read_recipe<R: DeserializeOwned>(
-        conn: &Connection,
-        table: &str,
-        id: &str,
-        what: &str,
-    ) -> StoreResult<Option<R>> {
-        let recipe: Option<String> = conn
+    fn read_recipe(conn: &Connection, id: RunId) -> StoreResult<Option<Recipe>> {
+        let row: Option<(String, String)> = conn
             .query_row(
-                &format!("SELECT recipe FROM {table} WHERE id = ?1"),
-                [id],
-                |row| row.get(0),
+                "SELECT kind, recipe FROM runs WHERE id = ?1",
+                [id.to_string()],
+                |row| Ok((row.get(0)?, row.get(1)?)),
             )
             .optional()
             .map_err(db_error)?;
-        recipe.map(|r| from_json(what, &r)).transpose()
+        row.map(|(kind, recipe)| recipe_of(&kind, &recipe))
+            .transpose()
     }
 
-    fn write_job(tx: &Transaction<'_>, job: &Job) -> StoreResult<()> {
-        let record = to_json(&job.summary())?;
-        let result = job.result.as_ref().map(to_json).transpose()?;
+    fn write_run(tx: &Transaction<'_>, run: &Run) -> StoreResult<()> {
+        let (record, result) = run_columns(run)?;
+        let info = run.info();
         tx.execute(
-            "UPDATE jobs SET status = ?2, finished_at = ?3, record = ?4, result = ?5, attempts = ?6
+            "UPDATE runs SET status = ?2, finished_at = ?3, record = ?4, result = ?5, attempts = ?6
              WHERE id = ?1",
             params![
-                job.id.to_string(),
-                status_name(job.run.status),
-                finished_at(&job.run),
+                run.id().to_string(),
+                status_name(info.status),
+                finished_at(info),
                 record,
                 result,
-                job.run.attempts
+                info.attempts
             ],
         )
         .map_err(db_error)?;
         Ok(())
     }
 
-    /// Stores a new job (its recipe as JSON) after every row so far.
-    fn insert_job_row(tx: &Transaction<'_>, job: &Job, recipe: &str) -> StoreResult<()> {
-        let seq = next_seq(tx, "jobs")?;
+    /// Stores a new run (its recipe as JSON) after every row so far, to be
+    /// claimed in its own turn or, for a study's run, in `turn` (its
+    /// study's number).
+    fn insert_run_row(
+        tx: &Transaction<'_>,
+        run: &Run,
+        recipe: &str,
+        turn: Option<i64>,
+    ) -> StoreResult<()> {
+        let seq = seq_param(next_seq(tx, "runs")?);
+        let info = run.info();
         tx.execute(
-            "INSERT INTO jobs
-             (seq, id, status, terrain, finished_at, record, result, recipe, owner, study)
-             VALUES (?1, ?2, ?3, ?4, NULL, '{}', NULL, ?5, ?6, ?7)",
+            "INSERT INTO runs
+             (seq, id, kind, status, terrain, finished_at, record, result, recipe, attempts,
+              owner, study, turn)
+             VALUES (?1, ?2, ?3, ?4, ?5, NULL, '{}', NULL, ?6, 0, ?7, ?8, ?9)",
             params![
-                seq_param(seq),
-                job.id.to_string(),
-                status_name(job.run.status),
-                job.run.terrain.to_string(),
+                seq,
+                run.id().to_string(),
+                run.kind().as_str(),
+                status_name(info.status),
+                info.terrain.to_string(),
                 recipe,
-                job.run.owner.as_ref().map(Owner::as_str),
-                job.study_run.map(|r| r.study.to_string())
+                info.owner.as_ref().map(Owner::as_str),
+                run.study().map(|s| s.to_string()),
+                turn.unwrap_or(seq)
             ],
         )
         .map_err(db_error)?;
-        Self::write_job(tx, job)
+        Self::write_run(tx, run)
     }
 
     /// Starts a queued study and queues the jobs of its runs
     /// ([`fan_out`]).
-    fn fan_out(tx: &Transaction<'_>, id: &str) -> StoreResult<()> {
-        let Some(mut study) = Self::read_study(tx, parse_id("a study", id)?)? else {
+    fn fan_out(tx: &Transaction<'_>, id: StudyId) -> StoreResult<()> {
+        let (Some(Run::Study(mut study)), Some(Recipe::Study(recipe))) = (
+            Self::read_run(tx, id.into())?,
+            Self::read_recipe(tx, id.into())?,
+        ) else {
             return Ok(());
         };
-        let Some(recipe) = Self::read_recipe::<StudyRecipe>(tx, "studies", id, "a study's recipe")?
-        else {
-            return Ok(());
-        };
+        let turn: i64 = tx
+            .query_row(
+                "SELECT turn FROM runs WHERE id = ?1",
+                [id.to_string()],
+                |row| row.get(0),
+            )
+            .map_err(db_error)?;
         let runs = fan_out(&mut study, &recipe);
-        Self::write_study(tx, &study)?;
-        let run_recipe = to_json(&JobRecipe {
+        Self::write_run(tx, &Run::Study(study))?;
+        let run_recipe = recipe_column(&Recipe::Job(JobRecipe {
             scenario: recipe.scenario,
-        })?;
-        for job in &runs {
-            Self::insert_job_row(tx, job, &run_recipe)?;
+        }))?;
+        for job in runs {
+            Self::insert_run_row(tx, &Run::Job(job), &run_recipe, Some(turn))?;
         }
         Ok(())
-    }
-
-    fn read_study(conn: &Connection, id: StudyId) -> StoreResult<Option<Study>> {
-        let record = conn
-            .query_row(
-                "SELECT json_set(record, '$.attempts', attempts) FROM studies WHERE id = ?1",
-                params![id.to_string()],
-                |row| row.get::<_, String>(0),
-            )
-            .optional()
-            .map_err(db_error)?;
-        record.map(|r| from_json("a study", &r)).transpose()
-    }
-
-    fn write_study(tx: &Transaction<'_>, study: &Study) -> StoreResult<()> {
-        tx.execute(
-            "UPDATE studies SET status = ?2, finished_at = ?3, record = ?4, attempts = ?5
-             WHERE id = ?1",
-            params![
-                study.id.to_string(),
-                status_name(study.run.status),
-                finished_at(&study.run),
-                to_json(study)?,
-                study.run.attempts
-            ],
-        )
-        .map_err(db_error)?;
-        Ok(())
-    }
-
-    /// The oldest queued row of `table`: its creation time and id.
-    fn oldest_queued(
-        tx: &Transaction<'_>,
-        table: &str,
-    ) -> StoreResult<Option<(Timestamp, String)>> {
-        tx.query_row(
-            &format!(
-                "SELECT json_extract(record, '$.created_at'), id FROM {table}
-                 WHERE status = 'queued' ORDER BY seq LIMIT 1"
-            ),
-            [],
-            |row| Ok((row.get::<_, Timestamp>(0)?, row.get::<_, String>(1)?)),
-        )
-        .optional()
-        .map_err(db_error)
     }
 
     fn terrains(&self) -> std::sync::RwLockReadGuard<'_, Terrains> {
@@ -425,42 +350,33 @@ impl SqliteStore {
         .with_filled_cells(info.filled_cells);
         Ok(Some(grid))
     }
-
-    fn unfinished<T: DeserializeOwned, R: DeserializeOwned>(
-        &self,
-        table: &str,
-        what: &str,
-    ) -> StoreResult<Vec<(T, R)>> {
-        let conn = self.reader();
-        let sql = format!(
-            "SELECT json_set(record, '$.attempts', attempts), recipe FROM {table}
-             WHERE status IN ('queued', 'running') ORDER BY seq"
-        );
-        let mut stmt = conn.prepare(&sql).map_err(db_error)?;
-        let rows = stmt
-            .query_map([], |row| {
-                Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?))
-            })
-            .map_err(db_error)?;
-        let mut out = Vec::new();
-        for row in rows {
-            let (record, recipe) = row.map_err(db_error)?;
-            out.push((from_json(what, &record)?, from_json(what, &recipe)?));
-        }
-        Ok(out)
-    }
 }
 
-/// A job from its record and its result column.
-fn job_from(record: &str, result: Option<&str>) -> StoreResult<Job> {
-    let mut job: Job = from_json("a job", record)?;
-    if let Some(result) = result {
-        job.result = Some(from_json::<PlanResult>("a job's result", result)?);
-    }
-    Ok(job)
+/// The columns a run is read from, in [`run_row`]'s order.
+const RUN_COLUMNS: &str = "kind, json_set(record, '$.attempts', attempts), result";
+
+/// `kind`, `record` and `result` of a row read with [`RUN_COLUMNS`].
+fn run_row(row: &rusqlite::Row<'_>) -> rusqlite::Result<(String, String, Option<String>)> {
+    Ok((row.get(0)?, row.get(1)?, row.get(2)?))
 }
 
-/// Keeps `key` as the key of `resource` (replacing an expired use).
+/// Every run `sql` selects (with [`RUN_COLUMNS`]) under `params`.
+fn read_runs(conn: &Connection, sql: &str, params: impl rusqlite::Params) -> StoreResult<Vec<Run>> {
+    let mut stmt = conn.prepare(sql).map_err(db_error)?;
+    let rows = stmt.query_map(params, run_row).map_err(db_error)?;
+    let mut runs = Vec::new();
+    for row in rows {
+        let (kind, record, result) = row.map_err(db_error)?;
+        runs.push(run_of(&kind, &record, result.as_deref())?);
+    }
+    Ok(runs)
+}
+
+/// The jobs among `runs` (a study's runs, the running ones).
+fn jobs_of(runs: Vec<Run>) -> Vec<Job> {
+    runs.into_iter().filter_map(Run::into_job).collect()
+}
+
 fn keep_key(tx: &Transaction<'_>, key: &KeyRecord, resource: &str) -> StoreResult<()> {
     let kept = tx
         .execute(
@@ -530,127 +446,153 @@ fn load_terrains(conn: &Connection) -> StoreResult<Terrains> {
 }
 
 impl Store for SqliteStore {
-    fn insert_job(
-        &self,
-        build: &mut (dyn FnMut(JobId) -> Job + Send),
-        recipe: &JobRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Job> {
-        let recipe = to_json(recipe)?;
+    fn insert_run(&self, run: &Run, recipe: &Recipe, key: Option<&KeyRecord>) -> StoreResult<()> {
+        recipe.check_fits(run)?;
+        let recipe = recipe_column(recipe)?;
         self.write(|tx| {
-            let job = build(JobId::fresh());
-            Self::insert_job_row(tx, &job, &recipe)?;
+            Self::insert_run_row(tx, run, &recipe, None)?;
             if let Some(key) = key {
-                keep_key(tx, key, &job.id.to_string())?;
+                keep_key(tx, key, &run.id().to_string())?;
             }
-            Ok(job)
-        })
-    }
-
-    fn job(&self, id: JobId) -> StoreResult<Option<Job>> {
-        Self::read_job(&self.reader(), id)
-    }
-
-    fn job_recipe(&self, id: JobId) -> StoreResult<Option<JobRecipe>> {
-        Self::read_recipe(&self.reader(), "jobs", &id.to_string(), "a job's recipe")
-    }
-
-    fn remove_job(&self, id: JobId) -> StoreResult<()> {
-        self.write(|tx| {
-            tx.execute("DELETE FROM jobs WHERE id = ?1", [id.to_string()])
-                .map_err(db_error)?;
             Ok(())
         })
     }
 
-    fn update_job(
+    fn run(&self, id: RunId) -> StoreResult<Option<Run>> {
+        Self::read_run(&self.reader(), id)
+    }
+
+    fn recipe(&self, id: RunId) -> StoreResult<Option<Recipe>> {
+        Self::read_recipe(&self.reader(), id)
+    }
+
+    fn update_run(
         &self,
-        id: JobId,
-        change: &mut (dyn FnMut(&mut Job) + Send),
-    ) -> StoreResult<Option<Job>> {
+        id: RunId,
+        change: &mut (dyn FnMut(&mut Run) + Send),
+    ) -> StoreResult<Option<Run>> {
         self.write(|tx| {
-            let Some(mut job) = Self::read_job(tx, id)? else {
+            let Some(before) = Self::read_run(tx, id)? else {
                 return Ok(None);
             };
-            change(&mut job);
-            Self::write_job(tx, &job)?;
-            Ok(Some(job))
+            let mut run = before.clone();
+            change(&mut run);
+            check_same_run(&before, &run)?;
+            Self::write_run(tx, &run)?;
+            Ok(Some(run))
         })
     }
 
-    fn list_jobs(
+    fn remove_run(&self, id: RunId) -> StoreResult<()> {
+        self.write(|tx| {
+            tx.execute(
+                "DELETE FROM runs WHERE id = ?1 OR study = ?1",
+                [id.to_string()],
+            )
+            .map_err(db_error)?;
+            Ok(())
+        })
+    }
+
+    fn list_runs(
         &self,
+        kind: RunKind,
         status: Option<JobStatus>,
         owner: Option<&Owner>,
         cursor: Option<u64>,
         limit: usize,
-    ) -> StoreResult<Page<Job>> {
-        read_page(
-            &self.reader(),
-            "SELECT seq, json_set(record, '$.attempts', attempts) FROM jobs
-             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2) AND (?4 IS NULL OR owner = ?4)
-                 AND study IS NULL
-             ORDER BY seq DESC LIMIT ?3",
-            "a job",
-            status,
-            owner,
-            cursor,
-            limit,
-        )
-    }
-
-    fn running_jobs(&self) -> StoreResult<Vec<Job>> {
+    ) -> StoreResult<Page<Run>> {
+        let upper = cursor.map_or(i64::MAX, |c| c.min(i64::MAX as u64) as i64);
         let conn = self.reader();
+        // One row more than `limit` tells whether another page follows.
         let mut stmt = conn
             .prepare(
-                "SELECT json_set(record, '$.attempts', attempts) FROM jobs
-                 WHERE status = 'running' ORDER BY seq",
+                "SELECT seq, kind, json_set(record, '$.attempts', attempts) FROM runs
+                 WHERE kind = ?1 AND seq < ?2 AND (?3 IS NULL OR status = ?3)
+                     AND (?4 IS NULL OR owner = ?4)
+                 ORDER BY seq DESC LIMIT ?5",
             )
             .map_err(db_error)?;
         let rows = stmt
-            .query_map([], |row| row.get::<_, String>(0))
+            .query_map(
+                params![
+                    kind.as_str(),
+                    upper,
+                    status.map(status_name),
+                    owner.map(Owner::as_str),
+                    (limit as i64).saturating_add(1)
+                ],
+                |row| {
+                    Ok((
+                        row.get::<_, i64>(0)?,
+                        row.get::<_, String>(1)?,
+                        row.get::<_, String>(2)?,
+                    ))
+                },
+            )
             .map_err(db_error)?;
-        let mut jobs = Vec::new();
+        let mut items = Vec::new();
         for row in rows {
-            jobs.push(from_json("a job", &row.map_err(db_error)?)?);
+            let (seq, kind, record) = row.map_err(db_error)?;
+            items.push((seq, run_of(&kind, &record, None)?));
         }
-        Ok(jobs)
+        let more = items.len() > limit;
+        items.truncate(limit);
+        Ok(Page {
+            next_cursor: if more {
+                items.last().map(|(seq, _)| seq.to_string())
+            } else {
+                None
+            },
+            items: items.into_iter().map(|(_, item)| item).collect(),
+        })
     }
 
-    fn unfinished_jobs(&self) -> StoreResult<Vec<(Job, JobRecipe)>> {
-        self.unfinished("jobs", "a job")
+    fn running_jobs(&self) -> StoreResult<Vec<Job>> {
+        read_runs(
+            &self.reader(),
+            "SELECT kind, json_set(record, '$.attempts', attempts), NULL FROM runs
+             WHERE status = 'running' AND kind != 'study' ORDER BY seq",
+            [],
+        )
+        .map(jobs_of)
     }
 
     fn claim(&self, lease: &Lease) -> StoreResult<Option<Claimed>> {
         self.write(|tx| loop {
-            let job = Self::oldest_queued(tx, "jobs")?;
-            match (job, Self::oldest_queued(tx, "studies")?) {
-                (j, Some(s)) if j.as_ref().is_none_or(|j| s.0 < j.0) => Self::fan_out(tx, &s.1)?,
-                (Some(j), _) => {
-                    let Some(mut job) = Self::read_job(tx, parse_id("a job", &j.1)?)? else {
-                        return Ok(None);
-                    };
-                    job.run.claim(lease);
-                    Self::write_job(tx, &job)?;
-                    let Some(recipe) = Self::read_recipe(tx, "jobs", &j.1, "a job's recipe")?
-                    else {
-                        return Ok(None);
-                    };
-                    return Ok(Some(Claimed { job, recipe }));
-                }
-                (None, _) => return Ok(None),
+            let oldest: Option<(String, String)> = tx
+                .query_row(
+                    "SELECT kind, id FROM runs WHERE status = 'queued'
+                     ORDER BY turn, seq LIMIT 1",
+                    [],
+                    |row| Ok((row.get(0)?, row.get(1)?)),
+                )
+                .optional()
+                .map_err(db_error)?;
+            let Some((kind, id)) = oldest else {
+                return Ok(None);
+            };
+            if kind == RunKind::Study.as_str() {
+                Self::fan_out(tx, parse_id("a study", &id)?)?;
+                continue;
             }
+            let id = RunId::Job(parse_id("a job", &id)?);
+            let (Some(Run::Job(mut job)), Some(Recipe::Job(recipe))) =
+                (Self::read_run(tx, id)?, Self::read_recipe(tx, id)?)
+            else {
+                return Ok(None);
+            };
+            job.run.claim(lease);
+            Self::write_run(tx, &Run::Job(job.clone()))?;
+            return Ok(Some(Claimed { job, recipe }));
         })
     }
 
     fn queued_runs(&self, owner: Option<&Owner>) -> StoreResult<usize> {
         self.reader()
             .query_row(
-                "SELECT (SELECT count(*) FROM jobs
-                         WHERE status = 'queued' AND study IS NULL
-                             AND (?1 IS NULL OR owner = ?1))
-                      + (SELECT count(*) FROM studies
-                         WHERE status = 'queued' AND (?1 IS NULL OR owner = ?1))",
+                "SELECT count(*) FROM runs
+                 WHERE status = 'queued' AND kind != 'study_run' AND (?1 IS NULL OR owner = ?1)",
                 [owner.map(Owner::as_str)],
                 |row| row.get::<_, i64>(0),
             )
@@ -660,28 +602,21 @@ impl Store for SqliteStore {
 
     fn cancel_study_runs(&self, study: StudyId) -> StoreResult<Vec<JobId>> {
         self.write(|tx| {
-            let ids: Vec<String> = {
-                let mut stmt = tx
-                    .prepare(
-                        "SELECT id FROM jobs WHERE study = ?1
-                         AND status IN ('queued', 'running') ORDER BY seq",
-                    )
-                    .map_err(db_error)?;
-                let rows = stmt
-                    .query_map([study.to_string()], |row| row.get(0))
-                    .map_err(db_error)?;
-                rows.collect::<Result<_, _>>().map_err(db_error)?
-            };
+            let runs = read_runs(
+                tx,
+                &format!(
+                    "SELECT {RUN_COLUMNS} FROM runs WHERE study = ?1
+                     AND status IN ('queued', 'running') ORDER BY seq"
+                ),
+                [study.to_string()],
+            )?;
             let mut running = Vec::new();
-            for id in ids {
-                let Some(mut job) = Self::read_job(tx, parse_id("a job", &id)?)? else {
-                    continue;
-                };
+            for mut job in jobs_of(runs) {
                 if cancel_run(&mut job) {
-                    Self::write_job(tx, &job)?;
                     if job.run.status == JobStatus::Running {
                         running.push(job.id);
                     }
+                    Self::write_run(tx, &Run::Job(job))?;
                 }
             }
             Ok(running)
@@ -691,7 +626,7 @@ impl Store for SqliteStore {
     fn queued_study_runs(&self) -> StoreResult<usize> {
         self.reader()
             .query_row(
-                "SELECT count(*) FROM jobs WHERE status = 'queued' AND study IS NOT NULL",
+                "SELECT count(*) FROM runs WHERE status = 'queued' AND kind = 'study_run'",
                 [],
                 |row| row.get::<_, i64>(0),
             )
@@ -700,123 +635,14 @@ impl Store for SqliteStore {
     }
 
     fn study_runs(&self, study: StudyId, results: bool) -> StoreResult<Vec<Job>> {
-        let conn = self.reader();
-        let mut stmt = conn
-            .prepare(
-                "SELECT json_set(record, '$.attempts', attempts), CASE WHEN ?2 THEN result END
-                 FROM jobs WHERE study = ?1 ORDER BY seq",
-            )
-            .map_err(db_error)?;
-        let rows = stmt
-            .query_map(params![study.to_string(), results], |row| {
-                Ok((row.get::<_, String>(0)?, row.get::<_, Option<String>>(1)?))
-            })
-            .map_err(db_error)?;
-        let mut runs = Vec::new();
-        for row in rows {
-            let (record, result) = row.map_err(db_error)?;
-            runs.push(job_from(&record, result.as_deref())?);
-        }
+        let mut runs = jobs_of(read_runs(
+            &self.reader(),
+            "SELECT kind, json_set(record, '$.attempts', attempts), CASE WHEN ?2 THEN result END
+             FROM runs WHERE study = ?1 ORDER BY seq",
+            params![study.to_string(), results],
+        )?);
         runs.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
         Ok(runs)
-    }
-
-    fn insert_study(
-        &self,
-        build: &mut (dyn FnMut(StudyId) -> Study + Send),
-        recipe: &StudyRecipe,
-        key: Option<&KeyRecord>,
-    ) -> StoreResult<Study> {
-        let recipe = to_json(recipe)?;
-        self.write(|tx| {
-            let seq = next_seq(tx, "studies")?;
-            let study = build(StudyId::fresh());
-            let id = study.id.to_string();
-            tx.execute(
-                "INSERT INTO studies
-                 (seq, id, status, terrain, finished_at, record, recipe, attempts, owner)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
-                params![
-                    seq_param(seq),
-                    id,
-                    status_name(study.run.status),
-                    study.run.terrain.to_string(),
-                    finished_at(&study.run),
-                    to_json(&study)?,
-                    recipe,
-                    study.run.attempts,
-                    study.run.owner.as_ref().map(Owner::as_str)
-                ],
-            )
-            .map_err(db_error)?;
-            if let Some(key) = key {
-                keep_key(tx, key, &id)?;
-            }
-            Ok(study)
-        })
-    }
-
-    fn study(&self, id: StudyId) -> StoreResult<Option<Study>> {
-        Self::read_study(&self.reader(), id)
-    }
-
-    fn list_studies(
-        &self,
-        status: Option<JobStatus>,
-        owner: Option<&Owner>,
-        cursor: Option<u64>,
-        limit: usize,
-    ) -> StoreResult<Page<Study>> {
-        // The table stays in the file: json_remove drops it before decoding.
-        read_page(
-            &self.reader(),
-            "SELECT seq, json_set(json_remove(record, '$.result'), '$.attempts', attempts) FROM studies
-             WHERE seq < ?1 AND (?2 IS NULL OR status = ?2) AND (?4 IS NULL OR owner = ?4)
-             ORDER BY seq DESC LIMIT ?3",
-            "a study",
-            status,
-            owner,
-            cursor,
-            limit,
-        )
-    }
-
-    fn remove_study(&self, id: StudyId) -> StoreResult<()> {
-        self.write(|tx| {
-            tx.execute("DELETE FROM studies WHERE id = ?1", [id.to_string()])
-                .map_err(db_error)?;
-            tx.execute("DELETE FROM jobs WHERE study = ?1", [id.to_string()])
-                .map_err(db_error)?;
-            Ok(())
-        })
-    }
-
-    fn update_study(
-        &self,
-        id: StudyId,
-        change: &mut (dyn FnMut(&mut Study) + Send),
-    ) -> StoreResult<Option<Study>> {
-        self.write(|tx| {
-            let Some(mut study) = Self::read_study(tx, id)? else {
-                return Ok(None);
-            };
-            change(&mut study);
-            Self::write_study(tx, &study)?;
-            Ok(Some(study))
-        })
-    }
-
-    fn unfinished_studies(&self) -> StoreResult<Vec<(Study, StudyRecipe)>> {
-        self.unfinished("studies", "a study")
-    }
-
-    fn study_recipe(&self, id: StudyId) -> StoreResult<Option<StudyRecipe>> {
-        Self::read_recipe(
-            &self.reader(),
-            "studies",
-            &id.to_string(),
-            "a study's recipe",
-        )
     }
 
     fn insert_terrain(
@@ -958,14 +784,9 @@ impl Store for SqliteStore {
         let user = self.write(|tx| {
             let user = tx
                 .query_row(
-                    "SELECT id FROM (
-                         SELECT id, seq, 0 AS kind FROM jobs
-                         WHERE terrain = ?1 AND status IN ('queued', 'running')
-                             AND study IS NULL
-                         UNION ALL
-                         SELECT id, seq, 1 AS kind FROM studies
-                         WHERE terrain = ?1 AND status IN ('queued', 'running'))
-                     ORDER BY kind, seq LIMIT 1",
+                    "SELECT id FROM runs
+                     WHERE terrain = ?1 AND status IN ('queued', 'running') AND kind != 'study_run'
+                     ORDER BY kind = 'study', seq LIMIT 1",
                     [id.to_string()],
                     |row| row.get::<_, String>(0),
                 )
@@ -1013,33 +834,29 @@ impl Store for SqliteStore {
         self.write(|tx| {
             let mut forgotten = 0;
             // A study's runs go with their study, not by themselves.
-            for (table, counted) in [("jobs", "study IS NULL"), ("studies", "TRUE")] {
-                if let Some(before) = &retention.finished_before {
-                    forgotten += tx
-                        .execute(
-                            &format!(
-                                "DELETE FROM {table} WHERE finished_at IS NOT NULL
-                                     AND finished_at < ?1 AND {counted}"
-                            ),
-                            [before],
-                        )
-                        .map_err(db_error)?;
-                }
+            if let Some(before) = &retention.finished_before {
                 forgotten += tx
                     .execute(
-                        &format!(
-                            "DELETE FROM {table} WHERE seq IN (
-                                 SELECT seq FROM {table} WHERE finished_at IS NOT NULL
-                                     AND {counted}
-                                 ORDER BY seq DESC LIMIT -1 OFFSET ?1)"
-                        ),
-                        [retention.keep as i64],
+                        "DELETE FROM runs WHERE finished_at IS NOT NULL
+                             AND finished_at < ?1 AND kind != 'study_run'",
+                        [before],
+                    )
+                    .map_err(db_error)?;
+            }
+            // `keep` of each kind: the newest finished plan jobs and studies.
+            for kind in [RunKind::Plan, RunKind::Study] {
+                forgotten += tx
+                    .execute(
+                        "DELETE FROM runs WHERE seq IN (
+                             SELECT seq FROM runs WHERE finished_at IS NOT NULL AND kind = ?2
+                             ORDER BY seq DESC LIMIT -1 OFFSET ?1)",
+                        params![retention.keep as i64, kind.as_str()],
                     )
                     .map_err(db_error)?;
             }
             tx.execute(
-                "DELETE FROM jobs WHERE study IS NOT NULL
-                     AND study NOT IN (SELECT id FROM studies)",
+                "DELETE FROM runs WHERE study IS NOT NULL
+                     AND study NOT IN (SELECT id FROM runs WHERE kind = 'study')",
                 [],
             )
             .map_err(db_error)?;
@@ -1051,10 +868,7 @@ impl Store for SqliteStore {
                 .map_err(db_error)?;
             }
             tx.execute_batch(
-                "DELETE FROM idempotency_keys WHERE scope = 'jobs'
-                     AND resource NOT IN (SELECT id FROM jobs);
-                 DELETE FROM idempotency_keys WHERE scope = 'studies'
-                     AND resource NOT IN (SELECT id FROM studies);",
+                "DELETE FROM idempotency_keys WHERE resource NOT IN (SELECT id FROM runs);",
             )
             .map_err(db_error)?;
             Ok(forgotten)

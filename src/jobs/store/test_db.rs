@@ -102,6 +102,24 @@ impl TestDatabase {
         run_sql(&self.url, sql).unwrap_or_else(|e| panic!("{sql}: {e}"));
     }
 
+    /// Brings this database to schema `version` only: what an earlier
+    /// build made.
+    pub fn migrate_to(&self, version: i64) {
+        off_runtime(|| {
+            let mut config = self.url.config().clone();
+            config.connect_timeout(Duration::from_secs(5));
+            let mut client = config.connect(postgres::NoTls).map_err(db_error)?;
+            super::postgres::schema::migrate_to(&mut client, version)
+        })
+        .unwrap_or_else(|e| panic!("migrating to version {version}: {e}"));
+    }
+
+    /// Runs one statement with `params` on this database.
+    pub fn execute_with(&self, sql: &str, params: &[&(dyn postgres::types::ToSql + Sync)]) {
+        with_client(&self.url, |client| client.execute(sql, params))
+            .unwrap_or_else(|e| panic!("{sql}: {e}"));
+    }
+
     /// The one number `sql` selects on this database.
     pub fn scalar(&self, sql: &str) -> i64 {
         with_client(&self.url, |client| client.query_one(sql, &[])?.try_get(0))

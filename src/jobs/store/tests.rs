@@ -5,8 +5,9 @@
 use super::test_db::TestDatabase;
 use super::*;
 use crate::jobs::ids::{JobId, StudyId, TerrainId, Token};
-use crate::jobs::model::{RunInfo, StudyProgress};
+use crate::jobs::model::{RunInfo, Study, StudyProgress};
 use crate::jobs::owner::Owner;
+use crate::jobs::run::{Run, RunId, RunKind};
 use crate::jobs::time::Timestamp;
 use crate::optim::{AlgorithmSpec, Budget, NoObserver};
 use crate::planning::{
@@ -55,6 +56,43 @@ fn each_store(check: impl Fn(&dyn Store)) {
     let db = TestDatabase::new();
     let pg = db.open();
     check(&pg);
+}
+
+/// Queued and running plan jobs with their results and recipes, oldest
+/// first: what a restart finds.
+fn unfinished_jobs(store: &dyn Store) -> StoreResult<Vec<(Job, JobRecipe)>> {
+    let mut found = Vec::new();
+    for listed in store
+        .list_jobs(None, None, None, 1000)?
+        .items
+        .into_iter()
+        .rev()
+    {
+        if listed.run.status.is_finished() {
+            continue;
+        }
+        let job = store.job(listed.id)?.expect("listed");
+        found.push((job, store.job_recipe(listed.id)?.expect("recipe")));
+    }
+    Ok(found)
+}
+
+/// [`unfinished_jobs`] for studies.
+fn unfinished_studies(store: &dyn Store) -> StoreResult<Vec<(Study, StudyRecipe)>> {
+    let mut found = Vec::new();
+    for listed in store
+        .list_studies(None, None, None, 1000)?
+        .items
+        .into_iter()
+        .rev()
+    {
+        if listed.run.status.is_finished() {
+            continue;
+        }
+        let study = store.study(listed.id)?.expect("listed");
+        found.push((study, store.study_recipe(listed.id)?.expect("recipe")));
+    }
+    Ok(found)
 }
 
 fn recipe() -> JobRecipe {
@@ -473,11 +511,11 @@ fn unfinished_work_comes_back_oldest_first_with_its_recipe() {
                 None,
             )
             .expect("insert");
-        let jobs = store.unfinished_jobs().expect("jobs");
+        let jobs = unfinished_jobs(store).expect("jobs");
         let ids: Vec<String> = jobs.iter().map(|(j, _)| j.id.to_string()).collect();
         assert_eq!(ids, pick(&made, &[0, 2]));
         assert_eq!(jobs[0].1, recipe());
-        let studies = store.unfinished_studies().expect("studies");
+        let studies = unfinished_studies(store).expect("studies");
         assert_eq!(studies.len(), 1);
         assert_eq!(studies[0].1, study_recipe());
     });
@@ -901,7 +939,7 @@ fn attempts_are_kept_with_the_run() {
             .expect("update")
             .expect("exists");
         assert_eq!(started.run.attempts, 1);
-        let (back, _) = store.unfinished_jobs().expect("unfinished").remove(0);
+        let (back, _) = unfinished_jobs(store).expect("unfinished").remove(0);
         assert_eq!(back.run.attempts, 1);
         assert_eq!(
             store.list_jobs(None, None, None, 1).expect("list").items[0]
@@ -975,25 +1013,18 @@ fn webhooks_wait_in_the_outbox_oldest_first() {
     });
 }
 
+/// A file at schema `version`, made by the real migrations up to it.
+fn sqlite_file_at(path: &std::path::Path, version: i64) -> rusqlite::Connection {
+    let conn = rusqlite::Connection::open(path).expect("conn");
+    sqlite::schema::migrate_to(&conn, version).expect("migrate");
+    conn
+}
+
 #[test]
 fn sqlite_migrates_a_version_1_file_to_the_outbox() {
     let dir = TempDir::new("migrate");
     let path = dir.path().join("r.db");
-    drop(SqliteStore::open(&path).expect("open"));
-    {
-        // What the first schema looked like: no outbox (nor what version
-        // 3 added).
-        let conn = rusqlite::Connection::open(&path).expect("conn");
-        conn.execute_batch(
-            "DROP TABLE webhooks; ALTER TABLE jobs DROP COLUMN attempts;
-             DROP INDEX jobs_by_study; ALTER TABLE jobs DROP COLUMN study;
-             DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
-             ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
-             ALTER TABLE studies DROP COLUMN attempts; ALTER TABLE terrains DROP COLUMN bytes;
-             PRAGMA user_version = 1;",
-        )
-        .expect("downgrade");
-    }
+    drop(sqlite_file_at(&path, 1));
     let store = SqliteStore::open(&path).expect("migrate");
     store.insert_webhook(&webhook("dlv_1")).expect("outbox");
     drop(store);
@@ -1010,38 +1041,40 @@ fn sqlite_migrates_a_version_2_file() {
     let path = dir.path().join("r.db");
     let grid = Arc::new(crate::terrain::flat(5, 4, 2.0, 3.0).expect("flat"));
     {
-        let store = SqliteStore::open(&path).expect("open");
-        let t = store
-            .insert_terrain(&new_terrain(&grid), &TerrainQuota::NONE)
-            .expect("terrain");
-        for status in [JobStatus::Running, JobStatus::Queued] {
-            job_over(&store, &t.id, status);
-        }
-    }
-    {
         // What version 2 wrote: serial ids, no attempts, no terrain sizes
         // or statistics, and scenarios could name terrain-1 as `terrain-01`.
-        let conn = rusqlite::Connection::open(&path).expect("conn");
-        conn.execute_batch(
-            r#"UPDATE terrains SET id = 'terrain-' || seq;
-               UPDATE jobs SET id = 'job-' || seq, record = json_set(record, '$.id', 'job-' || seq);
-               ALTER TABLE jobs DROP COLUMN attempts;
-               ALTER TABLE studies DROP COLUMN attempts;
-               DROP INDEX jobs_by_study; ALTER TABLE jobs DROP COLUMN study;
-               DROP INDEX jobs_by_owner; DROP INDEX studies_by_owner;
-               ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE studies DROP COLUMN owner;
-               ALTER TABLE terrains DROP COLUMN bytes;
-               ALTER TABLE webhooks DROP COLUMN held_until;
-               UPDATE terrains SET meta = '{"name":"flat","cols":5,"rows":4,"cell_size":2.0,"origin":[0.0,0.0],"filled_cells":0}';
-               UPDATE jobs SET terrain = 'terrain-01',
-                   record = json_set(json_remove(record, '$.attempts'), '$.terrain', 'terrain-01'),
-                   recipe = json_set(recipe, '$.scenario.terrain', 'terrain-01');
-               PRAGMA user_version = 2;"#,
+        let conn = sqlite_file_at(&path, 2);
+        conn.execute(
+            r#"INSERT INTO terrains (seq, id, builtin, created_at, meta, heights)
+               VALUES (1, 'terrain-1', 0, '2026-01-01T00:00:00.000Z',
+                   '{"name":"flat","cols":5,"rows":4,"cell_size":2.0,"origin":[0.0,0.0],"filled_cells":0}',
+                   ?1)"#,
+            [encoding::heights_blob(grid.heights())],
         )
-        .expect("downgrade");
+        .expect("terrain");
+        for (seq, status) in [(1, JobStatus::Running), (2, JobStatus::Queued)] {
+            let id = JobId(Token::Serial(seq));
+            let record = encoding::to_json(&job(id, status)).expect("record");
+            conn.execute(
+                "INSERT INTO jobs (seq, id, status, terrain, record, recipe)
+                 VALUES (?1, ?2, ?3, 'terrain-01',
+                     json_set(json_remove(?4, '$.attempts'), '$.terrain', 'terrain-01'),
+                     json_set(?5, '$.scenario.terrain', 'terrain-01'))",
+                rusqlite::params![
+                    seq as i64,
+                    id.to_string(),
+                    status.as_str(),
+                    record,
+                    encoding::to_json(&recipe()).expect("recipe")
+                ],
+            )
+            .expect("job");
+        }
+        conn.execute("UPDATE sequences SET next = 3 WHERE name = 'jobs'", [])
+            .expect("sequence");
     }
     let store = SqliteStore::open(&path).expect("migrate");
-    let unfinished = store.unfinished_jobs().expect("jobs");
+    let unfinished = unfinished_jobs(&store).expect("jobs");
     // A new job gets a random id, and lists after the serial ones.
     let new = job_over(&store, &TerrainId::builtin("paper"), JobStatus::Queued);
     assert!(matches!(new.id.0, Token::Random(_)), "{}", new.id);
@@ -1070,6 +1103,153 @@ fn sqlite_migrates_a_version_2_file() {
         "statistics computed from the heights"
     );
     assert_eq!(store.terrain_usage(None).expect("usage").bytes, 5 * 4 * 4);
+}
+
+/// What a version 6 build kept: a finished plan job with its result, a
+/// queued one, a finished study with its table, and a running study with
+/// two runs (one finished, with its result), made in that order.
+fn version_6_runs() -> (Vec<Run>, StudyRecipe) {
+    let spec = StudySpec {
+        algorithms: vec![AlgorithmSpec::default()],
+        runs: 1,
+        seed: 1,
+        budget: Budget::new(5, 2),
+        initialization: Initialization::Guided,
+        polish: false,
+        guided_share: crate::planning::GUIDED_SHARE,
+    };
+    let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
+    let mut done = job(JobId::fresh(), JobStatus::Succeeded);
+    done.result = Some(result());
+    let queued = job(JobId::fresh(), JobStatus::Queued);
+    let mut ended = study(StudyId::fresh(), JobStatus::Succeeded);
+    ended.result = Some(report);
+    let mut running = study(StudyId::fresh(), JobStatus::Queued);
+    let recipe = study_recipe();
+    let mut runs = crate::jobs::fan_out::fan_out(&mut running, &recipe);
+    runs.truncate(2);
+    runs[0].run.finish(JobStatus::Succeeded);
+    runs[0].result = Some(result());
+    let mut made = vec![
+        Run::Job(done),
+        Run::Job(queued),
+        Run::Study(ended),
+        Run::Study(running),
+    ];
+    made.extend(runs.into_iter().map(Run::Job));
+    (made, recipe)
+}
+
+#[test]
+fn sqlite_migrates_version_6_jobs_and_studies_into_one_table_of_runs() {
+    let dir = TempDir::new("migrate-6");
+    let path = dir.path().join("r.db");
+    let (made, recipe) = version_6_runs();
+    {
+        // Version 6 kept jobs (plan jobs and the runs of studies, results
+        // in a column) and studies (the table inside the record) apart,
+        // numbered by a sequence each.
+        let conn = sqlite_file_at(&path, 6);
+        let (mut jobs, mut studies) = (0, 0);
+        for run in &made {
+            let info = run.info();
+            let status = info.status.as_str();
+            let finished = encoding::finished_at(info);
+            match run {
+                Run::Job(job) => {
+                    jobs += 1;
+                    let study_recipe = encoding::to_json(&JobRecipe {
+                        scenario: recipe.scenario.clone(),
+                    });
+                    conn.execute(
+                        "INSERT INTO jobs (seq, id, status, terrain, finished_at, record, result,
+                             recipe, attempts, study)
+                         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 0, ?9)",
+                        rusqlite::params![
+                            jobs,
+                            job.id.to_string(),
+                            status,
+                            info.terrain.to_string(),
+                            finished,
+                            encoding::to_json(&job.summary()).expect("record"),
+                            job.result
+                                .as_ref()
+                                .map(|r| encoding::to_json(r).expect("result")),
+                            if job.study_run.is_some() {
+                                study_recipe.expect("recipe")
+                            } else {
+                                encoding::to_json(&self::recipe()).expect("recipe")
+                            },
+                            job.study_run.map(|r| r.study.to_string())
+                        ],
+                    )
+                    .expect("job");
+                }
+                Run::Study(study) => {
+                    studies += 1;
+                    conn.execute(
+                        "INSERT INTO studies (seq, id, status, terrain, finished_at, record,
+                             recipe, attempts)
+                         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                        rusqlite::params![
+                            studies,
+                            study.id.to_string(),
+                            status,
+                            info.terrain.to_string(),
+                            finished,
+                            encoding::to_json(study).expect("record"),
+                            encoding::to_json(&recipe).expect("recipe"),
+                            info.attempts
+                        ],
+                    )
+                    .expect("study");
+                }
+            }
+        }
+        conn.execute_batch(&format!(
+            "UPDATE sequences SET next = {} WHERE name = 'jobs';
+             UPDATE sequences SET next = {} WHERE name = 'studies';",
+            jobs + 1,
+            studies + 1
+        ))
+        .expect("sequences");
+    }
+    let store = SqliteStore::open(&path).expect("migrate");
+    check_migrated_runs(&store, &made, &recipe);
+}
+
+/// What a store migrated from [`version_6_runs`] must hold: every run as it
+/// was, listed newest first by kind, the queued ones claimed in their
+/// requests' order, and new runs numbered after them.
+fn check_migrated_runs(store: &dyn Store, made: &[Run], recipe: &StudyRecipe) {
+    for run in made {
+        assert_eq!(store.run(run.id()).expect("read").as_ref(), Some(run));
+    }
+    let Run::Study(running) = &made[3] else {
+        panic!("the fourth run is a study")
+    };
+    assert_eq!(
+        store.study_recipe(running.id).expect("read").as_ref(),
+        Some(recipe)
+    );
+    let listed = |kind| -> Vec<RunId> {
+        let page = store.list_runs(kind, None, None, None, 10).expect("list");
+        page.items.iter().map(Run::id).collect()
+    };
+    let ids: Vec<RunId> = made.iter().map(Run::id).collect();
+    assert_eq!(listed(RunKind::Plan), [ids[1], ids[0]], "newest first");
+    assert_eq!(listed(RunKind::Study), [ids[3], ids[2]]);
+    assert_eq!(listed(RunKind::StudyRun), [ids[5], ids[4]]);
+    // The queued job was made before the study's queued run: claimed first.
+    let lease = lease("r", u64::MAX);
+    let first = store.claim(&lease).expect("claim").expect("queued");
+    assert_eq!(RunId::from(first.job.id), ids[1]);
+    let second = store.claim(&lease).expect("claim").expect("queued");
+    assert_eq!(RunId::from(second.job.id), ids[5]);
+    assert_eq!(second.recipe.scenario, recipe.scenario);
+    // A new run is numbered after every migrated one.
+    let new = job_over(store, &TerrainId::builtin("paper"), JobStatus::Queued);
+    assert_eq!(listed(RunKind::Plan)[0], RunId::from(new.id));
 }
 
 #[test]
@@ -1139,7 +1319,7 @@ fn sqlite_keeps_everything_across_a_reopen() {
         store.pending_webhooks(10).expect("outbox"),
         vec![webhook("dlv_kept")]
     );
-    let unfinished = store.unfinished_jobs().expect("jobs");
+    let unfinished = unfinished_jobs(&store).expect("jobs");
     assert_eq!(unfinished.len(), 1);
     assert_eq!(unfinished[0].0.run.attempts, 1);
     assert_eq!(unfinished[0].0.id, kept_job);
@@ -1225,7 +1405,7 @@ fn postgres_keeps_everything_across_a_reopen() {
         store.pending_webhooks(10).expect("outbox"),
         vec![webhook("dlv_kept")]
     );
-    let unfinished = store.unfinished_jobs().expect("jobs");
+    let unfinished = unfinished_jobs(&store).expect("jobs");
     assert_eq!(unfinished.len(), 1);
     assert_eq!(unfinished[0].0.run.attempts, 1);
     assert_eq!(unfinished[0].1, recipe());
@@ -1411,7 +1591,7 @@ fn postgres_reads_the_serial_ids_of_earlier_builds() {
     // columns, the records and the terrain references alike.
     db.execute("UPDATE terrains SET id = 'terrain-' || seq");
     db.execute(
-        "UPDATE jobs SET id = 'job-' || seq, terrain = 'terrain-1',
+        "UPDATE runs SET id = 'job-' || seq, terrain = 'terrain-1',
              record = jsonb_set(jsonb_set(record::jsonb, '{id}', to_jsonb('job-' || seq)),
                                 '{terrain}', '\"terrain-1\"')::text",
     );
@@ -1443,6 +1623,66 @@ fn postgres_reads_the_serial_ids_of_earlier_builds() {
         ids(&store.list_jobs(None, None, None, 10).expect("list")),
         [new.id.to_string(), "job-1".into()]
     );
+}
+
+#[test]
+fn postgres_migrates_version_4_jobs_and_studies_into_one_table_of_runs() {
+    let db = TestDatabase::new();
+    let (made, recipe) = version_6_runs();
+    // Version 4 kept jobs (plan jobs and the runs of studies) and studies
+    // apart, numbered by a sequence each, results in a column of their own.
+    db.migrate_to(4);
+    let (mut jobs, mut studies) = (0i64, 0i64);
+    for run in &made {
+        let info = run.info();
+        let (record, result) = encoding::run_columns(run).expect("columns");
+        let (table, seq, recipe) = match run {
+            Run::Job(job) => {
+                jobs += 1;
+                let recipe = match job.study_run {
+                    Some(_) => JobRecipe {
+                        scenario: recipe.scenario.clone(),
+                    },
+                    None => self::recipe(),
+                };
+                ("jobs", jobs, encoding::to_json(&recipe).expect("recipe"))
+            }
+            Run::Study(_) => {
+                studies += 1;
+                (
+                    "studies",
+                    studies,
+                    encoding::to_json(&recipe).expect("recipe"),
+                )
+            }
+        };
+        db.execute_with(
+            &format!(
+                "INSERT INTO {table} (seq, id, status, terrain, finished_at, record, result, recipe)
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8)"
+            ),
+            &[
+                &seq,
+                &run.id().to_string(),
+                &info.status.as_str(),
+                &info.terrain.to_string(),
+                &encoding::finished_at(info),
+                &record,
+                &result,
+                &recipe,
+            ],
+        );
+        if let Some(study) = run.study() {
+            db.execute_with(
+                "UPDATE jobs SET study = $2 WHERE id = $1",
+                &[&run.id().to_string(), &study.to_string()],
+            );
+        }
+    }
+    db.execute(&format!(
+        "SELECT setval('job_numbers', {jobs}); SELECT setval('study_numbers', {studies});"
+    ));
+    check_migrated_runs(&db.open(), &made, &recipe);
 }
 
 #[test]
@@ -1590,10 +1830,10 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
         );
         assert!(claimed.run.is_claimed_by("a"));
 
-        // The study, older than the last job, fans out; the last job,
-        // queued before the study's runs were, is claimed first.
+        // The study, older than the last job, fans out, and its runs take
+        // its turn: the first is claimed before the last job.
         let next = store.claim(&lease("b", 2_000)).expect("claim");
-        assert_eq!(next.map(|c| claimed_id(&c)), Some(third.id.to_string()));
+        let first_run = next.expect("a run").job;
         let started = store.study(second.id).expect("read").expect("study");
         assert_eq!(started.run.status, JobStatus::Running);
         assert_eq!((started.run.attempts, started.run.lease.clone()), (1, None));
@@ -1613,17 +1853,22 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
             assert_eq!((r.study, r.max_evaluations), (second.id, Some(500)));
             assert_eq!(run.algorithm, study_recipe().algorithms[r.algorithm]);
             assert_eq!(run.run.seed, crate::planning::run_seed(0, r.run));
-            assert_eq!(run.run.status, JobStatus::Queued);
+            let claimed = run.id == first_run.id;
+            assert_eq!(run.run.status == JobStatus::Running, claimed);
             assert_eq!(run.run.scenario, "paper-s2");
             assert_eq!(run.run.callback_url, None);
         }
-        // The runs are claimed in table order, each with the study's scenario.
-        for expected in &runs {
+        // The runs are claimed in table order, each with the study's
+        // scenario, then the last job.
+        assert_eq!(first_run.id, runs[0].id);
+        for expected in &runs[1..] {
             let claimed = store.claim(&a).expect("claim").expect("a run");
             assert_eq!(claimed.job.id, expected.id);
             assert_eq!(claimed.recipe.scenario, study_recipe().scenario);
             assert!(claimed.job.run.is_held_under(&a));
         }
+        let last = store.claim(&a).expect("claim").expect("the last job");
+        assert_eq!(last.job.id, third.id);
         assert_eq!(
             store.claim(&a).expect("claim"),
             None,
@@ -1687,7 +1932,7 @@ fn a_studys_runs_go_with_it_and_stay_out_of_counts() {
         assert_eq!(running[4], later.job.id);
         // A study the queue refuses is forgotten with its runs.
         assert_eq!(store.study_runs(dropped.id, false).expect("runs").len(), 4);
-        store.remove_study(dropped.id).expect("remove");
+        store.remove_run(dropped.id.into()).expect("remove");
         assert!(store
             .study_runs(dropped.id, false)
             .expect("runs")

@@ -18,6 +18,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("migrations/0002_leases.sql"),
     include_str!("migrations/0003_owners.sql"),
     include_str!("migrations/0004_study_runs.sql"),
+    include_str!("migrations/0005_runs.sql"),
 ];
 
 /// The schema this code writes.
@@ -29,6 +30,12 @@ const MIGRATION_LOCK: i64 = 0x5249_4447_454c_494e;
 
 /// Brings the database at `client` to [`SCHEMA_VERSION`].
 pub fn migrate(client: &mut Client) -> StoreResult<()> {
+    migrate_to(client, SCHEMA_VERSION)
+}
+
+/// Brings the database at `client` to version `target` (tests make the
+/// databases of earlier builds with it).
+pub fn migrate_to(client: &mut Client, target: i64) -> StoreResult<()> {
     loop {
         // Dropped without a commit, the transaction rolls back (and
         // releases the lock).
@@ -56,7 +63,10 @@ pub fn migrate(client: &mut Client) -> StoreResult<()> {
                  {SCHEMA_VERSION}: upgrade ridgeline or restore a backup"
             )));
         }
-        let Some(sql) = MIGRATIONS.get(version as usize) else {
+        let Some(sql) = MIGRATIONS
+            .get(version as usize)
+            .filter(|_| version < target)
+        else {
             return tx.commit().map_err(db_error);
         };
         let to = version + 1;

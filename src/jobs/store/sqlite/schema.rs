@@ -8,7 +8,7 @@ use rusqlite::{params, Connection, Transaction, TransactionBehavior};
 use serde::{Deserialize, Serialize};
 
 /// The schema this code writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 6;
+pub const SCHEMA_VERSION: i64 = 7;
 
 /// Takes the schema from one version to the next.
 enum Step {
@@ -69,6 +69,49 @@ const MIGRATIONS: &[Step] = &[
         "ALTER TABLE jobs ADD COLUMN study TEXT;
          CREATE INDEX jobs_by_study ON jobs (study, seq) WHERE study IS NOT NULL;",
     ),
+    // 6 → 7: one table of runs (plan jobs, studies, the runs of studies),
+    // each with its kind; a study's table moves to the `result` column.
+    // Rows keep their ids and take new numbers in the order they were made
+    // (a study's runs right after it), so listings keep their order. A
+    // run's `turn` is the number of the request that made it (a study's
+    // runs take their study's): claims go by turn, so the runs of a study
+    // run before any later request is started.
+    Step::Sql(
+        "CREATE TABLE runs (
+             seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, kind TEXT NOT NULL,
+             status TEXT NOT NULL, terrain TEXT NOT NULL, finished_at TEXT,
+             record TEXT NOT NULL, result TEXT, recipe TEXT NOT NULL,
+             attempts INTEGER NOT NULL DEFAULT 0, owner TEXT, study TEXT,
+             turn INTEGER NOT NULL DEFAULT 0);
+         INSERT INTO runs (id, kind, status, terrain, finished_at, record, result, recipe,
+                           attempts, owner, study)
+             SELECT id, kind, status, terrain, finished_at, record, result, recipe,
+                    attempts, owner, study
+             FROM (SELECT id, CASE WHEN study IS NULL THEN 'plan' ELSE 'study_run' END AS kind,
+                          status, terrain, finished_at, record, result, recipe, attempts,
+                          owner, study, json_extract(record, '$.created_at') AS made,
+                          study IS NOT NULL AS late, seq
+                   FROM jobs
+                   UNION ALL
+                   SELECT id, 'study', status, terrain, finished_at,
+                          json_remove(record, '$.result'), json_extract(record, '$.result'),
+                          recipe, attempts, owner, NULL,
+                          json_extract(record, '$.created_at'), 0, seq
+                   FROM studies)
+             ORDER BY made, late, seq;
+         UPDATE runs SET turn = coalesce(
+             (SELECT s.seq FROM runs AS s WHERE s.id = runs.study AND s.kind = 'study'), seq);
+         INSERT OR REPLACE INTO sequences
+             VALUES ('runs', (SELECT coalesce(max(seq), 0) + 1 FROM runs));
+         DELETE FROM sequences WHERE name IN ('jobs', 'studies');
+         DROP TABLE jobs;
+         DROP TABLE studies;
+         CREATE INDEX runs_by_status ON runs (status, turn, seq);
+         CREATE INDEX runs_by_kind ON runs (kind, seq);
+         CREATE INDEX runs_by_finish ON runs (finished_at) WHERE finished_at IS NOT NULL;
+         CREATE INDEX runs_by_owner ON runs (owner, seq) WHERE owner IS NOT NULL;
+         CREATE INDEX runs_by_study ON runs (study, seq) WHERE study IS NOT NULL;",
+    ),
 ];
 
 /// A terrain's metadata as stored beside its heights: everything a listing
@@ -100,6 +143,12 @@ struct MetaV2 {
 /// Brings the file at `conn` to [`SCHEMA_VERSION`], each step in one
 /// transaction; refuses a file written by a newer build.
 pub fn migrate(conn: &Connection) -> StoreResult<()> {
+    migrate_to(conn, SCHEMA_VERSION)
+}
+
+/// Brings the file at `conn` to version `target` (tests make the files of
+/// earlier builds with it).
+pub fn migrate_to(conn: &Connection, target: i64) -> StoreResult<()> {
     let version: i64 = conn
         .query_row("PRAGMA user_version", [], |row| row.get(0))
         .map_err(db_error)?;
@@ -109,7 +158,8 @@ pub fn migrate(conn: &Connection) -> StoreResult<()> {
              {SCHEMA_VERSION}: upgrade ridgeline or restore a backup"
         )));
     }
-    for (from, step) in MIGRATIONS.iter().enumerate().skip(version as usize) {
+    let steps = MIGRATIONS.iter().enumerate().take(target as usize);
+    for (from, step) in steps.skip(version as usize) {
         let to = from as i64 + 1;
         let failed = |e: StoreError| {
             StoreError::permanent(format!(
