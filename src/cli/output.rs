@@ -1,6 +1,6 @@
 //! Text renderings for people; `--format json` prints the structs instead.
 
-use crate::planning::{PathReport, PlanResult, StudyReport};
+use crate::planning::{PathReport, PlanResult, RankSumMethod, StudyReport};
 use std::fmt::Write;
 
 pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
@@ -117,20 +117,27 @@ pub fn study_text(r: &StudyReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| algorithm | best | mean | std | median | worst | feasible | evaluations | evals to 1 % | p vs {} | time (s) |",
+        "| algorithm | best | mean | std | median | worst | feasible | evaluations | evals to 1 % | p vs {} | p (Holm) | A12 | time (s) |",
         r.reference.as_deref().unwrap_or("–")
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        s,
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    let dash = || "–".to_string();
+    let mut any_exact = false;
     for a in &r.algorithms {
-        let p = a
-            .rank_sum
-            .map_or("–".to_string(), |r| format!("{:.2e}", r.p_value));
-        let time = a
-            .mean_seconds
-            .map_or("–".to_string(), |t| format!("{t:.3}"));
+        let p = a.rank_sum.map_or_else(dash, |r| {
+            let exact = r.method == RankSumMethod::Exact;
+            any_exact |= exact;
+            format!("{:.2e}{}", r.p_value, if exact { "*" } else { "" })
+        });
+        let holm = a.p_value_holm.map_or_else(dash, |p| format!("{p:.2e}"));
+        let a12 = a.a12.map_or_else(dash, |v| format!("{v:.2}"));
+        let time = a.mean_seconds.map_or_else(dash, |t| format!("{t:.3}"));
         let _ = writeln!(
             s,
-            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {:.0} | {:.0} | {p} | {time} |",
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {:.0} | {:.0} | {p} | {holm} | {a12} | {time} |",
             a.algorithm,
             a.best,
             a.mean,
@@ -142,6 +149,17 @@ pub fn study_text(r: &StudyReport) -> String {
             a.mean_evaluations,
             a.mean_evaluations_to_1pct
         );
+    }
+    // After a blank line, or Markdown would read the notes as table rows.
+    let mut notes = Vec::new();
+    if any_exact {
+        notes.push("* exact p-value (distribution of U: no ties, at most 8 runs in a sample); the others by the normal approximation.");
+    }
+    if r.reference.is_some() {
+        notes.push("p (Holm): adjusted over the algorithms tested against the reference. A12: share of run pairs in which the algorithm ends lower (better) than the reference, ties counting half.");
+    }
+    if !notes.is_empty() {
+        let _ = writeln!(s, "\n{}", notes.join("\n"));
     }
     s
 }
@@ -210,5 +228,48 @@ fn short(v: f64) -> String {
         format!("{v:.2}")
     } else {
         format!("{v:.3e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn row(name: &str, costs: [f64; 3]) -> serde_json::Value {
+        json!({
+            "algorithm": name, "runs": 3, "feasible_runs": 3,
+            "best": costs[0], "mean": costs[1], "std": 1.0, "median": costs[1],
+            "worst": costs[2], "mean_evaluations": 100.0,
+            "mean_evaluations_to_1pct": 50.0, "mean_convergence": [],
+            "final_costs": costs,
+        })
+    }
+
+    #[test]
+    fn study_table_has_holm_and_a12_and_marks_exact_p_values() {
+        let mut r: StudyReport = serde_json::from_value(json!({
+            "scenario": "s", "runs": 3, "seed": 1, "population": 10, "iterations": 5,
+            "algorithms": [
+                row("ref", [4.0, 5.0, 6.0]),
+                row("a", [1.0, 2.0, 3.0]),
+                row("b", [4.0, 5.0, 7.0]),
+            ],
+        }))
+        .unwrap();
+        r.compare_with("ref").unwrap();
+        let text = study_text(&r);
+        assert!(
+            text.contains("| p vs ref | p (Holm) | A12 | time (s) |"),
+            "{text}"
+        );
+        // a: exact p = 0.1, Holm 2·0.1, A12 = 1; b ties ref, so normal.
+        assert!(text.contains("| 1.00e-1* | 2.00e-1 | 1.00 | – |"), "{text}");
+        let b = text.lines().find(|l| l.starts_with("| b |")).unwrap();
+        assert!(!b.contains('*'), "{b}");
+        assert!(text.contains("\n\n* exact p-value"), "{text}");
+        assert!(text
+            .lines()
+            .any(|l| l.starts_with("| ref |") && l.contains("| – | – | – |")));
     }
 }

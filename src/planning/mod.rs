@@ -56,5 +56,6 @@ pub use problem::UavProblem;
 pub use profile::{GroundModel, ObjectiveSpec, SpsoCostParams};
 pub use report::{evaluate_path, Feasibility, Metrics, PathReport, Violation};
 pub use scenario::{EncodingKind, Scenario, ScenarioSpec};
+pub use statistics::{RankSum, RankSumMethod};
 pub use study::{run_seed, run_study, run_study_with, StudyReport, StudySpec};
 pub use waypoint_count::WaypointCount;

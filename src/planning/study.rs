@@ -5,7 +5,7 @@
 use super::initialization::Initialization;
 use super::plan::{plan, PlanResult, PlanSettings, StageResult};
 use super::planner::Planner;
-use super::statistics::{rank_sum_test, RankSum};
+use super::statistics::{a12, holm, rank_sum_test, RankSum};
 use crate::optim::{AlgorithmSpec, Budget, Control, OptimError, Progress, StopReason};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -62,6 +62,16 @@ pub struct AlgorithmSummary {
     /// algorithm's (absent for the reference itself, or without one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rank_sum: Option<RankSum>,
+    /// `rank_sum.p_value` after Holm's step-down adjustment over the study's
+    /// m non-reference algorithms (family-wise error rate; at most 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_value_holm: Option<f64>,
+    /// Vargha–Delaney A12 of these final costs against the reference's:
+    /// P(X < Y) + ½·P(X = Y), X a run's cost here and Y the reference's.
+    /// Above 0.5 this algorithm tends to end at a LOWER (better) cost than
+    /// the reference, below 0.5 at a higher one; 0.5 is no tendency.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a12: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -93,7 +103,9 @@ pub struct StudyReport {
 
 impl StudyReport {
     /// Tests every algorithm's final costs against those of `reference`
-    /// (a name in the table) with the two-sided rank-sum test.
+    /// (a name in the table) with the two-sided rank-sum test, adjusts the
+    /// p-values by Holm's method and gives each its A12 against the
+    /// reference.
     pub fn compare_with(&mut self, reference: &str) -> Result<(), String> {
         let base = self
             .algorithms
@@ -104,11 +116,24 @@ impl StudyReport {
                 format!("reference {reference:?} is not among the study's algorithms")
             })?;
         for a in &mut self.algorithms {
-            a.rank_sum = if a.algorithm == reference {
-                None
+            (a.rank_sum, a.a12) = if a.algorithm == reference {
+                (None, None)
             } else {
-                rank_sum_test(&a.final_costs, &base)
+                (
+                    rank_sum_test(&a.final_costs, &base),
+                    a12(&a.final_costs, &base),
+                )
             };
+        }
+        // The family is every algorithm tested against the reference.
+        let p: Vec<f64> = self
+            .algorithms
+            .iter()
+            .filter_map(|a| a.rank_sum.map(|r| r.p_value))
+            .collect();
+        let mut adjusted = holm(&p).into_iter();
+        for a in &mut self.algorithms {
+            a.p_value_holm = a.rank_sum.and_then(|_| adjusted.next());
         }
         self.reference = Some(reference.to_string());
         Ok(())
@@ -287,5 +312,86 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
         mean_convergence,
         final_costs: runs.iter().map(|r| r.report.breakdown.total).collect(),
         rank_sum: None,
+        p_value_holm: None,
+        a12: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::statistics::RankSumMethod;
+
+    fn row(name: &str, final_costs: &[f64]) -> AlgorithmSummary {
+        AlgorithmSummary {
+            final_costs: final_costs.to_vec(),
+            ..summarise(name, &[])
+        }
+    }
+
+    fn report(algorithms: Vec<AlgorithmSummary>) -> StudyReport {
+        StudyReport {
+            scenario: "test".into(),
+            runs: 3,
+            seed: 1,
+            population: 10,
+            iterations: 10,
+            algorithms,
+            max_evaluations: None,
+            reference: None,
+            initialization: Initialization::Guided,
+            polish: false,
+            guided: None,
+        }
+    }
+
+    #[test]
+    fn compare_with_tests_adjusts_and_measures_the_effect() {
+        let mut r = report(vec![
+            row("a", &[1.0, 2.0, 3.0]),
+            row("ref", &[4.0, 5.0, 6.0]),
+            row("b", &[3.5, 4.5, 7.0]),
+            row("c", &[7.0, 8.0, 9.0]),
+        ]);
+        r.compare_with("ref").unwrap();
+        let reference = &r.algorithms[1];
+        assert_eq!(
+            (reference.rank_sum, reference.p_value_holm, reference.a12),
+            (None, None, None)
+        );
+        // a and c are fully separated from ref (exact p = 0.1); b beats
+        // it in 4 of 9 pairs (U = 4, the middle: p = 1).
+        let p: Vec<f64> = [0, 2, 3]
+            .map(|i| r.algorithms[i].rank_sum.unwrap().p_value)
+            .to_vec();
+        assert!((p[0] - 0.1).abs() < 1e-15 && (p[2] - 0.1).abs() < 1e-15);
+        assert_eq!(p[1], 1.0);
+        // Holm over [0.1, 1, 0.1]: 3·0.1, then 2·0.1 raised to 0.3, then 1.
+        let holm: Vec<f64> = [0, 2, 3]
+            .map(|i| r.algorithms[i].p_value_holm.unwrap())
+            .to_vec();
+        assert!((holm[0] - 0.3).abs() < 1e-15 && (holm[2] - 0.3).abs() < 1e-15);
+        assert_eq!(holm[1], 1.0);
+        // a always lower than ref, c always higher, b lower in 5 of 9 pairs.
+        let a12: Vec<f64> = [0, 2, 3].map(|i| r.algorithms[i].a12.unwrap()).to_vec();
+        assert_eq!(a12, vec![1.0, 5.0 / 9.0, 0.0]);
+        assert!(r.compare_with("nope").is_err());
+    }
+
+    #[test]
+    fn stored_rows_from_before_holm_and_a12_still_read() {
+        let mut r = report(vec![row("a", &[1.0, 2.0]), row("ref", &[3.0, 4.0])]);
+        r.compare_with("ref").unwrap();
+        let mut json = serde_json::to_value(&r).unwrap();
+        let a = &mut json["algorithms"][0];
+        assert_eq!(a["rank_sum"]["method"], "exact");
+        for key in ["p_value_holm", "a12"] {
+            a.as_object_mut().unwrap().remove(key);
+        }
+        a["rank_sum"].as_object_mut().unwrap().remove("method");
+        let old: StudyReport = serde_json::from_value(json).unwrap();
+        let a = &old.algorithms[0];
+        assert_eq!((a.p_value_holm, a.a12), (None, None));
+        assert_eq!(a.rank_sum.unwrap().method, RankSumMethod::Normal);
     }
 }

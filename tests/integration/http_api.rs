@@ -995,7 +995,15 @@ async fn equal_evaluation_studies_report_rank_sums_against_the_reference() {
         assert_eq!(row["final_costs"].as_array().expect("costs").len(), 4);
     }
     assert!(rows[0]["rank_sum"]["p_value"].is_number());
+    // 4 runs each: exact unless two final costs tie.
+    let method = rows[0]["rank_sum"]["method"].as_str().expect("method");
+    assert!(["exact", "normal"].contains(&method), "{method}");
+    // One algorithm tested: Holm leaves its p-value as it is.
+    assert_eq!(rows[0]["p_value_holm"], rows[0]["rank_sum"]["p_value"]);
+    let a12 = rows[0]["a12"].as_f64().expect("a12");
+    assert!((0.0..=1.0).contains(&a12), "{a12}");
     assert!(rows[1].get("rank_sum").is_none());
+    assert!(rows[1].get("p_value_holm").is_none() && rows[1].get("a12").is_none());
 
     let bad = s
         .post_json(
