@@ -358,21 +358,30 @@ async fn full_queue_is_503_and_reads_answer_while_the_pool_is_saturated() {
         .await;
 }
 
-/// `(event, data)` pairs of a server-sent event stream.
-fn parse_sse(text: &str) -> Vec<(String, Value)> {
+/// `(event, id, data)` of each event of a server-sent event stream.
+fn sse_events(text: &str) -> Vec<(String, Option<String>, Value)> {
     text.split("\n\n")
         .filter_map(|block| {
-            let mut event = None;
-            let mut data = String::new();
+            let (mut event, mut id, mut data) = (None, None, String::new());
             for line in block.lines() {
                 if let Some(e) = line.strip_prefix("event:") {
                     event = Some(e.trim().to_string());
+                } else if let Some(i) = line.strip_prefix("id:") {
+                    id = Some(i.trim().to_string());
                 } else if let Some(d) = line.strip_prefix("data:") {
                     data.push_str(d.trim_start());
                 }
             }
-            Some((event?, serde_json::from_str(&data).ok()?))
+            Some((event?, id, serde_json::from_str(&data).ok()?))
         })
+        .collect()
+}
+
+/// `(event, data)` pairs of a server-sent event stream.
+fn parse_sse(text: &str) -> Vec<(String, Value)> {
+    sse_events(text)
+        .into_iter()
+        .map(|(event, _, data)| (event, data))
         .collect()
 }
 
@@ -417,22 +426,11 @@ async fn event_stream_reports_progress_and_ends_with_the_final_status() {
     assert_eq!(events[0].1["status"], "succeeded");
 }
 
-/// `(event, id, data)` triples of a server-sent event stream.
+/// `(event, id, data)` triples of the events of a stream that have an id.
 fn sse_with_ids(text: &str) -> Vec<(String, String, Value)> {
-    text.split("\n\n")
-        .filter_map(|block| {
-            let (mut event, mut id, mut data) = (None, None, String::new());
-            for line in block.lines() {
-                if let Some(e) = line.strip_prefix("event:") {
-                    event = Some(e.trim().to_string());
-                } else if let Some(i) = line.strip_prefix("id:") {
-                    id = Some(i.trim().to_string());
-                } else if let Some(d) = line.strip_prefix("data:") {
-                    data.push_str(d.trim_start());
-                }
-            }
-            Some((event?, id?, serde_json::from_str(&data).ok()?))
-        })
+    sse_events(text)
+        .into_iter()
+        .filter_map(|(event, id, data)| Some((event, id?, data)))
         .collect()
 }
 

@@ -427,16 +427,21 @@ impl Store for MemoryStore {
             Some(t) if t.record.builtin => return Err(DeleteError::Builtin),
             Some(_) => {}
         }
-        let user = inner
-            .runs
-            .values()
-            .map(|e| &e.record)
-            .find(|r| {
-                r.kind() != RunKind::StudyRun
-                    && r.info().terrain == *id
-                    && !r.info().status.is_finished()
-            })
-            .map(|r| r.id().to_string());
+        // A plan job first, as the other stores name it.
+        let user = [RunKind::Plan, RunKind::Study]
+            .into_iter()
+            .find_map(|kind| {
+                inner
+                    .runs
+                    .values()
+                    .map(|e| &e.record)
+                    .find(|r| {
+                        r.kind() == kind
+                            && r.info().terrain == *id
+                            && !r.info().status.is_finished()
+                    })
+                    .map(|r| r.id().to_string())
+            });
         if let Some(user) = user {
             return Err(DeleteError::InUse(user));
         }
@@ -462,12 +467,16 @@ impl Store for MemoryStore {
     fn prune(&self, retention: &Retention) -> StoreResult<usize> {
         let mut inner = self.write();
         let before = retention.finished_before;
-        // A study's runs go with their study, not by themselves.
-        let forgotten = inner.runs.prune(
-            |e| (e.record.kind() != RunKind::StudyRun).then(|| e.record.info().ended_at())?,
-            retention.keep,
-            before,
-        );
+        // `keep` of each kind; a study's runs go with their study, not by
+        // themselves.
+        let mut forgotten = 0;
+        for kind in [RunKind::Plan, RunKind::Study] {
+            forgotten += inner.runs.prune(
+                |e| (e.record.kind() == kind).then(|| e.record.info().ended_at())?,
+                retention.keep,
+                before,
+            );
+        }
         inner.forget_orphaned_runs();
         let Inner { runs, keys, .. } = &mut *inner;
         keys.retain(|_, k| {

@@ -974,7 +974,7 @@ impl Store for PgStore {
             }
             tx.execute(
                 "DELETE FROM runs r WHERE r.study IS NOT NULL
-                     AND NOT EXISTS (SELECT 1 FROM runs s WHERE s.id = r.study)",
+                     AND NOT EXISTS (SELECT 1 FROM runs s WHERE s.id = r.study AND s.kind = 'study')",
                 &[],
             )
             .map_err(db_error)?;

@@ -522,6 +522,43 @@ fn unfinished_work_comes_back_oldest_first_with_its_recipe() {
 }
 
 #[test]
+fn retention_keeps_the_newest_finished_of_each_kind() {
+    each_store(|store| {
+        let mut jobs = Vec::new();
+        let mut studies = Vec::new();
+        for _ in 0..2 {
+            let j = store
+                .insert_job(&mut |id| job(id, JobStatus::Succeeded), &recipe(), None)
+                .expect("job");
+            jobs.push(j.id);
+            let s = store
+                .insert_study(
+                    &mut |id| study(id, JobStatus::Succeeded),
+                    &study_recipe(),
+                    None,
+                )
+                .expect("study");
+            studies.push(s.id);
+        }
+        let retention = Retention {
+            keep: 1,
+            ..Retention::default()
+        };
+        assert_eq!(store.prune(&retention).expect("prune"), 2);
+        assert!(store.job(jobs[0]).expect("read").is_none());
+        assert!(
+            store.job(jobs[1]).expect("read").is_some(),
+            "the newest job"
+        );
+        assert!(store.study(studies[0]).expect("read").is_none());
+        assert!(
+            store.study(studies[1]).expect("read").is_some(),
+            "the newest study, although a job is newer"
+        );
+    });
+}
+
+#[test]
 fn prunes_the_oldest_finished_and_the_expired() {
     each_store(|store| {
         let mut made = Vec::new();
@@ -1253,6 +1290,41 @@ fn check_migrated_runs(store: &dyn Store, made: &[Run], recipe: &StudyRecipe) {
 }
 
 #[test]
+fn sqlite_migrates_records_it_cannot_read_as_they_are() {
+    let dir = TempDir::new("migrate-6-corrupt");
+    let path = dir.path().join("r.db");
+    let (job_id, study_id) = (JobId::fresh(), StudyId::fresh());
+    {
+        let conn = sqlite_file_at(&path, 6);
+        conn.execute(
+            "INSERT INTO jobs (seq, id, status, terrain, record, recipe)
+             VALUES (1, ?1, 'queued', 'builtin:paper', 'not json', '{}')",
+            [job_id.to_string()],
+        )
+        .expect("job");
+        conn.execute(
+            "INSERT INTO studies (seq, id, status, terrain, record, recipe)
+             VALUES (1, ?1, 'succeeded', 'builtin:paper', 'not json either', '{}')",
+            [study_id.to_string()],
+        )
+        .expect("study");
+    }
+    let store =
+        SqliteStore::open(&path).expect("a record it cannot read does not stop the upgrade");
+    assert!(store.job(job_id).is_err(), "still an error of its own");
+    assert!(store.study(study_id).is_err());
+    let kept: String = rusqlite::Connection::open(&path)
+        .expect("conn")
+        .query_row(
+            "SELECT record FROM runs WHERE id = ?1",
+            [study_id.to_string()],
+            |row| row.get(0),
+        )
+        .expect("kept");
+    assert_eq!(kept, "not json either");
+}
+
+#[test]
 fn sqlite_opens_without_reading_any_heights() {
     let dir = TempDir::new("lazy");
     let path = dir.path().join("r.db");
@@ -1683,6 +1755,27 @@ fn postgres_migrates_version_4_jobs_and_studies_into_one_table_of_runs() {
         "SELECT setval('job_numbers', {jobs}); SELECT setval('study_numbers', {studies});"
     ));
     check_migrated_runs(&db.open(), &made, &recipe);
+}
+
+#[test]
+fn postgres_migrates_records_it_cannot_read_as_they_are() {
+    let db = TestDatabase::new();
+    db.migrate_to(4);
+    let (job_id, study_id) = (JobId::fresh(), StudyId::fresh());
+    db.execute_with(
+        "INSERT INTO jobs (seq, id, status, terrain, record, recipe)
+         VALUES (1, $1, 'queued', 'builtin:paper', 'not json', '{}')",
+        &[&job_id.to_string()],
+    );
+    db.execute_with(
+        "INSERT INTO studies (seq, id, status, terrain, record, recipe)
+         VALUES (1, $1, 'succeeded', 'builtin:paper', 'not json either', '{}')",
+        &[&study_id.to_string()],
+    );
+    let store = db.open();
+    assert!(store.job(job_id).is_err(), "still an error of its own");
+    assert!(store.study(study_id).is_err());
+    assert_eq!(db.scalar("SELECT count(*) FROM runs"), 2);
 }
 
 #[test]

@@ -75,7 +75,8 @@ const MIGRATIONS: &[Step] = &[
     // (a study's runs right after it), so listings keep their order. A
     // run's `turn` is the number of the request that made it (a study's
     // runs take their study's): claims go by turn, so the runs of a study
-    // run before any later request is started.
+    // run before any later request is started. A record that is not JSON
+    // is moved as it is (reading it stays an error of its own).
     Step::Sql(
         "CREATE TABLE runs (
              seq INTEGER PRIMARY KEY, id TEXT NOT NULL UNIQUE, kind TEXT NOT NULL,
@@ -89,14 +90,20 @@ const MIGRATIONS: &[Step] = &[
                     attempts, owner, study
              FROM (SELECT id, CASE WHEN study IS NULL THEN 'plan' ELSE 'study_run' END AS kind,
                           status, terrain, finished_at, record, result, recipe, attempts,
-                          owner, study, json_extract(record, '$.created_at') AS made,
+                          owner, study,
+                          CASE WHEN json_valid(record)
+                               THEN json_extract(record, '$.created_at') END AS made,
                           study IS NOT NULL AS late, seq
                    FROM jobs
                    UNION ALL
                    SELECT id, 'study', status, terrain, finished_at,
-                          json_remove(record, '$.result'), json_extract(record, '$.result'),
+                          CASE WHEN json_valid(record) THEN json_remove(record, '$.result')
+                               ELSE record END,
+                          CASE WHEN json_valid(record) THEN json_extract(record, '$.result') END,
                           recipe, attempts, owner, NULL,
-                          json_extract(record, '$.created_at'), 0, seq
+                          CASE WHEN json_valid(record)
+                               THEN json_extract(record, '$.created_at') END,
+                          0, seq
                    FROM studies)
              ORDER BY made, late, seq;
          UPDATE runs SET turn = coalesce(

@@ -9,6 +9,17 @@
 -- runs take their study's): claims go by turn, so the runs of a study run
 -- before any later request is started.
 
+-- A record that is not JSON is moved as it is (reading it stays an error
+-- of its own), ordered as if made first.
+CREATE FUNCTION pg_temp.made_at(record text) RETURNS text
+LANGUAGE plpgsql IMMUTABLE AS $$
+BEGIN
+    RETURN record::json ->> 'created_at';
+EXCEPTION WHEN others THEN
+    RETURN NULL;
+END
+$$;
+
 CREATE SEQUENCE run_numbers;
 
 CREATE TABLE runs (
@@ -29,16 +40,16 @@ ALTER SEQUENCE run_numbers OWNED BY runs.seq;
 
 INSERT INTO runs (seq, id, kind, status, terrain, finished_at, record, result, recipe,
                   owner, study)
-SELECT row_number() OVER (ORDER BY made COLLATE "C", late, old_seq), id, kind, status,
+SELECT row_number() OVER (ORDER BY made COLLATE "C" NULLS FIRST, late, old_seq), id, kind, status,
        terrain, finished_at, record, result, recipe, owner, study
 FROM (
     SELECT id, CASE WHEN study IS NULL THEN 'plan' ELSE 'study_run' END AS kind, status,
            terrain, finished_at, record, result, recipe, owner, study,
-           record::json ->> 'created_at' AS made, study IS NOT NULL AS late, seq AS old_seq
+           pg_temp.made_at(record) AS made, study IS NOT NULL AS late, seq AS old_seq
     FROM jobs
     UNION ALL
     SELECT id, 'study', status, terrain, finished_at, record, result, recipe, owner, NULL,
-           record::json ->> 'created_at', false, seq
+           pg_temp.made_at(record), false, seq
     FROM studies
 ) AS old;
 UPDATE runs SET turn = coalesce(
@@ -55,3 +66,5 @@ CREATE INDEX runs_by_finish ON runs (finished_at) WHERE finished_at IS NOT NULL;
 CREATE INDEX runs_unfinished_by_terrain ON runs (terrain) WHERE status IN ('queued', 'running');
 CREATE INDEX runs_by_owner ON runs (owner, seq) WHERE owner IS NOT NULL;
 CREATE INDEX runs_by_study ON runs (study, seq) WHERE study IS NOT NULL;
+
+DROP FUNCTION pg_temp.made_at(text);
