@@ -117,12 +117,12 @@ pub fn study_text(r: &StudyReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| algorithm | best | mean | std | median | worst | feasible | evaluations | evals to 1 % | p vs {} | p (Holm) | A12 | time (s) |",
+        "| algorithm | best | mean | std | median | worst | feasible | collapsed | evaluations | evals to 1 % | p vs {} | p (Holm) | A12 | time (s) |",
         r.reference.as_deref().unwrap_or("–")
     );
     let _ = writeln!(
         s,
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     let dash = || "–".to_string();
     let mut any_exact = false;
@@ -137,7 +137,7 @@ pub fn study_text(r: &StudyReport) -> String {
         let time = a.mean_seconds.map_or_else(dash, |t| format!("{t:.3}"));
         let _ = writeln!(
             s,
-            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {:.0} | {:.0} | {p} | {holm} | {a12} | {time} |",
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {}/{} | {:.0} | {:.0} | {p} | {holm} | {a12} | {time} |",
             a.algorithm,
             a.best,
             a.mean,
@@ -146,12 +146,17 @@ pub fn study_text(r: &StudyReport) -> String {
             a.worst,
             a.feasible_runs,
             a.runs,
+            a.collapsed_runs,
+            a.runs,
             a.mean_evaluations,
             a.mean_evaluations_to_1pct
         );
     }
     // After a blank line, or Markdown would read the notes as table rows.
     let mut notes = Vec::new();
+    if r.algorithms.iter().any(|a| a.collapsed_runs > 0) {
+        notes.push("collapsed: runs whose best vector has every coordinate at the same fraction of its interval (all waypoints at one point).");
+    }
     if any_exact {
         notes.push("* exact p-value (distribution of U: no ties, at most 8 runs in a sample); the others by the normal approximation.");
     }
@@ -263,6 +268,7 @@ mod tests {
             text.contains("| p vs ref | p (Holm) | A12 | time (s) |"),
             "{text}"
         );
+        assert!(text.contains("| 3/3 | 0/3 | 100 | 50 |"), "{text}");
         // a: exact p = 0.1, Holm 2·0.1, A12 = 1; b ties ref, so normal.
         assert!(text.contains("| 1.00e-1* | 2.00e-1 | 1.00 | – |"), "{text}");
         let b = text.lines().find(|l| l.starts_with("| b |")).unwrap();

@@ -4,6 +4,7 @@
 
 mod bounds;
 pub mod budget;
+mod collapse;
 mod constraint_handling;
 mod diagnosis;
 mod dynamics;
@@ -35,6 +36,7 @@ mod study;
 mod terms;
 mod waypoint_count;
 
+pub use collapse::{coordinate_spread, is_collapsed, COLLAPSED_SPREAD};
 pub use constraint_handling::ConstraintHandling;
 pub use encoding::{CartesianEncoding, Encoding};
 pub use error::{FieldError, ValidationErrors};

@@ -1,12 +1,13 @@
 //! One planning run, as a pipeline: guided start → optimizer → polishing.
 
+use super::collapse::coordinate_spread;
 use super::hints::hints;
 use super::initialization::{guided_seeds, seeded_members, Initialization, GUIDED_SHARE};
 use super::planner::Planner;
 use super::polish::{evaluation_allowance, polish};
 use super::report::{evaluate_path, PathReport};
 use crate::optim::{
-    run_seeded, AlgorithmSpec, Budget, ConvergencePoint, Observer, OptimError, StopReason,
+    run_seeded, AlgorithmSpec, Budget, ConvergencePoint, Observer, OptimError, Problem, StopReason,
 };
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +48,12 @@ pub struct StageResult {
     pub feasible: bool,
     /// Free waypoints of the path at this stage.
     pub waypoints: usize,
+    /// The optimizer's stage only: max − min of its best vector's
+    /// coordinates, each as a fraction of its search interval; (almost) 0
+    /// when the run collapsed onto the box's diagonal (absent in results
+    /// made before it was reported).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordinate_spread: Option<f64>,
 }
 
 impl StageResult {
@@ -55,6 +62,7 @@ impl StageResult {
             cost: report.breakdown.total,
             feasible: report.feasibility.feasible,
             waypoints: points.saturating_sub(2),
+            coordinate_spread: None,
         }
     }
 }
@@ -130,7 +138,10 @@ pub fn plan(
     )?;
     let raw = problem.decode(&outcome.best_position);
     let raw_report = problem.report(&outcome.best_position);
-    let optimized = StageResult::of(&raw_report, raw.len());
+    let optimized = StageResult {
+        coordinate_spread: Some(coordinate_spread(problem.bounds(), &outcome.best_position)),
+        ..StageResult::of(&raw_report, raw.len())
+    };
     let (points, report, polished, polish_evaluations) = if settings.polish {
         let allowance = evaluation_allowance(outcome.evaluations);
         let p = polish(scenario, problem.objective(), &raw, allowance);

@@ -2,6 +2,7 @@
 //! the paper's Table 2 (best, mean, std, worst) plus feasibility, effort and
 //! mean convergence.
 
+use super::collapse::is_collapsed;
 use super::initialization::Initialization;
 use super::plan::{plan, PlanResult, PlanSettings, StageResult};
 use super::planner::Planner;
@@ -58,6 +59,17 @@ pub struct AlgorithmSummary {
     /// Each run's final cost, in run order (run r used seed `run_seed(seed, r)`).
     #[serde(deserialize_with = "crate::optim::nonfinite::vec_f64")]
     pub final_costs: Vec<f64>,
+    /// Each run's collapse diagnostic, in run order: the spread of its best
+    /// vector's coordinates as fractions of their intervals
+    /// (`optimized.coordinate_spread` of its result; null for a run made
+    /// before it was reported).
+    #[serde(default)]
+    pub coordinate_spreads: Vec<Option<f64>>,
+    /// Runs that collapsed: every coordinate of the best vector at the same
+    /// fraction of its interval (spread below 1e-9), which puts all
+    /// waypoints at one point on the Cartesian encoding.
+    #[serde(default)]
+    pub collapsed_runs: usize,
     /// Two-sided rank-sum test of these runs against the reference
     /// algorithm's (absent for the reference itself, or without one).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -294,6 +306,7 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
         })
         .sum::<f64>()
         / n.max(1) as f64;
+    let spreads: Vec<Option<f64>> = runs.iter().map(|r| r.optimized.coordinate_spread).collect();
     AlgorithmSummary {
         algorithm: name.to_string(),
         runs: n,
@@ -311,6 +324,12 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
         mean_seconds: Some(runs.iter().map(|r| r.elapsed_seconds).sum::<f64>() / n.max(1) as f64),
         mean_convergence,
         final_costs: runs.iter().map(|r| r.report.breakdown.total).collect(),
+        collapsed_runs: spreads
+            .iter()
+            .flatten()
+            .filter(|s| is_collapsed(**s))
+            .count(),
+        coordinate_spreads: spreads,
         rank_sum: None,
         p_value_holm: None,
         a12: None,
@@ -321,6 +340,31 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
 mod tests {
     use super::*;
     use crate::planning::statistics::RankSumMethod;
+
+    #[test]
+    fn every_run_reports_its_spread_and_collapsed_runs_are_counted() {
+        let preset = crate::planning::preset("paper-s1").expect("preset");
+        let terrain = std::sync::Arc::new(crate::terrain::builtin("paper").expect("paper"));
+        let scenario = crate::planning::Scenario::new(preset.scenario, terrain).expect("scenario");
+        let planner = Planner::new(std::sync::Arc::new(scenario)).expect("planner");
+        let settings = PlanSettings {
+            polish: false,
+            ..PlanSettings::job(AlgorithmSpec::default(), Budget::new(10, 3), 1)
+        };
+        let run = plan(&planner, &settings, &mut crate::optim::NoObserver).expect("plan");
+        let spread = run
+            .optimized
+            .coordinate_spread
+            .expect("the optimizer's spread");
+        assert!(spread > 1e-3 && spread <= 1.0, "{spread}");
+        let mut collapsed = run.clone();
+        collapsed.optimized.coordinate_spread = Some(1e-12);
+        let mut earlier = run.clone();
+        earlier.optimized.coordinate_spread = None;
+        let row = summarise("nqsma", &[run, collapsed, earlier]);
+        assert_eq!(row.collapsed_runs, 1);
+        assert_eq!(row.coordinate_spreads, [Some(spread), Some(1e-12), None]);
+    }
 
     fn row(name: &str, final_costs: &[f64]) -> AlgorithmSummary {
         AlgorithmSummary {
