@@ -9,6 +9,7 @@ use super::types::{ListQuery, StudyRequest};
 use super::AppState;
 use crate::jobs::{NewStudy, Page, StudyId, StudyView};
 use crate::optim::AlgorithmSpec;
+use crate::planning::Symmetry;
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::Response;
@@ -84,6 +85,7 @@ pub async fn create_study(
         runs,
         evaluations: req.evaluations,
         reference: req.reference,
+        symmetries: req.symmetries.unwrap_or_else(Symmetry::identity_only),
     };
     new.run.initialization = req.initialization.unwrap_or_default();
     new.run.polish = req.polish.unwrap_or(false);

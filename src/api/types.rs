@@ -2,7 +2,7 @@
 
 use crate::jobs::{JobStatus, PoolStats};
 use crate::optim::{AlgorithmSpec, ConvergencePoint, StopReason};
-use crate::planning::{Initialization, ScenarioSpec};
+use crate::planning::{Initialization, ScenarioSpec, Symmetry};
 use crate::terrain::{DemFormat, HillsSpec};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
@@ -98,6 +98,72 @@ pub fn iterations_schema() -> utoipa::openapi::schema::Object {
         .build()
 }
 
+/// `"all"` or a non-empty list of symmetry names (a 422 at `/symmetries`,
+/// or at the unknown name's `/symmetries/i`).
+fn symmetry_list<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<Vec<Symmetry>>, D::Error> {
+    use serde::de::{Error, SeqAccess, Visitor};
+    struct List;
+    impl<'de> Visitor<'de> for List {
+        type Value = Option<Vec<Symmetry>>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("\"all\" or a list of symmetry names")
+        }
+        fn visit_unit<E: Error>(self) -> Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_str<E: Error>(self, s: &str) -> Result<Self::Value, E> {
+            match s {
+                "all" => Ok(Some(Symmetry::ALL.to_vec())),
+                other => Err(E::custom(format!(
+                    "must be \"all\" or a list of symmetry names, got {other:?}"
+                ))),
+            }
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut list = Vec::new();
+            while let Some(s) = seq.next_element::<Symmetry>()? {
+                list.push(s);
+            }
+            if list.is_empty() {
+                return Err(A::Error::custom(
+                    "must name at least one symmetry, or be \"all\"",
+                ));
+            }
+            Ok(Some(list))
+        }
+    }
+    d.deserialize_any(List)
+}
+
+fn symmetries_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema, Type};
+    let names: Vec<&str> = Symmetry::ALL.iter().map(|s| s.name()).collect();
+    let string = |values: Vec<&str>| {
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some(values))
+    };
+    let one_of = OneOfBuilder::new()
+        .item(string(vec!["all"]))
+        .item(ArrayBuilder::new().items(string(names)).min_items(Some(1)))
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .description(Some(
+            "The frames the runs plan in (default [\"identity\"]): `\"all\"` (the eight \
+             symmetries of the map's rectangle) or a list. Run r of every algorithm plans the \
+             image of the scenario under `symmetries[r % len]`, so `runs` stays the count per \
+             algorithm; the table's costs are frame-independent, and a run's path is in its \
+             own frame.",
+        ))
+        .examples([
+            serde_json::json!("all"),
+            serde_json::json!(["identity", "mirror_x"]),
+        ])
+        .build();
+    Schema::OneOf(one_of)
+}
+
 /// Refuses `iterations` over [`MAX_ITERATIONS`] while parsing (a 422 at `/iterations`).
 fn bounded_iterations<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
     match Option::<usize>::deserialize(d)? {
@@ -190,6 +256,9 @@ pub struct StudyRequest {
     /// Algorithm the others are tested against with the rank-sum test
     /// (default: the first).
     pub reference: Option<String>,
+    #[serde(default, deserialize_with = "symmetry_list")]
+    #[schema(schema_with = symmetries_schema)]
+    pub symmetries: Option<Vec<Symmetry>>,
     /// Webhook: the final study is POSTed here when it ends (see
     /// `JobRequest.callback_url`).
     #[schema(example = "https://hooks.example.com/ridgeline")]

@@ -166,6 +166,13 @@ pub struct StudyArgs {
     /// Polish every run's path (off by default: a study compares algorithms).
     #[arg(long)]
     pub polish: bool,
+    /// The frames the runs plan in: `all` (the eight symmetries of the
+    /// map's rectangle) or comma-separated names (identity, rot90, rot180,
+    /// rot270, mirror_x, mirror_y, transpose, antitranspose). Run r of every
+    /// algorithm plans the scenario's image under the (r mod count)-th, so
+    /// `--runs` stays the count per algorithm.
+    #[arg(long, default_value = "identity", value_name = "all|NAME,NAME")]
+    pub symmetries: String,
     /// Also write study-convergence.svg (mean curves) into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,

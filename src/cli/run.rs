@@ -7,7 +7,7 @@ use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
 use crate::planning::budget::{self, BudgetLimits, RunShape};
 use crate::planning::{
     evaluate_given_path, plan, preset, presets, reachable, real_terrain, run_study, PlanSettings,
-    Planner, Scenario, ScenarioSpec, StudySpec, DEFAULT_ITERATIONS, DEFAULT_POPULATION,
+    Planner, Scenario, ScenarioSpec, StudySpec, Symmetry, DEFAULT_ITERATIONS, DEFAULT_POPULATION,
     PRESET_NAMES, UNREACHABLE,
 };
 use crate::terrain::GeoFrame;
@@ -297,7 +297,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         .map(|a| algorithm_variant(a))
         .collect::<CliResult<Vec<_>>>()?;
     check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
-    let spec = study_spec(&args, &loaded, algorithms);
+    let spec = study_spec(&args, &loaded, algorithms)?;
     if spec.runs == 0 {
         return Err("--runs must be at least 1".into());
     }
@@ -330,8 +330,14 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
 
 /// What `study` runs: the command line's runs, seed, initialisation and
 /// polishing over a loaded scenario's budget.
-fn study_spec(args: &StudyArgs, loaded: &Loaded, algorithms: Vec<AlgorithmSpec>) -> StudySpec {
-    StudySpec {
+fn study_spec(
+    args: &StudyArgs,
+    loaded: &Loaded,
+    algorithms: Vec<AlgorithmSpec>,
+) -> CliResult<StudySpec> {
+    let symmetries =
+        Symmetry::parse_list(&args.symmetries).map_err(|e| format!("--symmetries: {e}"))?;
+    Ok(StudySpec {
         algorithms,
         runs: args.runs,
         seed: args.seed,
@@ -339,7 +345,8 @@ fn study_spec(args: &StudyArgs, loaded: &Loaded, algorithms: Vec<AlgorithmSpec>)
         initialization: args.scenario.initialization.into(),
         polish: args.polish,
         guided_share: args.scenario.guided_share,
-    }
+        symmetries,
+    })
 }
 
 /// `study --suite real-terrain`: the study on every case of the suite,
@@ -364,7 +371,7 @@ fn suite_command(mut args: StudyArgs) -> CliResult<()> {
             format!("{case}: {e} (the suite reads its DEMs from RIDGELINE_DATA_DIR, default ../shared/data)")
         })?;
         check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
-        let spec = study_spec(&args, &loaded, algorithms.clone());
+        let spec = study_spec(&args, &loaded, algorithms.clone())?;
         let mut report = run_study(&plannable(&loaded)?, case, &spec)?;
         for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
             summary.algorithm = label.trim().to_string();

@@ -13,7 +13,7 @@ use super::ids::JobId;
 use super::model::{Job, JobStatus, RunInfo, Study, StudyRun, Timestamps};
 use super::store::StudyRecipe;
 use crate::optim::Budget;
-use crate::planning::{run_seed, StudyReport, StudySpec, GUIDED_SHARE};
+use crate::planning::{run_seed, StudyReport, StudySpec, Symmetry, GUIDED_SHARE};
 
 /// Starts a queued study (queued → running, counted as an attempt, with
 /// no lease: its runs hold their own) and gives the jobs of its runs, in
@@ -49,6 +49,7 @@ pub fn fan_out(study: &mut Study, recipe: &StudyRecipe) -> Vec<Job> {
                     algorithm,
                     run,
                     max_evaluations: recipe.evaluations,
+                    symmetry: Symmetry::of_run(&recipe.symmetries, run),
                 }),
                 ..Job::new(JobId::fresh(), run_info, spec.clone())
             });
@@ -135,6 +136,7 @@ pub fn study_report(
         initialization: study.run.initialization,
         guided_share: GUIDED_SHARE,
         polish: study.run.polish,
+        symmetries: recipe.symmetries.clone(),
     };
     let mut report = spec.report(&study.run.scenario, &results);
     report.compare_with(&recipe.reference)?;
@@ -159,6 +161,7 @@ mod tests {
             ],
             evaluations: Some(300),
             reference: "gwo".into(),
+            symmetries: Symmetry::identity_only(),
         }
     }
 
@@ -185,41 +188,44 @@ mod tests {
         }
     }
 
-    #[test]
-    fn runs_planned_apart_make_the_table_one_machine_makes() {
-        let recipe = recipe();
+    /// Fans a study of `recipe` out, plans each run on a planner of its
+    /// own (in its frame, as the runner does), and checks that its table
+    /// is the one `run_study` makes on one machine.
+    fn runs_planned_apart_make_the_one_machine_table(recipe: &StudyRecipe, runs: usize) {
         let terrain = Arc::new(crate::terrain::builtin("paper").expect("paper"));
         let scenario = Arc::new(Scenario::new(recipe.scenario.clone(), terrain).expect("scenario"));
-        let mut study = queued_study(3);
-        let mut runs = fan_out(&mut study, &recipe);
-        assert_eq!(runs.len(), 6);
+        let mut study = queued_study(runs);
+        let mut jobs = fan_out(&mut study, recipe);
+        assert_eq!(jobs.len(), 2 * runs);
         assert_eq!(study.run.status, JobStatus::Running);
         assert!(
-            fan_out(&mut study, &recipe).is_empty(),
+            fan_out(&mut study, recipe).is_empty(),
             "a study fans out once"
         );
-        assert_eq!(study_outcome(&study, &runs), StudyOutcome::Running);
+        assert_eq!(study_outcome(&study, &jobs), StudyOutcome::Running);
         // Each run on a planner of its own, as on any replica, in another
         // order, its result read back from JSON as a store gives it.
-        for job in runs.iter_mut().rev() {
-            let planner = Planner::new(Arc::clone(&scenario)).expect("planner");
+        for job in jobs.iter_mut().rev() {
+            let image = job.frame().image(Arc::clone(&scenario)).expect("image");
+            let planner = Planner::new(image).expect("planner");
             let budget = Budget::new(job.run.population, job.run.iterations);
             let result = plan(&planner, &job.plan_settings(budget), &mut NoObserver).expect("plan");
             let text = serde_json::to_string(&result).expect("json");
             job.result = Some(serde_json::from_str::<PlanResult>(&text).expect("read back"));
             job.run.finish(JobStatus::Succeeded);
         }
-        assert_eq!(study_outcome(&study, &runs), StudyOutcome::Succeeded);
-        let mut fanned = study_report(&study, &recipe, &runs).expect("table");
+        assert_eq!(study_outcome(&study, &jobs), StudyOutcome::Succeeded);
+        let mut fanned = study_report(&study, recipe, &jobs).expect("table");
 
         let spec = StudySpec {
             algorithms: recipe.algorithms.clone(),
-            runs: 3,
+            runs,
             seed: 7,
             budget: Budget::new(10, 300).with_max_evaluations(300),
             initialization: Initialization::Guided,
             guided_share: GUIDED_SHARE,
             polish: false,
+            symmetries: recipe.symmetries.clone(),
         };
         let planner = Planner::new(scenario).expect("planner");
         let mut whole = run_study(&planner, "paper-s1", &spec).expect("study");
@@ -230,8 +236,50 @@ mod tests {
             }
         }
         assert_eq!(fanned, whole);
+        assert_eq!(fanned.symmetries, recipe.symmetries);
         assert!(fanned.algorithms[0].rank_sum.is_some());
-        assert_eq!(fanned.algorithms[0].final_costs.len(), 3);
+        assert_eq!(fanned.algorithms[0].final_costs.len(), runs);
+    }
+
+    #[test]
+    fn runs_planned_apart_make_the_table_one_machine_makes() {
+        runs_planned_apart_make_the_one_machine_table(&recipe(), 3);
+    }
+
+    #[test]
+    fn runs_in_all_eight_frames_planned_apart_make_the_one_machine_table() {
+        let recipe = StudyRecipe {
+            symmetries: Symmetry::ALL.to_vec(),
+            ..recipe()
+        };
+        let mut study = queued_study(9);
+        let frames: Vec<Symmetry> = fan_out(&mut study, &recipe)
+            .iter()
+            .map(|j| j.frame())
+            .collect();
+        // Run r of each algorithm in frame r mod 8: the ninth back in the first.
+        let mut want = Symmetry::ALL.to_vec();
+        want.push(Symmetry::Identity);
+        assert_eq!(frames, [want.clone(), want].concat());
+        runs_planned_apart_make_the_one_machine_table(&recipe, 9);
+    }
+
+    #[test]
+    fn study_runs_and_recipes_from_before_frames_read_as_the_identity() {
+        let mut study = queued_study(2);
+        let jobs = fan_out(&mut study, &recipe());
+        let mut job = serde_json::to_value(&jobs[1]).expect("json");
+        assert!(
+            job["study_run"].get("symmetry").is_none(),
+            "identity is left out"
+        );
+        job["study_run"]["symmetry"] = "mirror_x".into();
+        let read: Job = serde_json::from_value(job).expect("read");
+        assert_eq!(read.frame(), Symmetry::MirrorX);
+        let mut old = serde_json::to_value(recipe()).expect("json");
+        old.as_object_mut().expect("recipe").remove("symmetries");
+        let old: StudyRecipe = serde_json::from_value(old).expect("read");
+        assert_eq!(old.symmetries, [Symmetry::Identity]);
     }
 
     #[test]

@@ -4,7 +4,9 @@ use super::ids::{JobId, StudyId, TerrainId};
 use super::owner::Owner;
 use super::time::Timestamp;
 use crate::optim::{AlgorithmSpec, Budget, StopReason};
-use crate::planning::{Initialization, PlanResult, PlanSettings, StudyReport, GUIDED_SHARE};
+use crate::planning::{
+    Initialization, PlanResult, PlanSettings, StudyReport, Symmetry, GUIDED_SHARE,
+};
 use crate::terrain::GeoFrame;
 use crate::terrain::{Terrain, TerrainInfo};
 use serde::{Deserialize, Serialize};
@@ -254,6 +256,10 @@ pub struct StudyRun {
     /// The study's equal-evaluation budget, if it has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_evaluations: Option<u64>,
+    /// The frame the run plans in: the image of the study's scenario under
+    /// this symmetry (records from before frames read as `identity`).
+    #[serde(default, skip_serializing_if = "Symmetry::is_identity")]
+    pub symmetry: Symmetry,
 }
 
 impl Job {
@@ -270,6 +276,11 @@ impl Job {
             result: None,
             study_run: None,
         }
+    }
+
+    /// The frame the job plans in: its study run's, else the identity.
+    pub fn frame(&self) -> Symmetry {
+        self.study_run.map_or(Symmetry::Identity, |r| r.symmetry)
     }
 
     /// What the job plans with, within `budget` (the replica's deadline);

@@ -171,6 +171,7 @@ mod tests {
             algorithm: 0,
             run: 1,
             max_evaluations: None,
+            symmetry: Default::default(),
         });
         let run_of_study = Run::Job(run_of_study);
         assert_eq!(run_of_study.kind(), RunKind::StudyRun);

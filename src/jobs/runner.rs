@@ -27,7 +27,7 @@ use super::terrain_cache::{CacheStats, TerrainCache};
 use super::time::{unix_ms, Timestamp};
 use crate::optim::{Budget, Control, Progress, StopReason};
 use crate::planning::{
-    plan, PlanResult, PlanSettings, Planner, Scenario, ScenarioSpec, StudyReport,
+    plan, PlanResult, PlanSettings, Planner, Scenario, ScenarioSpec, StudyReport, Symmetry,
 };
 use crate::terrain::Terrain;
 use std::collections::HashMap;
@@ -376,7 +376,8 @@ impl Runner {
                     None => return,
                 }
             }
-            runner.run_job(job.id, &live, &recipe.scenario, settings);
+            // A study's run plans in its frame: the image of the scenario.
+            runner.run_job(job.id, &live, &recipe.scenario, job.frame(), settings);
         });
     }
 
@@ -628,11 +629,19 @@ impl Runner {
     }
 
     /// Runs a claimed job on a solver thread.
-    fn run_job(&self, id: JobId, live: &LiveJob, scenario: &ScenarioSpec, settings: PlanSettings) {
+    fn run_job(
+        &self,
+        id: JobId,
+        live: &LiveJob,
+        scenario: &ScenarioSpec,
+        frame: Symmetry,
+        settings: PlanSettings,
+    ) {
         let Some(problem) = self.persist("a job's scenario", &live.run, || self.rebuild(scenario))
         else {
             return;
         };
+        let problem = problem.and_then(|s| frame.image(s));
         let problem = match problem {
             Ok(problem) => problem,
             Err(reason) => {

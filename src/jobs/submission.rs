@@ -12,7 +12,7 @@ use super::runner::Runner;
 use super::store::{JobRecipe, KeyRecord, KeyScope, Store, StudyRecipe, TypedRuns};
 use crate::optim::AlgorithmSpec;
 use crate::planning::budget::{self, BudgetLimits, RunShape};
-use crate::planning::{Initialization, Scenario, ValidationErrors};
+use crate::planning::{Initialization, Scenario, Symmetry, ValidationErrors};
 use std::str::FromStr;
 use std::sync::Arc;
 
@@ -75,6 +75,8 @@ pub struct NewStudy {
     pub evaluations: Option<u64>,
     /// The algorithm the others are rank-sum tested against (default: the first).
     pub reference: Option<String>,
+    /// The runs' frames (`StudySpec::symmetries`).
+    pub symmetries: Vec<Symmetry>,
 }
 
 /// What queuing checks a submission against and stores it in (public
@@ -232,6 +234,7 @@ impl Submission for NewStudy {
             algorithms: self.algorithms.clone(),
             evaluations: self.evaluations,
             reference,
+            symmetries: self.symmetries.clone(),
         };
         Ok(queue.store.insert_study(
             &mut |id| Study {

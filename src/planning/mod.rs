@@ -8,6 +8,8 @@ mod constraint_handling;
 mod diagnosis;
 mod dynamics;
 mod encoding;
+#[cfg(test)]
+mod equivariance_tests;
 mod error;
 mod geometry;
 mod given_path;
@@ -32,6 +34,7 @@ mod scenario;
 mod shortcut_tests;
 mod statistics;
 mod study;
+mod symmetry;
 mod terms;
 mod waypoint_count;
 
@@ -58,4 +61,5 @@ pub use report::{evaluate_path, Feasibility, Metrics, PathReport, Violation};
 pub use scenario::{EncodingKind, Scenario, ScenarioSpec};
 pub use statistics::{RankSum, RankSumMethod};
 pub use study::{run_seed, run_study, run_study_with, StudyReport, StudySpec};
+pub use symmetry::Symmetry;
 pub use waypoint_count::WaypointCount;

@@ -6,9 +6,11 @@ use super::initialization::Initialization;
 use super::plan::{plan, PlanResult, PlanSettings, StageResult};
 use super::planner::Planner;
 use super::statistics::{a12, holm, rank_sum_test, RankSum};
+use super::symmetry::Symmetry;
 use crate::optim::{AlgorithmSpec, Budget, Control, OptimError, Progress, StopReason};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// What to compare.
 #[derive(Clone, Debug)]
@@ -24,6 +26,16 @@ pub struct StudySpec {
     /// Polish every run's path (default: off, so that a study compares the
     /// algorithms and nothing else).
     pub polish: bool,
+    /// The frames the runs plan in: run r of every algorithm plans the
+    /// image of the scenario under `symmetries[r % len]` (so `runs` stays
+    /// the count per algorithm, and with `runs` a multiple of the length
+    /// every frame gets as many runs). Default `[identity]`: the scenario
+    /// as given, as before frames existed. An empty list is `[identity]`.
+    ///
+    /// The table holds costs only, which a symmetry leaves unchanged, so
+    /// nothing is mapped back: a run's path (`PlanResult::path`) is in its
+    /// own frame.
+    pub symmetries: Vec<Symmetry>,
 }
 
 /// One algorithm's row of the table.
@@ -94,9 +106,15 @@ pub struct StudyReport {
     /// Whether each run's path was polished.
     #[serde(default)]
     pub polish: bool,
+    /// The frames the runs planned in: run r of every algorithm in the
+    /// image of the scenario under `symmetries[r % len]` (see
+    /// `StudySpec::symmetries`).
+    #[serde(default = "Symmetry::identity_only")]
+    pub symmetries: Vec<Symmetry>,
     /// The guided planner's path that seeded every run (guided
     /// initialisation with a route found): its cost is an upper bound on
-    /// every run's final cost.
+    /// every run's final cost. With several `symmetries`, the first
+    /// frame's (each frame plans its own).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guided: Option<StageResult>,
 }
@@ -178,9 +196,12 @@ pub fn run_study_with(
     for a in &spec.algorithms {
         a.validate()?;
     }
-    // Plan the guided path once, before the runs that share it start.
+    let frames = Frames::new(problem, &spec.symmetries)?;
+    // Plan each frame's guided path once, before the runs that share it start.
     if spec.initialization == Initialization::Guided {
-        problem.guided();
+        frames.used().par_iter().for_each(|p| {
+            p.guided();
+        });
     }
     let tasks: Vec<(usize, usize)> = (0..spec.algorithms.len())
         .flat_map(|a| (0..spec.runs).map(move |r| (a, r)))
@@ -192,6 +213,7 @@ pub fn run_study_with(
                 return Ok(None);
             }
             let settings = spec.run_settings(a, r);
+            let problem = frames.planner(spec.run_symmetry(r));
             let mut observer = |_: &Progress| {
                 if stop() {
                     Control::Stop
@@ -234,7 +256,17 @@ impl StudySpec {
             initialization: self.initialization,
             polish: self.polish,
             guided: results.first().and_then(|r| r.guided),
+            symmetries: if self.symmetries.is_empty() {
+                Symmetry::identity_only()
+            } else {
+                self.symmetries.clone()
+            },
         }
+    }
+
+    /// The frame run `run` of every algorithm plans in.
+    pub fn run_symmetry(&self, run: usize) -> Symmetry {
+        Symmetry::of_run(&self.symmetries, run)
     }
 
     /// The settings run `run` of algorithm `algorithm` plans with.
@@ -247,6 +279,50 @@ impl StudySpec {
             guided_share: self.guided_share,
             polish: self.polish,
         }
+    }
+}
+
+/// The planners of a study's frames: the given one for `identity`, one
+/// of its image for each other symmetry used.
+struct Frames<'a> {
+    identity: &'a Planner,
+    identity_used: bool,
+    images: Vec<(Symmetry, Planner)>,
+}
+
+impl<'a> Frames<'a> {
+    fn new(identity: &'a Planner, symmetries: &[Symmetry]) -> Result<Frames<'a>, OptimError> {
+        let mut images: Vec<(Symmetry, Planner)> = Vec::new();
+        for &s in symmetries {
+            if s == Symmetry::Identity || images.iter().any(|(t, _)| *t == s) {
+                continue;
+            }
+            let image = s
+                .scenario(identity.scenario())
+                .map_err(|e| OptimError::parameter("study.symmetries", e))?;
+            images.push((s, Planner::new(Arc::new(image))?));
+        }
+        Ok(Frames {
+            identity,
+            identity_used: symmetries.is_empty() || symmetries.contains(&Symmetry::Identity),
+            images,
+        })
+    }
+
+    fn planner(&self, s: Symmetry) -> &Planner {
+        self.images
+            .iter()
+            .find(|(t, _)| *t == s)
+            .map_or(self.identity, |(_, p)| p)
+    }
+
+    /// The planners some run plans with.
+    fn used(&self) -> Vec<&Planner> {
+        let identity = self.identity_used.then_some(self.identity);
+        identity
+            .into_iter()
+            .chain(self.images.iter().map(|(_, p)| p))
+            .collect()
     }
 }
 
@@ -342,6 +418,7 @@ mod tests {
             initialization: Initialization::Guided,
             polish: false,
             guided: None,
+            symmetries: Symmetry::identity_only(),
         }
     }
 

@@ -69,6 +69,41 @@ fn study_json_has_every_algorithm_and_repeats_exactly() {
 }
 
 #[test]
+fn study_plans_in_the_frames_asked_for() {
+    let args = |symmetries: &str| {
+        let out = stdout(&[
+            "study",
+            "--scenario",
+            "paper-s1",
+            "--algorithms",
+            "gwo",
+            "--runs",
+            "3",
+            "--iterations",
+            "5",
+            "--population",
+            "10",
+            "--format",
+            "json",
+            "--no-timings",
+            "--symmetries",
+            symmetries,
+        ]);
+        serde_json::from_str::<serde_json::Value>(&out).expect("JSON")
+    };
+    let framed = args("mirror_x, transpose");
+    assert_eq!(
+        framed["symmetries"],
+        serde_json::json!(["mirror_x", "transpose"])
+    );
+    assert_eq!(
+        args("identity")["symmetries"],
+        serde_json::json!(["identity"])
+    );
+    assert_eq!(args("all")["symmetries"].as_array().map(Vec::len), Some(8));
+}
+
+#[test]
 fn plan_prints_path_breakdown_and_metrics() {
     let out = stdout(&[
         "plan",
@@ -122,6 +157,16 @@ fn bad_input_fails_with_a_message_not_a_panic() {
         (
             vec!["study", "--scenario-file", "/nonexistent.json"],
             "cannot read",
+        ),
+        (
+            vec![
+                "study",
+                "--scenario",
+                "paper-s1",
+                "--symmetries",
+                "rot90,flip",
+            ],
+            "--symmetries: unknown symmetry \"flip\"",
         ),
     ] {
         let out = ridgeline(&args);

@@ -685,6 +685,7 @@ async fn study_reports_the_cli_table() {
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries: ridgeline::planning::Symmetry::identity_only(),
     };
     let expected = ridgeline::planning::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
     let rows = done["result"]["algorithms"].as_array().expect("rows");
@@ -969,6 +970,58 @@ async fn evaluations_score_given_paths_and_name_bad_points() {
     assert_eq!(header(&r, "content-type"), "application/problem+json");
     let problem: Value = r.json().await.expect("json");
     assert_eq!(problem["errors"][0]["pointer"], "/path/1");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn studies_plan_in_the_frames_asked_for() {
+    use ridgeline::planning::Symmetry;
+    let s = start(small_config()).await;
+    let r = s
+        .post_json(
+            "/v1/studies",
+            &json!({"scenario": "paper-s1", "algorithms": ["gwo"], "runs": 8,
+                    "population": 10, "iterations": 5, "seed": 3, "symmetries": "all"}),
+        )
+        .await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = header(&r, "location");
+    let done = s.poll(&location, 60, |st| st == "succeeded").await;
+    let names: Vec<&str> = Symmetry::ALL.iter().map(|s| s.name()).collect();
+    assert_eq!(done["result"]["symmetries"], json!(names));
+    let spec = ridgeline::planning::StudySpec {
+        algorithms: vec![AlgorithmSpec::from_name("gwo").expect("gwo")],
+        runs: 8,
+        seed: 3,
+        budget: Budget::new(10, 5),
+        initialization: ridgeline::planning::Initialization::Guided,
+        polish: false,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries: Symmetry::ALL.to_vec(),
+    };
+    let expected = ridgeline::planning::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
+    let costs: Vec<f64> =
+        serde_json::from_value(done["result"]["algorithms"][0]["final_costs"].clone())
+            .expect("costs");
+    assert_eq!(costs, expected.algorithms[0].final_costs);
+
+    for (symmetries, pointer) in [
+        (json!(["identity", "flip"]), "/symmetries/1"),
+        (json!("some"), "/symmetries"),
+        (json!([]), "/symmetries"),
+        (json!(3), "/symmetries"),
+    ] {
+        let bad = s
+            .post_json(
+                "/v1/studies",
+                &json!({"scenario": "paper-s1", "symmetries": symmetries}),
+            )
+            .await;
+        let body = problem(bad, StatusCode::UNPROCESSABLE_ENTITY).await;
+        assert_eq!(
+            body["errors"][0]["pointer"], pointer,
+            "{symmetries}: {body}"
+        );
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

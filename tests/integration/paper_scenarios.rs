@@ -52,6 +52,7 @@ fn random_initialization_reproduces_the_recorded_paper_studies_bit_for_bit() {
             initialization: Initialization::Random,
             polish: false,
             guided_share: ridgeline::planning::GUIDED_SHARE,
+            symmetries: ridgeline::planning::Symmetry::identity_only(),
         };
         let report = run_study(&problem(name), name, &spec).expect("study");
         for a in &report.algorithms {
@@ -76,6 +77,7 @@ fn assert_all_feasible(name: &str) {
         initialization: Initialization::Random,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries: ridgeline::planning::Symmetry::identity_only(),
     };
     let report = run_study(&problem(name), name, &spec).expect("study");
     for a in &report.algorithms {
@@ -172,6 +174,7 @@ fn a_stopped_study_ends_early_without_a_table() {
         initialization: Initialization::Guided,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries: ridgeline::planning::Symmetry::identity_only(),
     };
     let finished = AtomicUsize::new(0);
     let on_run = |_: &ridgeline::planning::PlanResult| {

@@ -68,7 +68,7 @@ fn study_body() -> Value {
 
 /// The study of [`study_body`] on one machine, through the library.
 fn expected_study() -> ridgeline::planning::StudyReport {
-    study_on_one_machine(3, 20, 60)
+    study_on_one_machine(3, 20, 60, ridgeline::planning::Symmetry::identity_only())
 }
 
 /// The table `rows` of a study's JSON is `want`'s, but for wall times.
@@ -91,6 +91,7 @@ fn study_on_one_machine(
     runs: usize,
     population: usize,
     iterations: usize,
+    symmetries: Vec<ridgeline::planning::Symmetry>,
 ) -> ridgeline::planning::StudyReport {
     use ridgeline::optim::{AlgorithmSpec, Budget};
     let p = ridgeline::planning::preset("paper-s1").expect("preset");
@@ -111,6 +112,7 @@ fn study_on_one_machine(
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries,
     };
     let mut report = ridgeline::planning::run_study(&planner, "paper-s1", &spec).expect("study");
     report.compare_with("gwo").expect("reference");
@@ -221,7 +223,7 @@ fn replicas_running_runs_of(url: &str, study: &str) -> std::collections::BTreeSe
 }
 
 /// A study's runs are units of work of their own: two replicas run runs of
-/// one study, and it ends with the one-machine table.
+/// one study, each in its frame, and it ends with the one-machine table.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_studys_runs_spread_over_the_replicas() {
     let db = TestDatabase::new();
@@ -229,7 +231,8 @@ async fn a_studys_runs_spread_over_the_replicas() {
     let a = replica(&db, &dir, "a").await;
     let b = replica(&db, &dir, "b").await;
     let body = json!({"scenario": "paper-s1", "algorithms": ["gwo", "woa"], "runs": 4,
-                      "population": 30, "iterations": 300, "seed": 7});
+                      "population": 30, "iterations": 300, "seed": 7,
+                      "symmetries": ["identity", "mirror_x", "transpose", "rot270"]});
     let r = a.post("/v1/studies", &body, None).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let study: Value = r.json().await.expect("json");
@@ -255,10 +258,17 @@ async fn a_studys_runs_spread_over_the_replicas() {
         json!([]),
         "a study's runs are not listed as jobs"
     );
-    let want = tokio::task::spawn_blocking(|| study_on_one_machine(4, 30, 300))
-        .await
-        .expect("library study");
+    let want = tokio::task::spawn_blocking(|| {
+        use ridgeline::planning::Symmetry::*;
+        study_on_one_machine(4, 30, 300, vec![Identity, MirrorX, Transpose, Rot270])
+    })
+    .await
+    .expect("library study");
     assert_same_table(&done["result"]["algorithms"], &want);
+    assert_eq!(
+        done["result"]["symmetries"],
+        json!(["identity", "mirror_x", "transpose", "rot270"])
+    );
     a.kill();
     b.kill();
 }

@@ -182,6 +182,7 @@ fn spso_christmas_study_in_ci_size() {
         initialization: ridgeline::planning::Initialization::Random,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries: ridgeline::planning::Symmetry::identity_only(),
     };
     let mut report = run_study(&problem, "spso-christmas", &spec).expect("study");
     report.compare_with("spso").expect("reference");

@@ -35,7 +35,7 @@ use super::owner::Owner;
 use super::run::{Run, RunId, RunKind};
 use super::time::Timestamp;
 use crate::optim::AlgorithmSpec;
-use crate::planning::ScenarioSpec;
+use crate::planning::{ScenarioSpec, Symmetry};
 use crate::terrain::GeoFrame;
 use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
@@ -106,6 +106,10 @@ pub struct StudyRecipe {
     pub evaluations: Option<u64>,
     /// The algorithm the others are rank-sum tested against.
     pub reference: String,
+    /// The frames of the runs (`StudySpec::symmetries`; recipes from
+    /// before frames read as `[identity]`).
+    #[serde(default = "Symmetry::identity_only")]
+    pub symmetries: Vec<Symmetry>,
 }
 
 /// What it takes to run a run again: its kind's recipe.

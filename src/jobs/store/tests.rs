@@ -110,6 +110,7 @@ fn study_recipe() -> StudyRecipe {
         ],
         evaluations: Some(500),
         reference: "nqsma".into(),
+        symmetries: crate::planning::Symmetry::identity_only(),
     }
 }
 
@@ -262,6 +263,7 @@ fn studies_page_newest_first_without_their_tables() {
         initialization: Initialization::Guided,
         polish: false,
         guided_share: crate::planning::GUIDED_SHARE,
+        symmetries: crate::planning::Symmetry::identity_only(),
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     each_store(|store| {
@@ -344,6 +346,7 @@ fn every_record_round_trips() {
             initialization: Initialization::Guided,
             polish: false,
             guided_share: crate::planning::GUIDED_SHARE,
+            symmetries: crate::planning::Symmetry::identity_only(),
         };
         let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
         let done = store
@@ -1117,6 +1120,7 @@ fn version_6_runs() -> (Vec<Run>, StudyRecipe) {
         initialization: Initialization::Guided,
         polish: false,
         guided_share: crate::planning::GUIDED_SHARE,
+        symmetries: crate::planning::Symmetry::identity_only(),
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     let mut done = job(JobId::fresh(), JobStatus::Succeeded);
