@@ -115,6 +115,15 @@ pub fn study_text(r: &StudyReport) -> String {
             None => format!("{} iterations", r.iterations),
         }
     );
+    if r.symmetries.iter().any(|s| !s.is_identity()) {
+        let names: Vec<&str> = r.symmetries.iter().map(|s| s.name()).collect();
+        let _ = writeln!(
+            s,
+            "frames (run r in frames[r % {}]): {}\n",
+            names.len(),
+            names.join(", ")
+        );
+    }
     let _ = writeln!(
         s,
         "| algorithm | best | mean | std | median | worst | feasible | collapsed | evaluations | evals to 1 % | p vs {} | p (Holm) | A12 | time (s) |",
@@ -135,6 +144,12 @@ pub fn study_text(r: &StudyReport) -> String {
         let holm = a.p_value_holm.map_or_else(dash, |p| format!("{p:.2e}"));
         let a12 = a.a12.map_or_else(dash, |v| format!("{v:.2}"));
         let time = a.mean_seconds.map_or_else(dash, |t| format!("{t:.3}"));
+        // Rows stored before the diagnostic have no spreads: unknown, not 0.
+        let collapsed = if a.coordinate_spreads.iter().all(Option::is_none) && a.runs > 0 {
+            dash()
+        } else {
+            a.collapsed_runs.to_string()
+        };
         let _ = writeln!(
             s,
             "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {}/{} | {:.0} | {:.0} | {p} | {holm} | {a12} | {time} |",
@@ -146,7 +161,7 @@ pub fn study_text(r: &StudyReport) -> String {
             a.worst,
             a.feasible_runs,
             a.runs,
-            a.collapsed_runs,
+            collapsed,
             a.runs,
             a.mean_evaluations,
             a.mean_evaluations_to_1pct
@@ -268,7 +283,8 @@ mod tests {
             text.contains("| p vs ref | p (Holm) | A12 | time (s) |"),
             "{text}"
         );
-        assert!(text.contains("| 3/3 | 0/3 | 100 | 50 |"), "{text}");
+        // Rows without spreads (stored before the diagnostic): unknown.
+        assert!(text.contains("| 3/3 | –/3 | 100 | 50 |"), "{text}");
         // a: exact p = 0.1, Holm 2·0.1, A12 = 1; b ties ref, so normal.
         assert!(text.contains("| 1.00e-1* | 2.00e-1 | 1.00 | – |"), "{text}");
         let b = text.lines().find(|l| l.starts_with("| b |")).unwrap();

@@ -337,6 +337,8 @@ fn study_spec(
 ) -> CliResult<StudySpec> {
     let symmetries =
         Symmetry::parse_list(&args.symmetries).map_err(|e| format!("--symmetries: {e}"))?;
+    Symmetry::check_study(loaded.scenario.spec(), &symmetries, args.runs)
+        .map_err(|e| format!("--symmetries: {e}"))?;
     Ok(StudySpec {
         algorithms,
         runs: args.runs,

@@ -192,6 +192,8 @@ impl Submission for NewStudy {
                 .max(1) as usize,
             None => self.run.iterations,
         };
+        Symmetry::check_study(self.run.scenario.spec(), &self.symmetries, self.runs)
+            .map_err(ServiceError::Invalid)?;
         let total = self.algorithms.len().saturating_mul(self.runs);
         if total > limits.max_study_runs {
             return Err(ServiceError::Limit {

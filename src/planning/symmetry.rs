@@ -32,7 +32,7 @@
 use super::error::ValidationErrors;
 use super::geometry::Point;
 use super::obstacle::Obstacle;
-use super::scenario::{Scenario, ScenarioSpec};
+use super::scenario::{EncodingKind, Scenario, ScenarioSpec};
 use crate::terrain::{Extent, Terrain, TerrainError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -96,6 +96,60 @@ impl Symmetry {
             0 => Symmetry::Identity,
             n => frames[run % n],
         }
+    }
+
+    /// Whether the image of a scenario with `encoding` is the same search
+    /// problem. The spherical encoding centres its heading window on the
+    /// goal direction with its components swapped (the SPSO benchmark's
+    /// convention), so only the symmetries that commute with that swap
+    /// (identity, rot180, transpose, antitranspose) keep the window on the
+    /// image of the goal.
+    pub fn preserves(self, encoding: EncodingKind) -> bool {
+        match encoding {
+            EncodingKind::Cartesian => true,
+            EncodingKind::Spherical => matches!(
+                self,
+                Symmetry::Identity
+                    | Symmetry::Rot180
+                    | Symmetry::Transpose
+                    | Symmetry::Antitranspose
+            ),
+        }
+    }
+
+    /// Why a study of `runs` runs per algorithm over `spec` cannot plan in
+    /// `frames`: a frame that changes the search problem (`/symmetries/i`),
+    /// or runs that do not give every frame as many (`/runs`).
+    pub fn check_study(
+        spec: &ScenarioSpec,
+        frames: &[Symmetry],
+        runs: usize,
+    ) -> Result<(), ValidationErrors> {
+        let mut errors = ValidationErrors::default();
+        for (i, frame) in frames.iter().enumerate() {
+            if !frame.preserves(spec.encoding) {
+                errors.push(
+                    format!("/symmetries/{i}"),
+                    format!(
+                        "{} changes the problem of a spherical encoding, whose heading \
+                         window follows the SPSO benchmark's axes: use identity, rot180, \
+                         transpose or antitranspose",
+                        frame.name()
+                    ),
+                );
+            }
+        }
+        if frames.len() > 1 && !runs.is_multiple_of(frames.len()) {
+            errors.push(
+                "/runs",
+                format!(
+                    "must be a multiple of the {} symmetries, so that every frame has as \
+                     many runs, got {runs}",
+                    frames.len()
+                ),
+            );
+        }
+        errors.into_result(())
     }
 
     /// Whether it is the identity (for `skip_serializing_if`).
@@ -392,6 +446,78 @@ mod tests {
         assert_eq!(Symmetry::parse_list("all"), Ok(Symmetry::ALL.to_vec()));
         let e = Symmetry::parse_list("identity,flip").unwrap_err();
         assert!(e.contains("\"flip\"") && e.contains("mirror_x"), "{e}");
+    }
+
+    #[test]
+    fn a_study_plans_only_in_frames_that_keep_its_search_problem() {
+        let paper = crate::planning::preset("paper-s1")
+            .expect("preset")
+            .scenario;
+        assert!(Symmetry::check_study(&paper, &Symmetry::ALL, 16).is_ok());
+        let uneven = Symmetry::check_study(&paper, &Symmetry::ALL, 10).expect_err("10 runs");
+        assert_eq!(uneven.errors[0].pointer, "/runs");
+        // The spherical encoding keeps its window on the goal under the four
+        // symmetries that commute with swapping x and y, and only those.
+        let spherical = crate::planning::preset("spso-christmas")
+            .expect("preset")
+            .scenario;
+        let refused: Vec<String> = Symmetry::check_study(&spherical, &Symmetry::ALL, 8)
+            .expect_err("four frames change it")
+            .errors
+            .iter()
+            .map(|e| e.pointer.clone())
+            .collect();
+        assert_eq!(
+            refused,
+            [
+                "/symmetries/1",
+                "/symmetries/3",
+                "/symmetries/4",
+                "/symmetries/5"
+            ],
+            "rot90, rot270, mirror_x, mirror_y"
+        );
+        let kept = [
+            Symmetry::Identity,
+            Symmetry::Rot180,
+            Symmetry::Transpose,
+            Symmetry::Antitranspose,
+        ];
+        assert!(Symmetry::check_study(&spherical, &kept, 8).is_ok());
+    }
+
+    /// The path the middle of `scenario`'s search box decodes to.
+    fn middle_path(scenario: &Scenario) -> Vec<Point> {
+        let encoding = crate::planning::encoding::for_scenario(scenario).expect("encoding");
+        let b = encoding.bounds();
+        let x: Vec<f64> = b
+            .lower()
+            .iter()
+            .zip(b.upper())
+            .map(|(lo, hi)| 0.5 * (lo + hi))
+            .collect();
+        let mut out = crate::planning::path::PathBuf::from_points(&[]);
+        encoding.decode(&x, &mut out);
+        out.as_slice().to_vec()
+    }
+
+    #[test]
+    fn the_spherical_search_box_maps_onto_its_image_only_in_the_frames_kept() {
+        // The same point of the box (its middle) must decode, in the image
+        // scenario, to the image of the path it decodes to here.
+        let sc = scenario("spso-christmas");
+        let extent = sc.terrain().extent();
+        let here = middle_path(&sc);
+        for s in Symmetry::ALL {
+            let image = s.scenario(&sc).expect("image");
+            let there = middle_path(&image);
+            let mapped = s.path(&extent, &here);
+            let same = there.len() == mapped.len()
+                && there.iter().zip(&mapped).all(|(a, b)| {
+                    close(a.x, b.x, 1e-9) && close(a.y, b.y, 1e-9) && close(a.z, b.z, 1e-9)
+                });
+            assert_eq!(same, s.preserves(EncodingKind::Spherical), "{}", s.name());
+        }
     }
 
     #[test]

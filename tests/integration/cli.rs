@@ -78,7 +78,7 @@ fn study_plans_in_the_frames_asked_for() {
             "--algorithms",
             "gwo",
             "--runs",
-            "3",
+            "8",
             "--iterations",
             "5",
             "--population",

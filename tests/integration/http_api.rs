@@ -1002,16 +1002,24 @@ async fn studies_plan_in_the_frames_asked_for() {
             .expect("costs");
     assert_eq!(costs, expected.algorithms[0].final_costs);
 
-    for (symmetries, pointer) in [
-        (json!(["identity", "flip"]), "/symmetries/1"),
-        (json!("some"), "/symmetries"),
-        (json!([]), "/symmetries"),
-        (json!(3), "/symmetries"),
+    for (scenario, symmetries, pointer) in [
+        ("paper-s1", json!(["identity", "flip"]), "/symmetries/1"),
+        ("paper-s1", json!("some"), "/symmetries"),
+        ("paper-s1", json!([]), "/symmetries"),
+        ("paper-s1", json!(3), "/symmetries"),
+        // The default 10 runs do not share out over 8 frames.
+        ("paper-s1", json!("all"), "/runs"),
+        // A mirror changes the spherical encoding's heading window.
+        (
+            "spso-christmas",
+            json!(["rot180", "mirror_x"]),
+            "/symmetries/1",
+        ),
     ] {
         let bad = s
             .post_json(
                 "/v1/studies",
-                &json!({"scenario": "paper-s1", "symmetries": symmetries}),
+                &json!({"scenario": scenario, "symmetries": symmetries}),
             )
             .await;
         let body = problem(bad, StatusCode::UNPROCESSABLE_ENTITY).await;
