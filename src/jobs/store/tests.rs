@@ -58,41 +58,52 @@ fn each_store(check: impl Fn(&dyn Store)) {
     check(&pg);
 }
 
-/// Queued and running plan jobs with their results and recipes, oldest
-/// first: what a restart finds.
-fn unfinished_jobs(store: &dyn Store) -> StoreResult<Vec<(Job, JobRecipe)>> {
+/// Queued and running runs of `kind` with their results and recipes,
+/// oldest first: what a restart finds.
+fn unfinished(store: &dyn Store, kind: RunKind) -> StoreResult<Vec<(Run, Recipe)>> {
     let mut found = Vec::new();
     for listed in store
-        .list_jobs(None, None, None, 1000)?
+        .list_runs(kind, None, None, None, 1000)?
         .items
         .into_iter()
         .rev()
     {
-        if listed.run.status.is_finished() {
+        if listed.info().status.is_finished() {
             continue;
         }
-        let job = store.job(listed.id)?.expect("listed");
-        found.push((job, store.job_recipe(listed.id)?.expect("recipe")));
+        let id = listed.id();
+        found.push((
+            store.run(id)?.expect("listed"),
+            store.recipe(id)?.expect("recipe"),
+        ));
     }
     Ok(found)
 }
 
-/// [`unfinished_jobs`] for studies.
-fn unfinished_studies(store: &dyn Store) -> StoreResult<Vec<(Study, StudyRecipe)>> {
-    let mut found = Vec::new();
-    for listed in store
-        .list_studies(None, None, None, 1000)?
-        .items
+/// [`unfinished`] plan jobs, as jobs.
+fn unfinished_jobs(store: &dyn Store) -> StoreResult<Vec<(Job, JobRecipe)>> {
+    Ok(unfinished(store, RunKind::Plan)?
         .into_iter()
-        .rev()
-    {
-        if listed.run.status.is_finished() {
-            continue;
-        }
-        let study = store.study(listed.id)?.expect("listed");
-        found.push((study, store.study_recipe(listed.id)?.expect("recipe")));
-    }
-    Ok(found)
+        .map(|(run, recipe)| {
+            (
+                run.into_job().expect("a job"),
+                recipe.into_job().expect("a job's"),
+            )
+        })
+        .collect())
+}
+
+/// [`unfinished`] studies, as studies.
+fn unfinished_studies(store: &dyn Store) -> StoreResult<Vec<(Study, StudyRecipe)>> {
+    Ok(unfinished(store, RunKind::Study)?
+        .into_iter()
+        .map(|(run, recipe)| {
+            (
+                run.into_study().expect("a study"),
+                recipe.into_study().expect("a study's"),
+            )
+        })
+        .collect())
 }
 
 fn recipe() -> JobRecipe {
