@@ -5,9 +5,9 @@ use super::error::{ApiError, ApiResult, Problem, SubmitProblems};
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::jobs::created;
-use super::types::{ListQuery, StudyRequest};
+use super::types::{ListQuery, StudyBudgetKind, StudyRequest};
 use super::AppState;
-use crate::jobs::{NewStudy, Page, StudyId, StudyView};
+use crate::jobs::{NewStudy, Page, StudyBudget, StudyId, StudyView};
 use crate::optim::AlgorithmSpec;
 use crate::planning::Symmetry;
 use axum::extract::State;
@@ -83,7 +83,8 @@ pub async fn create_study(
         )?,
         algorithms,
         runs,
-        evaluations: req.evaluations,
+        budget: study_budget(req.budget, req.evaluations, req.budgets)?,
+        instances: req.instances,
         reference: req.reference,
         symmetries: req.symmetries.unwrap_or_else(Symmetry::identity_only),
     };
@@ -107,6 +108,42 @@ pub async fn create_study(
         format!("/v1/studies/{}", study.id),
         StudyView::from(study),
     ))
+}
+
+/// The request's budget: equal evaluations unless it asks for the
+/// paper's iterations, at the evaluations or budgets it lists.
+fn study_budget(
+    kind: Option<StudyBudgetKind>,
+    evaluations: Option<u64>,
+    budgets: Option<Vec<u64>>,
+) -> ApiResult<StudyBudget> {
+    match (
+        kind.unwrap_or(StudyBudgetKind::Evaluations),
+        evaluations,
+        budgets,
+    ) {
+        (_, Some(_), Some(_)) => Err(ApiError::invalid(
+            "/budgets",
+            "give either evaluations (one budget) or budgets (several), not both",
+        )),
+        (StudyBudgetKind::Iterations, None, None) => Ok(StudyBudget::Iterations),
+        (StudyBudgetKind::Iterations, ..) => Err(ApiError::invalid(
+            "/budget",
+            "an iteration budget takes no evaluations or budgets; leave budget out (equal \
+             evaluations) to give them",
+        )),
+        (StudyBudgetKind::Evaluations, e, None) => Ok(StudyBudget::Evaluations {
+            budgets: e.into_iter().collect(),
+            field: "/evaluations",
+        }),
+        (StudyBudgetKind::Evaluations, None, Some(list)) if list.is_empty() => Err(
+            ApiError::invalid("/budgets", "must list at least one budget"),
+        ),
+        (StudyBudgetKind::Evaluations, None, Some(list)) => Ok(StudyBudget::Evaluations {
+            budgets: list,
+            field: "/budgets",
+        }),
+    }
 }
 
 /// List studies, newest first.

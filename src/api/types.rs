@@ -2,7 +2,7 @@
 
 use crate::jobs::{JobStatus, PoolStats};
 use crate::optim::{AlgorithmSpec, ConvergencePoint, StopReason};
-use crate::planning::{Initialization, ScenarioSpec, Symmetry};
+use crate::planning::{Initialization, InstancesSpec, ScenarioSpec, Symmetry};
 use crate::terrain::{DemFormat, HillsSpec};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
@@ -250,9 +250,28 @@ pub struct StudyRequest {
     /// Polish every run's path (default false: a study compares algorithms).
     pub polish: Option<bool>,
     pub label: Option<String>,
-    /// Equal-evaluation budget: every algorithm runs to this many
-    /// evaluations and its schedules end there (`iterations` is then ignored).
+    /// How the runs' effort is bounded: `evaluations` (default: every
+    /// algorithm gets the same number of objective evaluations, which its
+    /// schedules end with) or `iterations` (the paper's: every algorithm
+    /// makes `iterations` iterations, whatever they cost; algorithms spend
+    /// different evaluations per iteration).
+    pub budget: Option<StudyBudgetKind>,
+    /// The equal-evaluation budget (default: population × (iterations +
+    /// 1), what the iterations nominally buy); `iterations` then only
+    /// bounds it from above.
+    #[schema(minimum = 1, example = 10000)]
     pub evaluations: Option<u64>,
+    /// Several equal-evaluation budgets (2–4 distinct values, instead of
+    /// `evaluations`): every run is made at each, and the study reports a
+    /// table per budget (`tables`), the main one at the largest.
+    #[schema(min_items = 1, max_items = 4, example = json!([10000, 50000]))]
+    pub budgets: Option<Vec<u64>>,
+    /// Compare on generated instances instead of the scenario as given:
+    /// seeded random starts, goals and fields of columns that block the
+    /// direct line, on the scenario's terrain with its limits, weights and
+    /// objective. The study then reports a table per instance (`tables`)
+    /// and each algorithm's mean rank and win rate over them (`rankings`).
+    pub instances: Option<InstancesSpec>,
     /// Algorithm the others are tested against with the rank-sum test
     /// (default: the first).
     pub reference: Option<String>,
@@ -263,6 +282,16 @@ pub struct StudyRequest {
     /// `JobRequest.callback_url`).
     #[schema(example = "https://hooks.example.com/ridgeline")]
     pub callback_url: Option<String>,
+}
+
+/// How a study bounds its runs' effort.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum StudyBudgetKind {
+    /// Equal objective evaluations for every algorithm (default).
+    Evaluations,
+    /// The paper's iteration budget.
+    Iterations,
 }
 
 /// `POST /v1/terrains` with a JSON body: exactly one of `synthetic` and `grid`.

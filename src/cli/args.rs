@@ -107,6 +107,14 @@ impl From<ConstraintHandlingArg> for crate::planning::ConstraintHandling {
     }
 }
 
+/// `study --budget`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum BudgetArg {
+    #[default]
+    Evaluations,
+    Iterations,
+}
+
 /// `--initialization`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum InitializationArg {
@@ -173,6 +181,25 @@ pub struct StudyArgs {
     /// `--runs` stays the count per algorithm.
     #[arg(long, default_value = "identity", value_name = "all|NAME,NAME")]
     pub symmetries: String,
+    /// How runs are bounded: `evaluations` (every algorithm gets the same
+    /// evaluations: --evaluations, or population × (iterations + 1)) or
+    /// `iterations` (the paper's: every algorithm makes --iterations
+    /// iterations, whatever they cost).
+    #[arg(long, value_enum, default_value_t = BudgetArg::Evaluations)]
+    pub budget: BudgetArg,
+    /// Several equal-evaluation budgets, e.g. `10000,50000`: every run is
+    /// made at each, a table per budget.
+    #[arg(long, value_delimiter = ',', conflicts_with = "evaluations")]
+    pub budgets: Vec<u64>,
+    /// Compare on this many generated instances (random start, goal and
+    /// columns blocking the direct line, on the scenario's terrain)
+    /// instead of the scenario: a table per instance, and each
+    /// algorithm's mean rank and win rate over them.
+    #[arg(long, value_name = "N")]
+    pub instances: Option<usize>,
+    /// Seed of the generated instances.
+    #[arg(long, default_value_t = 1)]
+    pub instance_seed: u64,
     /// Also write study-convergence.svg (mean curves) into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,

@@ -1,6 +1,6 @@
 //! Text renderings for people; `--format json` prints the structs instead.
 
-use crate::planning::{PathReport, PlanResult, RankSumMethod, StudyReport};
+use crate::planning::{AlgorithmSummary, PathReport, PlanResult, RankSumMethod, StudyReport};
 use std::fmt::Write;
 
 pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
@@ -103,17 +103,33 @@ pub fn report_text(r: &PathReport) -> String {
 
 pub fn study_text(r: &StudyReport) -> String {
     let mut s = String::new();
+    let budgets: Vec<Option<u64>> = if r.tables.is_empty() {
+        vec![r.max_evaluations]
+    } else {
+        let mut b: Vec<Option<u64>> = r.tables.iter().map(|t| t.max_evaluations).collect();
+        b.dedup();
+        b.sort();
+        b.dedup();
+        b
+    };
+    let effort = |e: Option<u64>| match e {
+        Some(e) => format!("{e} evaluations each"),
+        None => format!("{} iterations", r.iterations),
+    };
+    let instances = r.rankings.first().map(|k| k.instances);
     let _ = writeln!(
         s,
-        "{}: {} runs per algorithm, seed {}, population {}, {}\n",
+        "{}{}: {} runs per algorithm, seed {}, population {}, {}\n",
         r.scenario,
+        instances.map_or_else(String::new, |n| format!(" ({n} generated instances)")),
         r.runs,
         r.seed,
         r.population,
-        match r.max_evaluations {
-            Some(e) => format!("{e} evaluations each"),
-            None => format!("{} iterations", r.iterations),
-        }
+        budgets
+            .iter()
+            .map(|&e| effort(e))
+            .collect::<Vec<_>>()
+            .join(", then ")
     );
     if r.symmetries.iter().any(|s| !s.is_identity()) {
         let names: Vec<&str> = r.symmetries.iter().map(|s| s.name()).collect();
@@ -124,21 +140,97 @@ pub fn study_text(r: &StudyReport) -> String {
             names.join(", ")
         );
     }
+    let reference = r.reference.as_deref();
+    let mut notes = TableNotes::default();
+    if r.tables.is_empty() {
+        s.push_str(&table_text(&r.algorithms, reference, &mut notes));
+    }
+    for t in &r.tables {
+        let which = match (&t.instance, &t.scenario) {
+            (Some(i), Some(sc)) => format!(
+                "instance {i} (start {:.0}, {:.0}, {:.0} → goal {:.0}, {:.0}, {:.0}; {} obstacles), ",
+                sc.start[0], sc.start[1], sc.start[2], sc.goal[0], sc.goal[1], sc.goal[2],
+                sc.obstacles.len()
+            ),
+            _ => String::new(),
+        };
+        let _ = writeln!(s, "{which}{}:\n", effort(t.max_evaluations));
+        s.push_str(&table_text(&t.algorithms, reference, &mut notes));
+        s.push('\n');
+    }
+    for k in &r.rankings {
+        let _ = writeln!(
+            s,
+            "\nover {} instances, {} (rank by mean cost on each instance):\n",
+            k.instances,
+            effort(k.max_evaluations)
+        );
+        let _ = writeln!(
+            s,
+            "| algorithm | mean rank | wins | win rate | feasible runs |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+        for st in &k.standings {
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {}/{} | {:.0} % | {:.0} % |",
+                st.algorithm,
+                st.mean_rank,
+                st.wins,
+                k.instances,
+                100.0 * st.win_rate,
+                100.0 * st.feasible_share
+            );
+        }
+    }
+    // After a blank line, or Markdown would read the notes as table rows.
+    let mut lines = Vec::new();
+    if notes.collapsed {
+        lines.push("collapsed: runs whose best vector has every coordinate at the same fraction of its interval (all waypoints at one point).");
+    }
+    if notes.exact {
+        lines.push("* exact p-value (distribution of U: no ties, at most 8 runs in a sample); the others by the normal approximation.");
+    }
+    if r.reference.is_some() {
+        lines.push("p (Holm): adjusted over the algorithms tested against the reference. A12: share of run pairs in which the algorithm ends lower (better) than the reference, ties counting half.");
+    }
+    if !r.rankings.is_empty() {
+        lines.push("wins: instances on which the algorithm's mean cost was the lowest (ties count for each).");
+    }
+    if !lines.is_empty() {
+        let _ = writeln!(s, "\n{}", lines.join("\n"));
+    }
+    s
+}
+
+/// What the tables printed need explained below them.
+#[derive(Default)]
+struct TableNotes {
+    collapsed: bool,
+    exact: bool,
+}
+
+/// One table of a study: a row per algorithm.
+fn table_text(
+    rows: &[AlgorithmSummary],
+    reference: Option<&str>,
+    notes: &mut TableNotes,
+) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "| algorithm | best | mean | std | median | worst | feasible | collapsed | evaluations | evals to 1 % | p vs {} | p (Holm) | A12 | time (s) |",
-        r.reference.as_deref().unwrap_or("–")
+        reference.unwrap_or("–")
     );
     let _ = writeln!(
         s,
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     let dash = || "–".to_string();
-    let mut any_exact = false;
-    for a in &r.algorithms {
+    for a in rows {
         let p = a.rank_sum.map_or_else(dash, |r| {
             let exact = r.method == RankSumMethod::Exact;
-            any_exact |= exact;
+            notes.exact |= exact;
             format!("{:.2e}{}", r.p_value, if exact { "*" } else { "" })
         });
         let holm = a.p_value_holm.map_or_else(dash, |p| format!("{p:.2e}"));
@@ -150,6 +242,7 @@ pub fn study_text(r: &StudyReport) -> String {
         } else {
             a.collapsed_runs.to_string()
         };
+        notes.collapsed |= a.collapsed_runs > 0;
         let _ = writeln!(
             s,
             "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {}/{} | {}/{} | {:.0} | {:.0} | {p} | {holm} | {a12} | {time} |",
@@ -166,20 +259,6 @@ pub fn study_text(r: &StudyReport) -> String {
             a.mean_evaluations,
             a.mean_evaluations_to_1pct
         );
-    }
-    // After a blank line, or Markdown would read the notes as table rows.
-    let mut notes = Vec::new();
-    if r.algorithms.iter().any(|a| a.collapsed_runs > 0) {
-        notes.push("collapsed: runs whose best vector has every coordinate at the same fraction of its interval (all waypoints at one point).");
-    }
-    if any_exact {
-        notes.push("* exact p-value (distribution of U: no ties, at most 8 runs in a sample); the others by the normal approximation.");
-    }
-    if r.reference.is_some() {
-        notes.push("p (Holm): adjusted over the algorithms tested against the reference. A12: share of run pairs in which the algorithm ends lower (better) than the reference, ties counting half.");
-    }
-    if !notes.is_empty() {
-        let _ = writeln!(s, "\n{}", notes.join("\n"));
     }
     s
 }

@@ -1,4 +1,6 @@
-use super::args::{Cli, Command, EvaluateArgs, Format, PlanArgs, ScenarioArgs, StudyArgs};
+use super::args::{
+    BudgetArg, Cli, Command, EvaluateArgs, Format, PlanArgs, ScenarioArgs, StudyArgs,
+};
 use super::output;
 use super::plot;
 use crate::export::{ExportFormat, Mission};
@@ -6,9 +8,9 @@ use crate::geo;
 use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
 use crate::planning::budget::{self, BudgetLimits, RunShape};
 use crate::planning::{
-    evaluate_given_path, plan, preset, presets, reachable, real_terrain, run_study, PlanSettings,
-    Planner, Scenario, ScenarioSpec, StudySpec, Symmetry, DEFAULT_ITERATIONS, DEFAULT_POPULATION,
-    PRESET_NAMES, UNREACHABLE,
+    evaluate_given_path, generate_instances, plan, preset, presets, reachable, real_terrain,
+    run_study, InstancesSpec, PlanSettings, Planner, Scenario, ScenarioSpec, StudySpec, Symmetry,
+    DEFAULT_ITERATIONS, DEFAULT_POPULATION, MAX_BUDGETS, PRESET_NAMES, UNREACHABLE,
 };
 use crate::terrain::GeoFrame;
 use crate::terrain::{self, Terrain};
@@ -150,6 +152,7 @@ fn check_budget(loaded: &Loaded, algorithms: &[AlgorithmSpec], runs: usize) -> C
         iterations: loaded.budget.iterations,
         dimension: loaded.scenario.largest_dimension(),
         runs,
+        tables: 1,
     };
     budget::check(&shape, &BudgetLimits::NONE).map_err(|refusal| {
         let list: Vec<String> = refusal
@@ -296,16 +299,14 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         .iter()
         .map(|a| algorithm_variant(a))
         .collect::<CliResult<Vec<_>>>()?;
-    check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
     let spec = study_spec(&args, &loaded, algorithms)?;
+    check_budget(&loaded, &spec.algorithms, spec.tasks().len())?;
     if spec.runs == 0 {
         return Err("--runs must be at least 1".into());
     }
     let mut report = run_study(&plannable(&loaded)?, &loaded.name, &spec)?;
     // Variants are reported under the label they were asked for.
-    for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
-        summary.algorithm = label.trim().to_string();
-    }
+    report.relabel(&labels(&args));
     let reference = args
         .reference
         .clone()
@@ -313,9 +314,7 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
         .unwrap_or_default();
     report.compare_with(&reference)?;
     if args.no_timings {
-        for a in &mut report.algorithms {
-            a.mean_seconds = None;
-        }
+        report.drop_timings();
     }
     if let Some(dir) = &args.plot {
         plot::announce(&plot::write_study_pictures(dir, &report)?);
@@ -339,16 +338,70 @@ fn study_spec(
         Symmetry::parse_list(&args.symmetries).map_err(|e| format!("--symmetries: {e}"))?;
     Symmetry::check_study(loaded.scenario.spec(), &symmetries, args.runs)
         .map_err(|e| format!("--symmetries: {e}"))?;
+    let (budget, budgets) = study_budget(args, &loaded.budget)?;
+    let instances = match args.instances {
+        None => Vec::new(),
+        Some(count) => {
+            let spec = InstancesSpec {
+                count,
+                seed: args.instance_seed,
+            };
+            spec.check("--instances")
+                .map_err(|(_, message)| format!("--instances: {message}"))?;
+            generate_instances(&loaded.scenario, &spec).map_err(|e| format!("--instances: {e}"))?
+        }
+    };
     Ok(StudySpec {
         algorithms,
         runs: args.runs,
         seed: args.seed,
-        budget: loaded.budget.clone(),
+        budget,
         initialization: args.scenario.initialization.into(),
         polish: args.polish,
         guided_share: args.scenario.guided_share,
         symmetries,
+        budgets,
+        instances,
     })
+}
+
+/// A study's budget and its several equal-evaluation budgets (ascending,
+/// or none): by default equal evaluations, at `--evaluations`,
+/// `--budgets`, or what the iterations nominally buy.
+fn study_budget(args: &StudyArgs, loaded: &Budget) -> CliResult<(Budget, Vec<u64>)> {
+    let given = loaded.max_evaluations.is_some() || !args.budgets.is_empty();
+    if args.budget == BudgetArg::Iterations {
+        return if given {
+            Err("--budget iterations takes no --evaluations, --max-evaluations or --budgets".into())
+        } else {
+            Ok((loaded.clone(), Vec::new()))
+        };
+    }
+    let mut budgets = args.budgets.clone();
+    budgets.sort_unstable();
+    budgets.dedup();
+    if budgets.len() > MAX_BUDGETS || budgets.contains(&0) {
+        return Err(format!("--budgets: 1 to {MAX_BUDGETS} budgets, each at least 1").into());
+    }
+    let largest = match (budgets.last(), loaded.max_evaluations) {
+        (Some(&e), _) | (None, Some(e)) => e,
+        (None, None) => (loaded.population as u64).saturating_mul(loaded.iterations as u64 + 1),
+    };
+    // Every iteration spends at least one evaluation.
+    let iterations = usize::try_from(largest).map_err(|_| "the evaluation budget is too large")?;
+    let budget = Budget::new(loaded.population, iterations.max(1)).with_max_evaluations(largest);
+    if budgets.len() == 1 {
+        budgets.clear();
+    }
+    Ok((budget, budgets))
+}
+
+/// The algorithms as the command line names them (variants included).
+fn labels(args: &StudyArgs) -> Vec<String> {
+    args.algorithms
+        .iter()
+        .map(|a| a.trim().to_string())
+        .collect()
 }
 
 /// `study --suite real-terrain`: the study on every case of the suite,
@@ -372,14 +425,12 @@ fn suite_command(mut args: StudyArgs) -> CliResult<()> {
         let loaded = load(&args.scenario).map_err(|e| {
             format!("{case}: {e} (the suite reads its DEMs from RIDGELINE_DATA_DIR, default ../shared/data)")
         })?;
-        check_budget(&loaded, &algorithms, algorithms.len() * args.runs)?;
         let spec = study_spec(&args, &loaded, algorithms.clone())?;
+        check_budget(&loaded, &algorithms, spec.tasks().len())?;
         let mut report = run_study(&plannable(&loaded)?, case, &spec)?;
-        for (summary, label) in report.algorithms.iter_mut().zip(&args.algorithms) {
-            summary.algorithm = label.trim().to_string();
-            if args.no_timings {
-                summary.mean_seconds = None;
-            }
+        report.relabel(&labels(&args));
+        if args.no_timings {
+            report.drop_timings();
         }
         reports.push(report);
     }

@@ -13,25 +13,28 @@ use super::ids::JobId;
 use super::model::{Job, JobStatus, RunInfo, Study, StudyRun, Timestamps};
 use super::store::StudyRecipe;
 use crate::optim::Budget;
-use crate::planning::{run_seed, StudyReport, StudySpec, Symmetry, GUIDED_SHARE};
+use crate::planning::{run_seed, task_budget, StudyReport, StudySpec, StudyTask, GUIDED_SHARE};
 
 /// Starts a queued study (queued → running, counted as an attempt, with
 /// no lease: its runs hold their own) and gives the jobs of its runs, in
-/// (algorithm, run) order, queued; empty unless it was queued. The runs
-/// keep the study's creation time (they are as old as the request that
-/// made them), and stores claim them in the study's turn.
+/// [`StudySpec::tasks`] order (instance, budget, algorithm, run), queued;
+/// empty unless it was queued. The runs keep the study's creation time
+/// (they are as old as the request that made them), and stores claim them
+/// in the study's turn. A run's recipe is `recipe.run_recipe(instance)`.
 pub fn fan_out(study: &mut Study, recipe: &StudyRecipe) -> Vec<Job> {
     if !study.run.start() {
         return Vec::new();
     }
+    let spec = study_spec(study, recipe);
     let created_at = study.run.timestamps.created_at;
-    let mut jobs = Vec::with_capacity(recipe.algorithms.len() * study.runs);
-    for (algorithm, spec) in recipe.algorithms.iter().enumerate() {
-        for run in 0..study.runs {
+    spec.tasks()
+        .into_iter()
+        .map(|task| {
             let run_info = RunInfo {
                 label: None,
                 status: JobStatus::Queued,
-                seed: run_seed(study.run.seed, run),
+                seed: run_seed(study.run.seed, task.run),
+                iterations: task_budget(&spec.budget, task.max_evaluations).iterations,
                 attempts: 0,
                 // The study reports its end, not each run.
                 callback_url: None,
@@ -43,19 +46,42 @@ pub fn fan_out(study: &mut Study, recipe: &StudyRecipe) -> Vec<Job> {
                 },
                 ..study.run.clone()
             };
-            jobs.push(Job {
+            Job {
                 study_run: Some(StudyRun {
                     study: study.id,
-                    algorithm,
-                    run,
-                    max_evaluations: recipe.evaluations,
-                    symmetry: Symmetry::of_run(&recipe.symmetries, run),
+                    instance: task.instance,
+                    algorithm: task.algorithm,
+                    run: task.run,
+                    max_evaluations: task.max_evaluations,
+                    symmetry: spec.run_symmetry(task.run),
                 }),
-                ..Job::new(JobId::fresh(), run_info, spec.clone())
-            });
-        }
+                ..Job::new(
+                    JobId::fresh(),
+                    run_info,
+                    recipe.algorithms[task.algorithm].clone(),
+                )
+            }
+        })
+        .collect()
+}
+
+/// The study as the planning core describes it: what `run_study` would
+/// run on one machine.
+fn study_spec(study: &Study, recipe: &StudyRecipe) -> StudySpec {
+    let mut budget = Budget::new(study.run.population, study.run.iterations);
+    budget.max_evaluations = recipe.evaluations;
+    StudySpec {
+        algorithms: recipe.algorithms.clone(),
+        runs: study.runs,
+        seed: study.run.seed,
+        budget,
+        initialization: study.run.initialization,
+        guided_share: GUIDED_SHARE,
+        polish: study.run.polish,
+        symmetries: recipe.symmetries.clone(),
+        budgets: recipe.budgets.clone(),
+        instances: recipe.instances.clone(),
     }
-    jobs
 }
 
 /// Where a study stands, by its runs.
@@ -109,35 +135,42 @@ pub fn study_report(
     recipe: &StudyRecipe,
     runs: &[Job],
 ) -> Result<StudyReport, String> {
-    let mut ordered: Vec<&Job> = runs.iter().collect();
-    ordered.sort_by_key(|j| j.study_run.map(|r| (r.algorithm, r.run)));
-    let expected = recipe.algorithms.len() * study.runs;
-    if ordered.len() != expected {
+    let spec = study_spec(study, recipe);
+    let tasks = spec.tasks();
+    let mut ordered: Vec<(usize, &Job)> = Vec::with_capacity(runs.len());
+    for job in runs {
+        let Some(run) = job.study_run else {
+            return Err(format!("job {} is not a study's run", job.id));
+        };
+        let task = StudyTask {
+            instance: run.instance,
+            max_evaluations: run.max_evaluations,
+            algorithm: run.algorithm,
+            run: run.run,
+        };
+        let place = tasks
+            .iter()
+            .position(|t| *t == task)
+            .ok_or_else(|| format!("run job {} is not one of the study's runs", job.id))?;
+        ordered.push((place, job));
+    }
+    ordered.sort_by_key(|(place, _)| *place);
+    ordered.dedup_by_key(|(place, _)| *place);
+    if ordered.len() != tasks.len() {
         return Err(format!(
-            "the study has {} of its {expected} runs",
-            ordered.len()
+            "the study has {} of its {} runs",
+            ordered.len(),
+            tasks.len()
         ));
     }
     let results = ordered
         .iter()
-        .map(|j| {
+        .map(|(_, j)| {
             j.result
                 .clone()
                 .ok_or_else(|| format!("run job {} has no result", j.id))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut budget = Budget::new(study.run.population, study.run.iterations);
-    budget.max_evaluations = recipe.evaluations;
-    let spec = StudySpec {
-        algorithms: recipe.algorithms.clone(),
-        runs: study.runs,
-        seed: study.run.seed,
-        budget,
-        initialization: study.run.initialization,
-        guided_share: GUIDED_SHARE,
-        polish: study.run.polish,
-        symmetries: recipe.symmetries.clone(),
-    };
     let mut report = spec.report(&study.run.scenario, &results);
     report.compare_with(&recipe.reference)?;
     Ok(report)
@@ -149,7 +182,9 @@ mod tests {
     use crate::jobs::ids::{StudyId, TerrainId};
     use crate::jobs::model::StudyProgress;
     use crate::optim::{AlgorithmSpec, NoObserver};
-    use crate::planning::{plan, preset, run_study, Initialization, PlanResult, Planner, Scenario};
+    use crate::planning::{
+        plan, preset, run_study, Initialization, PlanResult, Planner, Scenario, Symmetry,
+    };
     use std::sync::Arc;
 
     fn recipe() -> StudyRecipe {
@@ -162,6 +197,8 @@ mod tests {
             evaluations: Some(300),
             reference: "gwo".into(),
             symmetries: Symmetry::identity_only(),
+            budgets: Vec::new(),
+            instances: Vec::new(),
         }
     }
 
@@ -193,10 +230,12 @@ mod tests {
     /// is the one `run_study` makes on one machine.
     fn runs_planned_apart_make_the_one_machine_table(recipe: &StudyRecipe, runs: usize) {
         let terrain = Arc::new(crate::terrain::builtin("paper").expect("paper"));
-        let scenario = Arc::new(Scenario::new(recipe.scenario.clone(), terrain).expect("scenario"));
+        let scenario =
+            Arc::new(Scenario::new(recipe.scenario.clone(), terrain.clone()).expect("scenario"));
         let mut study = queued_study(runs);
         let mut jobs = fan_out(&mut study, recipe);
-        assert_eq!(jobs.len(), 2 * runs);
+        let tables = recipe.instances.len().max(1) * recipe.budgets.len().max(1);
+        assert_eq!(jobs.len(), 2 * runs * tables);
         assert_eq!(study.run.status, JobStatus::Running);
         assert!(
             fan_out(&mut study, recipe).is_empty(),
@@ -206,7 +245,11 @@ mod tests {
         // Each run on a planner of its own, as on any replica, in another
         // order, its result read back from JSON as a store gives it.
         for job in jobs.iter_mut().rev() {
-            let image = job.frame().image(Arc::clone(&scenario)).expect("image");
+            // On its instance, as the store's recipe of the run gives it.
+            let instance = job.study_run.expect("a run").instance;
+            let spec = recipe.run_recipe(instance).scenario;
+            let on = Arc::new(Scenario::new(spec, terrain.clone()).expect("instance"));
+            let image = job.frame().image(on).expect("image");
             let planner = Planner::new(image).expect("planner");
             let budget = Budget::new(job.run.population, job.run.iterations);
             let result = plan(&planner, &job.plan_settings(budget), &mut NoObserver).expect("plan");
@@ -226,16 +269,17 @@ mod tests {
             guided_share: GUIDED_SHARE,
             polish: false,
             symmetries: recipe.symmetries.clone(),
+            budgets: recipe.budgets.clone(),
+            instances: recipe.instances.clone(),
         };
         let planner = Planner::new(scenario).expect("planner");
         let mut whole = run_study(&planner, "paper-s1", &spec).expect("study");
         whole.compare_with("gwo").expect("reference");
         for report in [&mut fanned, &mut whole] {
-            for row in &mut report.algorithms {
-                row.mean_seconds = None;
-            }
+            report.drop_timings();
         }
         assert_eq!(fanned, whole);
+        assert_eq!(fanned.tables.len(), if tables > 1 { tables } else { 0 });
         assert_eq!(fanned.symmetries, recipe.symmetries);
         assert!(fanned.algorithms[0].rank_sum.is_some());
         assert_eq!(fanned.algorithms[0].final_costs.len(), runs);
@@ -244,6 +288,52 @@ mod tests {
     #[test]
     fn runs_planned_apart_make_the_table_one_machine_makes() {
         runs_planned_apart_make_the_one_machine_table(&recipe(), 3);
+    }
+
+    #[test]
+    fn runs_at_two_budgets_on_generated_instances_planned_apart_make_the_one_machine_table() {
+        let base = recipe();
+        let terrain = Arc::new(crate::terrain::builtin("paper").expect("paper"));
+        let scenario = Scenario::new(base.scenario.clone(), terrain).expect("scenario");
+        let instances = crate::planning::generate_instances(
+            &scenario,
+            &crate::planning::InstancesSpec { count: 2, seed: 4 },
+        )
+        .expect("instances");
+        let recipe = StudyRecipe {
+            evaluations: None,
+            budgets: vec![150, 300],
+            instances,
+            ..base
+        };
+        let mut study = queued_study(2);
+        let jobs = fan_out(&mut study, &recipe);
+        // (instance, budget, algorithm, run) order, each run capped at its budget.
+        let order: Vec<(usize, Option<u64>, usize, usize, usize)> = jobs
+            .iter()
+            .map(|j| {
+                let r = j.study_run.expect("a run");
+                (
+                    r.instance,
+                    r.max_evaluations,
+                    r.algorithm,
+                    r.run,
+                    j.run.iterations,
+                )
+            })
+            .collect();
+        assert_eq!(
+            order[..5],
+            [
+                (0, Some(150), 0, 0, 150),
+                (0, Some(150), 0, 1, 150),
+                (0, Some(150), 1, 0, 150),
+                (0, Some(150), 1, 1, 150),
+                (0, Some(300), 0, 0, 300),
+            ]
+        );
+        assert_eq!(order[15], (1, Some(300), 1, 1, 300));
+        runs_planned_apart_make_the_one_machine_table(&recipe, 2);
     }
 
     #[test]

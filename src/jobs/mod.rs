@@ -43,7 +43,7 @@ pub use store::{
     Store, StoreError, StoreResult, StudyRecipe, TerrainQuota, TerrainUsage, TypedRuns,
     DEFAULT_POOL_SIZE,
 };
-pub use submission::{NewJob, NewRun, NewStudy};
+pub use submission::{NewJob, NewRun, NewStudy, StudyBudget};
 pub use terrain_cache::CacheStats;
 pub use terrain_registry::TerrainRegistry;
 pub use time::{unix_ms, Timestamp};

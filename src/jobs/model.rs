@@ -249,6 +249,9 @@ pub struct Job {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StudyRun {
     pub study: StudyId,
+    /// Index into the study's generated instances (0 without them).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub instance: usize,
     /// Index into the study's algorithms.
     pub algorithm: usize,
     /// Run number: the run is seeded `run_seed(study seed, run)`.
@@ -260,6 +263,10 @@ pub struct StudyRun {
     /// this symmetry (records from before frames read as `identity`).
     #[serde(default, skip_serializing_if = "Symmetry::is_identity")]
     pub symmetry: Symmetry,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl Job {

@@ -168,6 +168,7 @@ mod tests {
         };
         run_of_study.study_run = Some(StudyRun {
             study,
+            instance: 0,
             algorithm: 0,
             run: 1,
             max_evaluations: None,

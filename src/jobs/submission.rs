@@ -12,7 +12,10 @@ use super::runner::Runner;
 use super::store::{JobRecipe, KeyRecord, KeyScope, Store, StudyRecipe, TypedRuns};
 use crate::optim::AlgorithmSpec;
 use crate::planning::budget::{self, BudgetLimits, RunShape};
-use crate::planning::{Initialization, Scenario, Symmetry, ValidationErrors};
+use crate::planning::{
+    generate_instances, Initialization, InstancesSpec, Scenario, Symmetry, ValidationErrors,
+    MAX_BUDGETS,
+};
 use std::str::FromStr;
 use std::sync::Arc;
 
@@ -68,15 +71,32 @@ pub struct NewJob {
 pub struct NewStudy {
     pub run: NewRun,
     pub algorithms: Vec<AlgorithmSpec>,
-    /// Seeded runs per algorithm.
+    /// Seeded runs per algorithm (per instance and budget).
     pub runs: usize,
-    /// Equal-evaluation budget: every run goes to this many evaluations
-    /// (iterations then only bound it from above).
-    pub evaluations: Option<u64>,
+    /// How the runs' effort is bounded.
+    pub budget: StudyBudget,
+    /// Generated instances to run on instead of the scenario.
+    pub instances: Option<InstancesSpec>,
     /// The algorithm the others are rank-sum tested against (default: the first).
     pub reference: Option<String>,
     /// The runs' frames (`StudySpec::symmetries`).
     pub symmetries: Vec<Symmetry>,
+}
+
+/// How a study bounds its runs' effort.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StudyBudget {
+    /// The paper's: every run makes `iterations` iterations, whatever
+    /// they cost (algorithms spend different evaluations per iteration).
+    Iterations,
+    /// Equal evaluations: every run goes to each of `budgets` evaluations
+    /// (a table per budget), its schedules ending there; none given means
+    /// population × (iterations + 1), what the iterations nominally buy.
+    /// `field` is the request's pointer to them.
+    Evaluations {
+        budgets: Vec<u64>,
+        field: &'static str,
+    },
 }
 
 /// What queuing checks a submission against and stores it in (public
@@ -137,6 +157,7 @@ impl Submission for NewJob {
             iterations: self.run.iterations,
             dimension: self.run.scenario.largest_dimension(),
             runs: 1,
+            tables: 1,
         })?;
         let recipe = JobRecipe {
             scenario: self.run.scenario.spec().clone(),
@@ -168,41 +189,52 @@ impl Submission for NewStudy {
 
     fn queue(mut self, queue: &Queue<'_>, key: Option<&KeyRecord>) -> ServiceResult<Study> {
         let limits = queue.limits;
-        if let Some(e) = self.evaluations {
-            let limit = limits.max_evaluations;
-            if e == 0 || e > limit {
-                return Err(ServiceError::Limit {
-                    limit: "max_evaluations",
-                    value: limit,
-                    errors: ValidationErrors::single(
-                        "/evaluations",
-                        format!(
-                            "must be between 1 and the limit max_evaluations = {limit}, got {e}"
-                        ),
-                    ),
-                });
-            }
+        let (budgets, given) = self.evaluation_budgets(limits.max_evaluations)?;
+        let budget_iterations = match budgets.last() {
+            // Checked as the iterations the evaluations would buy.
+            Some(&e) if given => (e / self.run.population.max(1) as u64)
+                .saturating_sub(1)
+                .max(1) as usize,
+            // What the iterations nominally buy: checked as those.
+            _ => self.run.iterations,
+        };
+        if let Some(&e) = budgets.last() {
             // Every iteration spends at least one evaluation.
             self.run.iterations = usize::try_from(e).unwrap_or(usize::MAX);
         }
-        let budget_iterations = match self.evaluations {
-            // Checked as the iterations the evaluations would buy.
-            Some(e) => (e / self.run.population.max(1) as u64)
-                .saturating_sub(1)
-                .max(1) as usize,
-            None => self.run.iterations,
+        let instances = match &self.instances {
+            None => Vec::new(),
+            Some(spec) => {
+                spec.check("/instances").map_err(|(pointer, message)| {
+                    ServiceError::Invalid(ValidationErrors::single(pointer, message))
+                })?;
+                generate_instances(&self.run.scenario, spec).map_err(|message| {
+                    ServiceError::Invalid(ValidationErrors::single("/instances", message))
+                })?
+            }
         };
         Symmetry::check_study(self.run.scenario.spec(), &self.symmetries, self.runs)
             .map_err(ServiceError::Invalid)?;
-        let total = self.algorithms.len().saturating_mul(self.runs);
+        let tables = instances.len().max(1) * budgets.len().max(1);
+        let total = self
+            .algorithms
+            .len()
+            .saturating_mul(self.runs)
+            .saturating_mul(tables);
         if total > limits.max_study_runs {
+            let cells = if tables > 1 {
+                format!(" × {tables} tables (instances × budgets)")
+            } else {
+                String::new()
+            };
             return Err(ServiceError::Limit {
                 limit: "max_study_runs",
                 value: limits.max_study_runs as u64,
                 errors: ValidationErrors::single(
                     "/runs",
                     format!(
-                        "{} algorithms × {} runs = {total} runs exceeds the limit max_study_runs = {}",
+                        "{} algorithms × {} runs{cells} = {total} runs exceeds the limit \
+                         max_study_runs = {}",
                         self.algorithms.len(),
                         self.runs,
                         limits.max_study_runs
@@ -216,6 +248,7 @@ impl Submission for NewStudy {
             iterations: budget_iterations,
             dimension: self.run.scenario.largest_dimension(),
             runs: total,
+            tables,
         })?;
         let reference = match self.reference.take() {
             Some(r) if self.algorithms.iter().any(|a| a.name() == r) => r,
@@ -234,9 +267,16 @@ impl Submission for NewStudy {
         let recipe = StudyRecipe {
             scenario: self.run.scenario.spec().clone(),
             algorithms: self.algorithms.clone(),
-            evaluations: self.evaluations,
+            // One budget is stored as before several existed.
+            evaluations: (budgets.len() == 1).then(|| budgets[0]),
+            budgets: if budgets.len() > 1 {
+                budgets
+            } else {
+                Vec::new()
+            },
             reference,
             symmetries: self.symmetries.clone(),
+            instances,
         };
         Ok(queue.store.insert_study(
             &mut |id| Study {
@@ -263,5 +303,56 @@ impl Submission for NewStudy {
 
     fn find(queue: &Queue<'_>, id: StudyId) -> ServiceResult<Option<Study>> {
         Ok(queue.store.study(id)?)
+    }
+}
+
+impl NewStudy {
+    /// The equal-evaluation budgets, ascending (empty: the iteration
+    /// budget), and whether the request gave them; each given one is
+    /// checked against the evaluation limit (the nominal one is checked
+    /// as the population and iterations it comes from).
+    fn evaluation_budgets(&self, limit: u64) -> ServiceResult<(Vec<u64>, bool)> {
+        let StudyBudget::Evaluations { budgets, field } = &self.budget else {
+            return Ok((Vec::new(), false));
+        };
+        if budgets.is_empty() {
+            let nominal =
+                (self.run.population as u64).saturating_mul(self.run.iterations as u64 + 1);
+            return Ok((vec![nominal], false));
+        }
+        let invalid = |pointer: String, message: String| {
+            ServiceError::Invalid(ValidationErrors::single(pointer, message))
+        };
+        if budgets.len() > MAX_BUDGETS {
+            return Err(invalid(
+                field.to_string(),
+                format!("at most {MAX_BUDGETS} budgets, got {}", budgets.len()),
+            ));
+        }
+        for (i, &e) in budgets.iter().enumerate() {
+            let pointer = if *field == "/budgets" {
+                format!("/budgets/{i}")
+            } else {
+                field.to_string()
+            };
+            if e == 0 || e > limit {
+                return Err(ServiceError::Limit {
+                    limit: "max_evaluations",
+                    value: limit,
+                    errors: ValidationErrors::single(
+                        pointer,
+                        format!(
+                            "must be between 1 and the limit max_evaluations = {limit}, got {e}"
+                        ),
+                    ),
+                });
+            }
+            if budgets[..i].contains(&e) {
+                return Err(invalid(pointer, format!("{e} is listed twice")));
+            }
+        }
+        let mut sorted = budgets.clone();
+        sorted.sort_unstable();
+        Ok((sorted, true))
     }
 }

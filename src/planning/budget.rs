@@ -53,8 +53,10 @@ pub struct RunShape<'a> {
     pub iterations: usize,
     /// Decision variables (3 per waypoint).
     pub dimension: usize,
-    /// Runs in all: 1 for a job, algorithms × runs for a study.
+    /// Runs in all: 1 for a job, algorithms × runs × tables for a study.
     pub runs: usize,
+    /// Tables the result holds (a study's instances × budgets; 1 for a job).
+    pub tables: usize,
 }
 
 const MIB: u64 = 1024 * 1024;
@@ -85,7 +87,12 @@ impl RunShape<'_> {
             .saturating_add(
                 (self.algorithms.len() as u64)
                     .saturating_mul(points)
-                    .saturating_mul(STUDY_CURVE_BYTES_PER_POINT),
+                    .saturating_mul(STUDY_CURVE_BYTES_PER_POINT)
+                    // Several tables, and the first instance's largest again.
+                    .saturating_mul(match self.tables {
+                        0 | 1 => 1,
+                        n => n as u64 + 1,
+                    }),
             )
     }
 
@@ -213,6 +220,7 @@ mod tests {
             iterations,
             dimension: 30,
             runs: 1,
+            tables: 1,
         }
     }
 

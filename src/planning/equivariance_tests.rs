@@ -45,6 +45,8 @@ fn mirror_test(
         guided_share: GUIDED_SHARE,
         polish: false,
         symmetries: vec![Symmetry::Identity, Symmetry::MirrorX],
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let report = run_study(&planner, "paper-s1", &spec).expect("study");
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;

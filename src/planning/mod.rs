@@ -17,6 +17,7 @@ mod given_path;
 mod guided;
 mod hints;
 mod initialization;
+mod instances;
 mod limits;
 mod objective;
 mod obstacle;
@@ -27,6 +28,7 @@ mod polish;
 mod presets;
 mod problem;
 mod profile;
+mod ranking;
 pub mod real_terrain;
 mod report;
 mod sampling;
@@ -47,6 +49,7 @@ pub use geometry::Point;
 pub use given_path::evaluate_given_path;
 pub use guided::{reachable, GuidedRoute, UNREACHABLE};
 pub use initialization::{Initialization, GUIDED_SHARE};
+pub use instances::{generate_instances, InstancesSpec, MAX_INSTANCES};
 pub use limits::{AltitudeLimits, AltitudeReference, VehicleLimits, Weights};
 pub use objective::{CostBreakdown, EvalContext, Objective};
 pub use obstacle::Obstacle;
@@ -59,9 +62,13 @@ pub use presets::{
 };
 pub use problem::UavProblem;
 pub use profile::{GroundModel, ObjectiveSpec, SpsoCostParams};
+pub use ranking::{Ranking, Standing};
 pub use report::{evaluate_path, Feasibility, Metrics, PathReport, Violation};
 pub use scenario::{EncodingKind, Scenario, ScenarioSpec};
 pub use statistics::{RankSum, RankSumMethod};
-pub use study::{run_seed, run_study, run_study_with, StudyReport, StudySpec};
+pub use study::{
+    run_seed, run_study, run_study_with, task_budget, AlgorithmSummary, StudyReport, StudySpec,
+    StudyTable, StudyTask, MAX_BUDGETS,
+};
 pub use symmetry::Symmetry;
 pub use waypoint_count::WaypointCount;

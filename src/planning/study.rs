@@ -1,17 +1,24 @@
 //! Studies: several algorithms × seeded runs on one scenario, summarised as
 //! the paper's Table 2 (best, mean, std, worst) plus feasibility, effort and
-//! mean convergence.
+//! mean convergence; optionally at several equal-evaluation budgets and on
+//! several generated instances, one table per (instance, budget) with the
+//! algorithms' standings over the instances.
 
 use super::collapse::is_collapsed;
 use super::initialization::Initialization;
 use super::plan::{plan, PlanResult, PlanSettings, StageResult};
 use super::planner::Planner;
+use super::ranking::{rank, Ranking};
+use super::scenario::{Scenario, ScenarioSpec};
 use super::statistics::{a12, holm, rank_sum_test, RankSum};
 use super::symmetry::Symmetry;
 use crate::optim::{AlgorithmSpec, Budget, Control, OptimError, Progress, StopReason};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
+
+/// Most equal-evaluation budgets one study compares at.
+pub const MAX_BUDGETS: usize = 4;
 
 /// What to compare.
 #[derive(Clone, Debug)]
@@ -37,6 +44,31 @@ pub struct StudySpec {
     /// nothing is mapped back: a run's path (`PlanResult::path`) is in its
     /// own frame.
     pub symmetries: Vec<Symmetry>,
+    /// Equal-evaluation budgets, ascending, when there are several: every
+    /// run is made at each, a table per budget. Empty: the one budget
+    /// `budget` describes (with or without `max_evaluations`).
+    pub budgets: Vec<u64>,
+    /// Generated instances (`generate_instances`) the runs plan on instead
+    /// of the given scenario, a table per instance. Empty: the given one.
+    pub instances: Vec<ScenarioSpec>,
+}
+
+/// One (instance, budget) table of a study that has several.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct StudyTable {
+    /// The generated instance's index (absent: the given scenario).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instance: Option<usize>,
+    /// The equal-evaluation budget of its runs (absent: the iteration budget).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_evaluations: Option<u64>,
+    /// The generated instance's start, goal and obstacles (absent: the given scenario).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<Box<ScenarioSpec>>,
+    pub algorithms: Vec<AlgorithmSummary>,
+    /// The guided path that seeded the runs (see `StudyReport::guided`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guided: Option<StageResult>,
 }
 
 /// One algorithm's row of the table.
@@ -129,6 +161,15 @@ pub struct StudyReport {
     /// frame's (each frame plans its own).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guided: Option<StageResult>,
+    /// Every (instance, budget) table, instance by instance and budget by
+    /// budget, when the study has more than one; `algorithms` is then the
+    /// first instance's at the largest budget. Empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tables: Vec<StudyTable>,
+    /// The algorithms' mean ranks and win rates over the instances, one
+    /// ranking per budget (generated instances only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rankings: Vec<Ranking>,
 }
 
 impl StudyReport {
@@ -137,37 +178,77 @@ impl StudyReport {
     /// p-values by Holm's method and gives each its A12 against the
     /// reference.
     pub fn compare_with(&mut self, reference: &str) -> Result<(), String> {
-        let base = self
-            .algorithms
-            .iter()
-            .find(|a| a.algorithm == reference)
-            .map(|a| a.final_costs.clone())
-            .ok_or_else(|| {
-                format!("reference {reference:?} is not among the study's algorithms")
-            })?;
-        for a in &mut self.algorithms {
-            (a.rank_sum, a.a12) = if a.algorithm == reference {
-                (None, None)
-            } else {
-                (
-                    rank_sum_test(&a.final_costs, &base),
-                    a12(&a.final_costs, &base),
-                )
-            };
-        }
-        // The family is every algorithm tested against the reference.
-        let p: Vec<f64> = self
-            .algorithms
-            .iter()
-            .filter_map(|a| a.rank_sum.map(|r| r.p_value))
-            .collect();
-        let mut adjusted = holm(&p).into_iter();
-        for a in &mut self.algorithms {
-            a.p_value_holm = a.rank_sum.and_then(|_| adjusted.next());
+        compare_rows(&mut self.algorithms, reference)?;
+        for table in &mut self.tables {
+            compare_rows(&mut table.algorithms, reference)?;
         }
         self.reference = Some(reference.to_string());
         Ok(())
     }
+
+    /// Names the algorithms `labels` (in study order) in every table and
+    /// ranking: the command line reports variants under the label asked for.
+    pub fn relabel(&mut self, labels: &[String]) {
+        let rows = self
+            .algorithms
+            .iter_mut()
+            .chain(self.tables.iter_mut().flat_map(|t| t.algorithms.iter_mut()));
+        let rows = rows.map(|r| &mut r.algorithm);
+        let standings = self
+            .rankings
+            .iter_mut()
+            .flat_map(|r| r.standings.iter_mut().map(|s| &mut s.algorithm));
+        for (i, name) in rows.chain(standings).enumerate() {
+            // Each table and ranking lists the algorithms in study order.
+            let per = labels.len().max(1);
+            if let Some(label) = labels.get(i % per) {
+                *name = label.clone();
+            }
+        }
+    }
+
+    /// Drops the wall times (`mean_seconds`) from every table, so that two
+    /// runs of a study give identical bytes.
+    pub fn drop_timings(&mut self) {
+        let rows = self
+            .algorithms
+            .iter_mut()
+            .chain(self.tables.iter_mut().flat_map(|t| t.algorithms.iter_mut()));
+        for row in rows {
+            row.mean_seconds = None;
+        }
+    }
+}
+
+/// Tests every row's final costs against those of `reference` (a name
+/// among the rows) with the two-sided rank-sum test, adjusts the p-values
+/// by Holm's method and gives each its A12 against the reference.
+fn compare_rows(rows: &mut [AlgorithmSummary], reference: &str) -> Result<(), String> {
+    let base = rows
+        .iter()
+        .find(|a| a.algorithm == reference)
+        .map(|a| a.final_costs.clone())
+        .ok_or_else(|| format!("reference {reference:?} is not among the study's algorithms"))?;
+    for a in rows.iter_mut() {
+        (a.rank_sum, a.a12) = if a.algorithm == reference {
+            (None, None)
+        } else {
+            (
+                rank_sum_test(&a.final_costs, &base),
+                a12(&a.final_costs, &base),
+            )
+        };
+    }
+    // The family is every algorithm tested against the reference.
+    let p: Vec<f64> = rows
+        .iter()
+        .filter_map(|a| a.rank_sum.map(|r| r.p_value))
+        .collect();
+    let mut adjusted = holm(&p).into_iter();
+    for a in rows.iter_mut() {
+        a.p_value_holm = a.rank_sum.and_then(|_| adjusted.next());
+    }
+    Ok(())
 }
 
 /// The seed of run `run` of a study seeded `seed` (SplitMix64), shared by
@@ -208,24 +289,27 @@ pub fn run_study_with(
     for a in &spec.algorithms {
         a.validate()?;
     }
-    let frames = Frames::new(problem, &spec.symmetries)?;
+    let instances = Instances::new(problem, &spec.instances)?;
+    let frames = instances
+        .planners()
+        .map(|p| Frames::new(p, &spec.symmetries))
+        .collect::<Result<Vec<_>, _>>()?;
     // Plan each frame's guided path once, before the runs that share it start.
     if spec.initialization == Initialization::Guided {
-        frames.used().par_iter().for_each(|p| {
+        let used: Vec<&Planner> = frames.iter().flat_map(Frames::used).collect();
+        used.par_iter().for_each(|p| {
             p.guided();
         });
     }
-    let tasks: Vec<(usize, usize)> = (0..spec.algorithms.len())
-        .flat_map(|a| (0..spec.runs).map(move |r| (a, r)))
-        .collect();
+    let tasks = spec.tasks();
     let results: Vec<Option<PlanResult>> = tasks
         .par_iter()
-        .map(|&(a, r)| {
+        .map(|task| {
             if stop() {
                 return Ok(None);
             }
-            let settings = spec.run_settings(a, r);
-            let problem = frames.planner(spec.run_symmetry(r));
+            let settings = spec.run_settings(task);
+            let problem = frames[task.instance].planner(spec.run_symmetry(task.run));
             let mut observer = |_: &Progress| {
                 if stop() {
                     Control::Stop
@@ -247,32 +331,119 @@ pub fn run_study_with(
     Ok(Some(spec.report(scenario_name, &results)))
 }
 
+/// One run of a study: which instance, budget, algorithm and run number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StudyTask {
+    /// Index into `StudySpec::instances` (0 without generated instances).
+    pub instance: usize,
+    /// The equal-evaluation budget (see `StudySpec::cell_budgets`).
+    pub max_evaluations: Option<u64>,
+    /// Index into `StudySpec::algorithms`.
+    pub algorithm: usize,
+    pub run: usize,
+}
+
 impl StudySpec {
-    /// The table of a study's finished runs, `results` in (algorithm,
-    /// run) order: a pure function of them, wherever they ran.
+    /// The budgets of the tables: `budgets`, or the one `budget` has.
+    pub fn cell_budgets(&self) -> Vec<Option<u64>> {
+        if self.budgets.is_empty() {
+            vec![self.budget.max_evaluations]
+        } else {
+            self.budgets.iter().copied().map(Some).collect()
+        }
+    }
+
+    /// Every run of the study, in (instance, budget, algorithm, run)
+    /// order: the order of `report`'s results.
+    pub fn tasks(&self) -> Vec<StudyTask> {
+        let budgets = self.cell_budgets();
+        let mut tasks = Vec::new();
+        for instance in 0..self.instances.len().max(1) {
+            for &max_evaluations in &budgets {
+                for algorithm in 0..self.algorithms.len() {
+                    tasks.extend((0..self.runs).map(|run| StudyTask {
+                        instance,
+                        max_evaluations,
+                        algorithm,
+                        run,
+                    }));
+                }
+            }
+        }
+        tasks
+    }
+
+    /// The table of a study's finished runs, `results` in [`Self::tasks`]
+    /// order: a pure function of them, wherever they ran.
     pub fn report(&self, scenario_name: &str, results: &[PlanResult]) -> StudyReport {
-        let algorithms = results
-            .chunks(self.runs.max(1))
-            .zip(&self.algorithms)
-            .map(|(runs, a)| summarise(a.name(), runs))
+        let budgets = self.cell_budgets();
+        let per_table = (self.algorithms.len() * self.runs).max(1);
+        let mut tables: Vec<StudyTable> = results
+            .chunks(per_table)
+            .enumerate()
+            .map(|(cell, runs)| {
+                let instance = cell / budgets.len();
+                StudyTable {
+                    instance: (!self.instances.is_empty()).then_some(instance),
+                    max_evaluations: budgets[cell % budgets.len()],
+                    scenario: self.instances.get(instance).cloned().map(Box::new),
+                    algorithms: runs
+                        .chunks(self.runs.max(1))
+                        .zip(&self.algorithms)
+                        .map(|(runs, a)| summarise(a.name(), runs))
+                        .collect(),
+                    guided: runs.first().and_then(|r| r.guided),
+                }
+            })
             .collect();
+        let rankings = if self.instances.is_empty() {
+            Vec::new()
+        } else {
+            (0..budgets.len())
+                .map(|b| {
+                    let rows: Vec<&[AlgorithmSummary]> = tables
+                        .iter()
+                        .skip(b)
+                        .step_by(budgets.len())
+                        .map(|t| t.algorithms.as_slice())
+                        .collect();
+                    rank(budgets[b], &rows)
+                })
+                .collect()
+        };
+        // The first instance at the largest (last) budget.
+        let main = tables
+            .get(budgets.len() - 1)
+            .cloned()
+            .unwrap_or_else(|| StudyTable {
+                instance: None,
+                max_evaluations: budgets[0],
+                scenario: None,
+                algorithms: Vec::new(),
+                guided: None,
+            });
+        if tables.len() == 1 {
+            tables.clear();
+        }
         StudyReport {
             scenario: scenario_name.to_string(),
             runs: self.runs,
             seed: self.seed,
             population: self.budget.population,
             iterations: self.budget.iterations,
-            algorithms,
-            max_evaluations: self.budget.max_evaluations,
+            algorithms: main.algorithms,
+            max_evaluations: main.max_evaluations,
             reference: None,
             initialization: self.initialization,
             polish: self.polish,
-            guided: results.first().and_then(|r| r.guided),
+            guided: main.guided,
             symmetries: if self.symmetries.is_empty() {
                 Symmetry::identity_only()
             } else {
                 self.symmetries.clone()
             },
+            tables,
+            rankings,
         }
     }
 
@@ -281,16 +452,67 @@ impl StudySpec {
         Symmetry::of_run(&self.symmetries, run)
     }
 
-    /// The settings run `run` of algorithm `algorithm` plans with.
-    pub fn run_settings(&self, algorithm: usize, run: usize) -> PlanSettings {
+    /// The settings `task` plans with.
+    pub fn run_settings(&self, task: &StudyTask) -> PlanSettings {
         PlanSettings {
-            algorithm: self.algorithms[algorithm].clone(),
-            budget: self.budget.clone(),
-            seed: run_seed(self.seed, run),
+            algorithm: self.algorithms[task.algorithm].clone(),
+            budget: task_budget(&self.budget, task.max_evaluations),
+            seed: run_seed(self.seed, task.run),
             initialization: self.initialization,
             guided_share: self.guided_share,
             polish: self.polish,
         }
+    }
+}
+
+/// The budget of a run at `max_evaluations` in a study of `budget`: the
+/// evaluation cap, with the iterations it can buy at most (every
+/// iteration spends at least one evaluation), so the run is the same
+/// whichever of the study's budgets is the largest.
+pub fn task_budget(budget: &Budget, max_evaluations: Option<u64>) -> Budget {
+    let mut budget = budget.clone();
+    if let Some(e) = max_evaluations {
+        budget.iterations = budget
+            .iterations
+            .min(usize::try_from(e).unwrap_or(usize::MAX))
+            .max(1);
+        budget.max_evaluations = Some(e);
+    }
+    budget
+}
+
+/// The planners of a study's instances: the given one, or one per
+/// generated instance (on the given one's terrain).
+enum Instances<'a> {
+    Given(&'a Planner),
+    Generated(Vec<Planner>),
+}
+
+impl<'a> Instances<'a> {
+    fn new(given: &'a Planner, instances: &[ScenarioSpec]) -> Result<Instances<'a>, OptimError> {
+        if instances.is_empty() {
+            return Ok(Instances::Given(given));
+        }
+        let terrain = given.scenario().terrain_arc();
+        let planners = instances
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| {
+                let scenario = Scenario::new(spec.clone(), terrain.clone()).map_err(|e| {
+                    OptimError::parameter(format!("study.instances[{i}]"), e.to_string())
+                })?;
+                Planner::new(Arc::new(scenario))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Instances::Generated(planners))
+    }
+
+    fn planners(&self) -> impl Iterator<Item = &Planner> {
+        let (given, generated) = match self {
+            Instances::Given(p) => (Some(*p), &[][..]),
+            Instances::Generated(v) => (None, v.as_slice()),
+        };
+        given.into_iter().chain(generated)
     }
 }
 
@@ -442,6 +664,143 @@ mod tests {
         assert_eq!(row.coordinate_spreads, [Some(spread), Some(1e-12), None]);
     }
 
+    fn paper_planner() -> Planner {
+        let preset = crate::planning::preset("paper-s1").expect("preset");
+        let terrain = std::sync::Arc::new(crate::terrain::builtin("paper").expect("paper"));
+        let scenario = crate::planning::Scenario::new(preset.scenario, terrain).expect("scenario");
+        Planner::new(std::sync::Arc::new(scenario)).expect("planner")
+    }
+
+    fn small_study(budgets: Vec<u64>, instances: Vec<ScenarioSpec>) -> StudySpec {
+        StudySpec {
+            algorithms: vec![
+                AlgorithmSpec::default(),
+                AlgorithmSpec::from_name("gwo").expect("gwo"),
+            ],
+            runs: 2,
+            seed: 3,
+            budget: Budget::new(10, 1000).with_max_evaluations(1000),
+            initialization: Initialization::Random,
+            guided_share: crate::planning::GUIDED_SHARE,
+            polish: false,
+            symmetries: Vec::new(),
+            budgets,
+            instances,
+        }
+    }
+
+    fn without_timings(mut r: StudyReport) -> StudyReport {
+        r.drop_timings();
+        r
+    }
+
+    #[test]
+    fn each_budget_gets_the_table_a_study_at_that_budget_alone_makes() {
+        let planner = paper_planner();
+        let both = without_timings(
+            run_study(
+                &planner,
+                "paper-s1",
+                &small_study(vec![200, 500], Vec::new()),
+            )
+            .unwrap(),
+        );
+        assert_eq!(both.tables.len(), 2);
+        assert!(
+            both.rankings.is_empty(),
+            "one instance: nothing to rank over"
+        );
+        for (table, e) in both.tables.iter().zip([200, 500]) {
+            assert_eq!((table.instance, table.max_evaluations), (None, Some(e)));
+            // The same runs as a study with that budget alone (its
+            // iterations capped at the budget, as `task_budget` does).
+            let alone = StudySpec {
+                budget: Budget::new(10, e as usize).with_max_evaluations(e),
+                ..small_study(Vec::new(), Vec::new())
+            };
+            let alone = without_timings(run_study(&planner, "paper-s1", &alone).unwrap());
+            assert!(alone.tables.is_empty());
+            assert_eq!(table.algorithms, alone.algorithms, "budget {e}");
+            for row in &table.algorithms {
+                assert!(row.mean_evaluations <= e as f64, "{} at {e}", row.algorithm);
+            }
+        }
+        // The main table is the largest budget's.
+        assert_eq!(both.algorithms, both.tables[1].algorithms);
+        assert_eq!(both.max_evaluations, Some(500));
+        let json = serde_json::to_value(&both).unwrap();
+        let back: StudyReport = serde_json::from_value(json).unwrap();
+        assert_eq!(back, both);
+    }
+
+    #[test]
+    fn generated_instances_get_a_table_each_and_the_algorithms_a_ranking_per_budget() {
+        let planner = paper_planner();
+        let instances = crate::planning::generate_instances(
+            planner.scenario(),
+            &crate::planning::InstancesSpec { count: 3, seed: 5 },
+        )
+        .unwrap();
+        let spec = small_study(vec![200, 400], instances.clone());
+        assert_eq!(spec.tasks().len(), 3 * 2 * 2 * 2);
+        let mut r = without_timings(run_study(&planner, "paper-s1", &spec).unwrap());
+        let cells: Vec<(Option<usize>, Option<u64>)> = r
+            .tables
+            .iter()
+            .map(|t| (t.instance, t.max_evaluations))
+            .collect();
+        assert_eq!(
+            cells,
+            [
+                (Some(0), Some(200)),
+                (Some(0), Some(400)),
+                (Some(1), Some(200)),
+                (Some(1), Some(400)),
+                (Some(2), Some(200)),
+                (Some(2), Some(400)),
+            ]
+        );
+        for (t, instance) in r.tables.iter().zip([0, 0, 1, 1, 2, 2]) {
+            assert_eq!(t.scenario.as_deref(), Some(&instances[instance]));
+        }
+        // Instance 1 at 400 is what a study of that instance alone makes.
+        let terrain = planner.scenario().terrain_arc().clone();
+        let one = Planner::new(std::sync::Arc::new(
+            Scenario::new(instances[1].clone(), terrain).unwrap(),
+        ))
+        .unwrap();
+        let alone = StudySpec {
+            budget: Budget::new(10, 400).with_max_evaluations(400),
+            ..small_study(Vec::new(), Vec::new())
+        };
+        let alone = without_timings(run_study(&one, "one", &alone).unwrap());
+        assert_eq!(r.tables[3].algorithms, alone.algorithms);
+        // One ranking per budget, over the three instances.
+        assert_eq!(r.rankings.len(), 2);
+        for (k, e) in r.rankings.iter().zip([200, 400]) {
+            assert_eq!((k.max_evaluations, k.instances), (Some(e), 3));
+            let ranks: f64 = k.standings.iter().map(|s| s.mean_rank).sum();
+            assert!(
+                (ranks - 3.0).abs() < 1e-12,
+                "ranks 1 and 2 on each instance"
+            );
+        }
+        assert_eq!(
+            r.algorithms, r.tables[1].algorithms,
+            "instance 0, largest budget"
+        );
+        r.compare_with("gwo").unwrap();
+        assert!(r.tables.iter().all(|t| t.algorithms[0].rank_sum.is_some()));
+        r.relabel(&["a".into(), "b".into()]);
+        let names: Vec<&str> = r.rankings[1]
+            .standings
+            .iter()
+            .map(|s| s.algorithm.as_str())
+            .collect();
+        assert_eq!(names, ["a", "b"]);
+        assert_eq!(r.tables[5].algorithms[1].algorithm, "b");
+    }
+
     fn row(name: &str, final_costs: &[f64]) -> AlgorithmSummary {
         AlgorithmSummary {
             final_costs: final_costs.to_vec(),
@@ -463,6 +822,8 @@ mod tests {
             polish: false,
             guided: None,
             symmetries: Symmetry::identity_only(),
+            tables: Vec::new(),
+            rankings: Vec::new(),
         }
     }
 

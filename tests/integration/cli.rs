@@ -63,9 +63,105 @@ fn study_json_has_every_algorithm_and_repeats_exactly() {
         ] {
             assert!(a[key].is_number(), "{key} missing in {a}");
         }
-        assert_eq!(a["mean_convergence"].as_array().expect("curve").len(), 31);
+        // Equal evaluations by default: what 30 iterations of 50 nominally buy.
+        assert!(
+            a["mean_evaluations"].as_f64().expect("evaluations") <= 1550.0,
+            "{a}"
+        );
         assert!(a.get("mean_seconds").is_none());
     }
+    assert_eq!(v["max_evaluations"], 1550);
+    // The paper's iteration budget on request: 30 iterations each, whatever
+    // they cost.
+    let mut paper = args.to_vec();
+    paper.extend(["--budget", "iterations", "--algorithms", "lshade,gwo"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&paper)).expect("one JSON object");
+    assert!(v.get("max_evaluations").is_none(), "{v}");
+    let evaluations: Vec<f64> = v["algorithms"]
+        .as_array()
+        .expect("algorithms")
+        .iter()
+        .map(|a| {
+            assert_eq!(a["mean_convergence"].as_array().expect("curve").len(), 31);
+            a["mean_evaluations"].as_f64().expect("evaluations")
+        })
+        .collect();
+    // L-SHADE's population shrinks, so its 30 iterations cost less.
+    assert!(
+        evaluations[0] < 0.7 * evaluations[1],
+        "L-SHADE spends less per iteration: {evaluations:?}"
+    );
+}
+
+#[test]
+fn study_at_two_budgets_on_generated_instances_ranks_the_algorithms() {
+    let args = [
+        "study",
+        "--scenario",
+        "paper-s1",
+        "--algorithms",
+        "gwo,woa",
+        "--runs",
+        "2",
+        "--population",
+        "10",
+        "--budgets",
+        "400,200",
+        "--instances",
+        "3",
+        "--instance-seed",
+        "9",
+        "--format",
+        "json",
+        "--no-timings",
+    ];
+    let v: serde_json::Value = serde_json::from_str(&stdout(&args)).expect("one JSON object");
+    let tables = v["tables"].as_array().expect("tables");
+    let cells: Vec<(u64, u64)> = tables
+        .iter()
+        .map(|t| {
+            (
+                t["instance"].as_u64().unwrap(),
+                t["max_evaluations"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        cells,
+        [(0, 200), (0, 400), (1, 200), (1, 400), (2, 200), (2, 400)]
+    );
+    let rankings = v["rankings"].as_array().expect("rankings");
+    assert_eq!(rankings.len(), 2);
+    for (k, e) in rankings.iter().zip([200, 400]) {
+        assert_eq!(
+            (k["max_evaluations"].as_u64(), k["instances"].as_u64()),
+            (Some(e), Some(3))
+        );
+        let names: Vec<&str> = k["standings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["algorithm"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["gwo", "woa"]);
+    }
+    let text = stdout(&args[..args.len() - 3]);
+    assert!(
+        text.contains("over 3 instances, 200 evaluations each"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| algorithm | mean rank | wins | win rate | feasible runs |"),
+        "{text}"
+    );
+    // Asking for more than the bound names the flag.
+    let out = ridgeline(&["study", "--scenario", "paper-s1", "--instances", "0"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--instances: must be between 1 and 100, got 0"),
+        "{err}"
+    );
 }
 
 #[test]

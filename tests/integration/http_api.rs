@@ -679,11 +679,14 @@ async fn study_reports_the_cli_table() {
         ],
         runs: 3,
         seed: 4,
-        budget: Budget::new(10, 8),
+        // Equal evaluations by default: what 8 iterations of 10 nominally buy.
+        budget: Budget::new(10, 90).with_max_evaluations(90),
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
         symmetries: ridgeline::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let expected = ridgeline::planning::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
     let rows = done["result"]["algorithms"].as_array().expect("rows");
@@ -718,6 +721,102 @@ async fn study_reports_the_cli_table() {
         bad["detail"].as_str().expect("detail").contains("limit"),
         "{bad}"
     );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_study_on_generated_instances_at_two_budgets_reports_tables_and_rankings() {
+    let s = start(small_config()).await;
+    let body = json!({"scenario": "paper-s1", "algorithms": ["gwo", "woa"], "runs": 2,
+                      "population": 10, "budgets": [300, 150],
+                      "instances": {"count": 2, "seed": 3}, "seed": 5});
+    let study = s.accepted("/v1/studies", &body).await;
+    assert_eq!(study["progress"]["total_runs"], 2 * 2 * 2 * 2);
+    let location = format!("/v1/studies/{}", study["id"].as_str().expect("id"));
+    let done = s.poll(&location, 120, |st| st == "succeeded").await;
+    let result = &done["result"];
+    let cells: Vec<(u64, u64)> = result["tables"]
+        .as_array()
+        .expect("tables")
+        .iter()
+        .map(|t| {
+            (
+                t["instance"].as_u64().unwrap(),
+                t["max_evaluations"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(cells, [(0, 150), (0, 300), (1, 150), (1, 300)]);
+    // What the library makes on one machine from the same instances.
+    let planner = paper_s1();
+    let instances = ridgeline::planning::generate_instances(
+        planner.scenario(),
+        &ridgeline::planning::InstancesSpec { count: 2, seed: 3 },
+    )
+    .expect("instances");
+    let spec = ridgeline::planning::StudySpec {
+        algorithms: vec![
+            AlgorithmSpec::from_name("gwo").expect("gwo"),
+            AlgorithmSpec::from_name("woa").expect("woa"),
+        ],
+        runs: 2,
+        seed: 5,
+        budget: Budget::new(10, 300).with_max_evaluations(300),
+        initialization: ridgeline::planning::Initialization::Guided,
+        polish: false,
+        guided_share: ridgeline::planning::GUIDED_SHARE,
+        symmetries: ridgeline::planning::Symmetry::identity_only(),
+        budgets: vec![150, 300],
+        instances,
+    };
+    let mut expected = ridgeline::planning::run_study(&planner, "paper-s1", &spec).expect("study");
+    expected.compare_with("gwo").expect("reference");
+    expected.drop_timings();
+    let mut got: ridgeline::planning::StudyReport =
+        serde_json::from_value(result.clone()).expect("a report");
+    got.drop_timings();
+    assert_eq!(got, expected);
+    assert_eq!(got.rankings.len(), 2);
+
+    // Each bad budget or instance count is named.
+    let refused = [
+        (json!({"budgets": [100, 100]}), "/budgets/1"),
+        (json!({"budgets": [100], "evaluations": 100}), "/budgets"),
+        (json!({"budgets": [1, 2, 3, 4, 5]}), "/budgets"),
+        (json!({"budgets": [0, 10]}), "/budgets/0"),
+        (
+            json!({"budget": "iterations", "evaluations": 500}),
+            "/budget",
+        ),
+        (json!({"instances": {"count": 0}}), "/instances/count"),
+        (json!({"instances": {"count": 101}}), "/instances/count"),
+        (json!({"instances": {"count": 2, "extra": 1}}), "/instances"),
+    ];
+    for (extra, pointer) in refused {
+        let mut body = json!({"scenario": "paper-s1", "algorithms": ["gwo"], "runs": 1,
+                              "population": 10, "iterations": 5});
+        for (k, v) in extra.as_object().expect("fields") {
+            body[k] = v.clone();
+        }
+        let p = problem(
+            s.post_json("/v1/studies", &body).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+        )
+        .await;
+        let named = p["errors"].as_array().into_iter().flatten().any(|e| {
+            e["pointer"]
+                .as_str()
+                .is_some_and(|q| q.starts_with(pointer))
+        });
+        assert!(named, "{body}: {p}");
+    }
+    // The paper's iteration budget, on request.
+    let paper = json!({"scenario": "paper-s1", "algorithms": ["lshade"], "runs": 1,
+                       "population": 10, "iterations": 5, "budget": "iterations"});
+    let study = s.accepted("/v1/studies", &paper).await;
+    let location = format!("/v1/studies/{}", study["id"].as_str().expect("id"));
+    let done = s.poll(&location, 60, |st| st == "succeeded").await;
+    assert!(done["result"].get("max_evaluations").is_none(), "{done}");
+    assert_eq!(done["result"]["iterations"], 5);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -995,6 +1094,8 @@ async fn studies_plan_in_the_frames_asked_for() {
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
         symmetries: Symmetry::ALL.to_vec(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let expected = ridgeline::planning::run_study(&paper_s1(), "paper-s1", &spec).expect("study");
     let costs: Vec<f64> =

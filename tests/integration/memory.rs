@@ -123,6 +123,7 @@ fn largest_accepted(algorithm: &AlgorithmSpec, dimension: usize, iterations: usi
             iterations,
             dimension,
             runs: 1,
+            tables: 1,
         };
         budget::check(&shape, &limits).is_ok()
     };

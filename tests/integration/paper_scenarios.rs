@@ -53,6 +53,8 @@ fn random_initialization_reproduces_the_recorded_paper_studies_bit_for_bit() {
             polish: false,
             guided_share: ridgeline::planning::GUIDED_SHARE,
             symmetries: ridgeline::planning::Symmetry::identity_only(),
+            budgets: Vec::new(),
+            instances: Vec::new(),
         };
         let report = run_study(&problem(name), name, &spec).expect("study");
         for a in &report.algorithms {
@@ -78,6 +80,8 @@ fn assert_all_feasible(name: &str) {
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
         symmetries: ridgeline::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let report = run_study(&problem(name), name, &spec).expect("study");
     for a in &report.algorithms {
@@ -175,6 +179,8 @@ fn a_stopped_study_ends_early_without_a_table() {
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
         symmetries: ridgeline::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let finished = AtomicUsize::new(0);
     let on_run = |_: &ridgeline::planning::PlanResult| {

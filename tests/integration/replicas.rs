@@ -108,11 +108,18 @@ fn study_on_one_machine(
         ],
         runs,
         seed: 7,
-        budget: Budget::new(population, iterations),
+        // The service's default: equal evaluations, what the iterations
+        // nominally buy, with as many iterations as that at most.
+        budget: {
+            let evaluations = (population * (iterations + 1)) as u64;
+            Budget::new(population, evaluations as usize).with_max_evaluations(evaluations)
+        },
         initialization: ridgeline::planning::Initialization::Guided,
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
         symmetries,
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let mut report = ridgeline::planning::run_study(&planner, "paper-s1", &spec).expect("study");
     report.compare_with("gwo").expect("reference");

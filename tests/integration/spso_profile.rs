@@ -183,6 +183,8 @@ fn spso_christmas_study_in_ci_size() {
         polish: false,
         guided_share: ridgeline::planning::GUIDED_SHARE,
         symmetries: ridgeline::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let mut report = run_study(&problem, "spso-christmas", &spec).expect("study");
     report.compare_with("spso").expect("reference");

@@ -3,9 +3,9 @@
 
 use super::collection::Collection;
 use super::{
-    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord,
-    KeyScope, NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult,
-    TerrainQuota, TerrainUsage,
+    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, KeyRecord, KeyScope,
+    NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult, TerrainQuota,
+    TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
@@ -261,15 +261,14 @@ impl Store for MemoryStore {
                     return Ok(Some(Claimed { job, recipe }));
                 }
                 (Run::Study(_), Recipe::Study(recipe)) => {
-                    let recipe = Recipe::Job(JobRecipe {
-                        scenario: recipe.scenario,
-                    });
+                    let recipes = recipe.run_recipes(Ok)?;
                     for job in runs {
+                        let recipe = recipes.of(&job).clone();
                         inner.runs.insert(
                             job.id.into(),
                             Entry {
                                 record: Run::Job(job),
-                                recipe: recipe.clone(),
+                                recipe,
                             },
                         );
                     }

@@ -110,6 +110,53 @@ pub struct StudyRecipe {
     /// before frames read as `[identity]`).
     #[serde(default = "Symmetry::identity_only")]
     pub symmetries: Vec<Symmetry>,
+    /// Several equal-evaluation budgets, ascending (`StudySpec::budgets`;
+    /// then `evaluations` is none). Empty: `evaluations` alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub budgets: Vec<u64>,
+    /// The generated instances the runs plan on instead of `scenario`
+    /// (`StudySpec::instances`). Empty: `scenario`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub instances: Vec<ScenarioSpec>,
+}
+
+impl StudyRecipe {
+    /// What a study run plans on: its instance, or the study's scenario.
+    pub fn run_recipe(&self, instance: usize) -> JobRecipe {
+        JobRecipe {
+            scenario: self
+                .instances
+                .get(instance)
+                .unwrap_or(&self.scenario)
+                .clone(),
+        }
+    }
+
+    /// The recipes of the study's runs, by instance, each made once
+    /// (`make` encodes one) however many runs share it.
+    pub fn run_recipes<T>(
+        &self,
+        make: impl Fn(Recipe) -> StoreResult<T>,
+    ) -> StoreResult<RunRecipes<T>> {
+        let by_instance = (0..self.instances.len().max(1))
+            .map(|i| make(Recipe::Job(self.run_recipe(i))))
+            .collect::<StoreResult<_>>()?;
+        Ok(RunRecipes { by_instance })
+    }
+}
+
+/// The encoded recipes of a study's runs ([`StudyRecipe::run_recipes`]).
+pub struct RunRecipes<T> {
+    by_instance: Vec<T>,
+}
+
+impl<T> RunRecipes<T> {
+    /// The recipe of `job`, a run of the study.
+    pub fn of(&self, job: &Job) -> &T {
+        let instance = job.study_run.map_or(0, |r| r.instance);
+        // `fan_out` numbers instances within the recipe's.
+        &self.by_instance[instance.min(self.by_instance.len() - 1)]
+    }
 }
 
 /// What it takes to run a run again: its kind's recipe.

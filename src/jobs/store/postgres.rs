@@ -30,9 +30,9 @@ use super::encoding::{
     run_columns, run_of, seq_param, status_name, to_json,
 };
 use super::{
-    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, JobRecipe, KeyRecord,
-    KeyScope, NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult,
-    StudyRecipe, TerrainQuota, TerrainUsage,
+    cancel_run, check_same_run, Claimed, DeleteError, InsertTerrainError, KeyRecord, KeyScope,
+    NewTerrain, PendingWebhook, Recipe, Retention, Store, StoreError, StoreResult, StudyRecipe,
+    TerrainQuota, TerrainUsage,
 };
 use crate::jobs::fan_out::fan_out;
 use crate::jobs::ids::{JobId, StudyId, TerrainId};
@@ -309,11 +309,10 @@ fn fan_out_study(
 ) -> StoreResult<()> {
     let runs = fan_out(&mut study, recipe);
     write_run(tx, &Run::Study(study))?;
-    let run_recipe = recipe_column(&Recipe::Job(JobRecipe {
-        scenario: recipe.scenario.clone(),
-    }))?;
+    let recipes = recipe.run_recipes(|r| recipe_column(&r))?;
     for job in runs {
-        insert_run_row(tx, &Run::Job(job), &run_recipe, Some(turn))?;
+        let run_recipe = recipes.of(&job);
+        insert_run_row(tx, &Run::Job(job), run_recipe, Some(turn))?;
     }
     Ok(())
 }

@@ -122,6 +122,8 @@ fn study_recipe() -> StudyRecipe {
         evaluations: Some(500),
         reference: "nqsma".into(),
         symmetries: crate::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     }
 }
 
@@ -275,6 +277,8 @@ fn studies_page_newest_first_without_their_tables() {
         polish: false,
         guided_share: crate::planning::GUIDED_SHARE,
         symmetries: crate::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     each_store(|store| {
@@ -358,6 +362,8 @@ fn every_record_round_trips() {
             polish: false,
             guided_share: crate::planning::GUIDED_SHARE,
             symmetries: crate::planning::Symmetry::identity_only(),
+            budgets: Vec::new(),
+            instances: Vec::new(),
         };
         let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
         let done = store
@@ -1169,6 +1175,8 @@ fn version_6_runs() -> (Vec<Run>, StudyRecipe) {
         polish: false,
         guided_share: crate::planning::GUIDED_SHARE,
         symmetries: crate::planning::Symmetry::identity_only(),
+        budgets: Vec::new(),
+        instances: Vec::new(),
     };
     let report = run_study(&paper_problem("paper-s2"), "paper-s2", &spec).expect("study");
     let mut done = job(JobId::fresh(), JobStatus::Succeeded);
@@ -1997,6 +2005,70 @@ fn claims_take_the_oldest_queued_run_once_and_mark_it_running() {
             .expect("exists");
         assert_eq!(ended.run.lease, None);
         assert!(!ended.run.is_held_under(&a) && !ended.run.is_claimed_by("a"));
+    });
+}
+
+#[test]
+fn a_study_on_instances_at_two_budgets_fans_out_each_run_with_its_instance() {
+    each_store(|store| {
+        let base = study_recipe();
+        let mut moved = base.scenario.clone();
+        moved.start[0] += 50.0;
+        let recipe = StudyRecipe {
+            evaluations: None,
+            budgets: vec![200, 500],
+            instances: vec![base.scenario.clone(), moved.clone()],
+            ..base
+        };
+        let study = store
+            .insert_study(
+                &mut |id| {
+                    let mut made = study(id, JobStatus::Queued);
+                    // As the service queues it: iterations the largest budget buys at most.
+                    made.run.iterations = 500;
+                    made.progress.total_runs = 16;
+                    made
+                },
+                &recipe,
+                None,
+            )
+            .expect("study");
+        assert_eq!(
+            store.study_recipe(study.id).expect("read"),
+            Some(recipe.clone())
+        );
+        let a = lease("a", 1_000);
+        let mut claimed = Vec::new();
+        while let Some(c) = store.claim(&a).expect("claim") {
+            claimed.push(c);
+        }
+        // (instance, budget, algorithm, run) order, each run with the
+        // scenario of its instance and the iterations its budget buys.
+        assert_eq!(claimed.len(), 16);
+        for (i, c) in claimed.iter().enumerate() {
+            let r = c.job.study_run.expect("a study's run");
+            let want = (i / 8, [200, 500][(i / 4) % 2], (i / 2) % 2, i % 2);
+            let got = (
+                r.instance,
+                r.max_evaluations.expect("budget"),
+                r.algorithm,
+                r.run,
+            );
+            assert_eq!(got, want);
+            assert_eq!(c.job.run.iterations as u64, want.1);
+            let scenario = if r.instance == 0 {
+                &recipe.scenario
+            } else {
+                &moved
+            };
+            assert_eq!(&c.recipe.scenario, scenario, "run {i}");
+            assert_eq!(
+                store.recipe(c.job.id.into()).expect("read"),
+                Some(Recipe::Job(JobRecipe {
+                    scenario: scenario.clone()
+                }))
+            );
+        }
     });
 }
 
