@@ -1,73 +1,133 @@
-//! Algorithm selection: the serde-tagged [`AlgorithmSpec`] (request schema),
-//! parameter validation and the catalogue served by `GET /v1/algorithms`.
+//! Algorithm selection: the serde-tagged [`AlgorithmSpec`] (request schema)
+//! and the catalogue served by `GET /v1/algorithms`.
+//!
+//! The enum's declaration is the one list of algorithms: `algorithm_spec!`
+//! derives from it every method that differs per algorithm, each a
+//! delegation to the variant's [`Algorithm`] impl in its own file.
 
 use serde::{Deserialize, Serialize};
+use utoipa::openapi::schema::Object;
 
-use super::budget::Budget;
-use super::cmaes::{Cmaes, CmaesParams};
-use super::dbo::{Dbo, DboParams};
-use super::error::OptimError;
-use super::gwo::{Gwo, GwoParams};
-use super::lshade::{Lshade, LshadeParams};
-use super::mtbo::{MtboEngine, MtboParams};
-use super::nqsma::NqsmaParams;
-use super::solver::Solver;
-use super::spso::{Spso, SpsoParams};
-use super::woa::{Woa, WoaParams};
+use super::algorithms::{
+    Algorithm, AlgorithmInfo, CmaesParams, DboParams, GwoParams, LshadeParams, MtboParams,
+    NqsmaParams, SpsoParams, WoaParams,
+};
+use super::core::{Budget, BufferShape, OptimError, Solver};
+use super::tagged_schema::{one_of, variant};
 
-/// Which algorithm to run, with its parameters.
-///
-/// JSON form: `{"name": "nqsma", "alpha": 0.6}`; omitted parameters take
-/// their defaults (the paper's Table 1), unknown parameters are rejected.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(tag = "name", rename_all = "lowercase")]
-pub enum AlgorithmSpec {
-    /// The seed paper's improved MTBO.
-    Nqsma(NqsmaParams),
-    /// Mountaineering Team-Based Optimization (the paper's "QSMA").
-    Mtbo(MtboParams),
-    /// Dung Beetle Optimizer.
-    Dbo(DboParams),
-    /// Grey Wolf Optimizer.
-    Gwo(GwoParams),
-    /// Whale Optimization Algorithm.
-    Woa(WoaParams),
-    /// The SPSO benchmark's particle swarm.
-    Spso(SpsoParams),
-    /// Covariance matrix adaptation evolution strategy.
-    Cmaes(CmaesParams),
-    /// Success-history DE with linear population reduction.
-    Lshade(LshadeParams),
+/// Declares `AlgorithmSpec` as written, then its per-algorithm methods
+/// from the same list of variants, so that adding an algorithm is one
+/// line here (and its file).
+macro_rules! algorithm_spec {
+    (
+        $(#[$meta:meta])*
+        pub enum AlgorithmSpec {
+            $($(#[$variant_meta:meta])* $variant:ident($params:ty),)+
+        }
+    ) => {
+        $(#[$meta])*
+        pub enum AlgorithmSpec {
+            $($(#[$variant_meta])* $variant($params),)+
+        }
+
+        impl AlgorithmSpec {
+            /// Names accepted by [`AlgorithmSpec::from_name`] and in JSON.
+            pub const NAMES: &'static [&'static str] = &[$(<$params as Algorithm>::NAME),+];
+
+            /// The algorithm with default parameters, by (lower-case) name.
+            pub fn from_name(name: &str) -> Option<AlgorithmSpec> {
+                $(if name == <$params as Algorithm>::NAME {
+                    return Some(AlgorithmSpec::$variant(<$params>::default()));
+                })+
+                None
+            }
+
+            /// The algorithm's name as used in JSON.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $(AlgorithmSpec::$variant(_) => <$params as Algorithm>::NAME,)+
+                }
+            }
+
+            /// Checks every parameter; the error names the field and its range,
+            /// e.g. `nqsma.alpha must be in (0, 1), got 1.3`.
+            pub fn validate(&self) -> Result<(), OptimError> {
+                match self {
+                    $(AlgorithmSpec::$variant(p) => p.validate(),)+
+                }
+            }
+
+            /// Smallest population the algorithm works with.
+            pub fn min_population(&self) -> usize {
+                match self {
+                    $(AlgorithmSpec::$variant(p) => p.min_population(),)+
+                }
+            }
+
+            /// The solver, unchecked (see [`AlgorithmSpec::build_solver`]).
+            fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+                match self {
+                    $(AlgorithmSpec::$variant(p) => p.solver(population),)+
+                }
+            }
+
+            /// Bytes the solver holds at its peak ([`Algorithm::state_bytes`]).
+            pub(crate) fn state_bytes(&self, shape: &BufferShape) -> u128 {
+                match self {
+                    $(AlgorithmSpec::$variant(p) => p.state_bytes(shape),)+
+                }
+            }
+
+            /// Each variant's request schema, in declaration order.
+            fn variant_schemas() -> Vec<Object> {
+                vec![$(variant::<$params>(
+                    "name",
+                    <$params as Algorithm>::NAME,
+                    <$params as Algorithm>::SUMMARY,
+                )),+]
+            }
+        }
+
+        /// Every algorithm with its parameters and defaults.
+        pub fn catalogue() -> Vec<AlgorithmInfo> {
+            vec![$(<$params as Algorithm>::info()),+]
+        }
+    };
+}
+
+algorithm_spec! {
+    /// Which algorithm to run, with its parameters.
+    ///
+    /// JSON form: `{"name": "nqsma", "alpha": 0.6}`; omitted parameters take
+    /// their defaults (the paper's Table 1), unknown parameters are rejected.
+    #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+    #[serde(tag = "name", rename_all = "lowercase")]
+    pub enum AlgorithmSpec {
+        /// The seed paper's improved MTBO.
+        Nqsma(NqsmaParams),
+        /// Mountaineering Team-Based Optimization (the paper's "QSMA").
+        Mtbo(MtboParams),
+        /// Dung Beetle Optimizer.
+        Dbo(DboParams),
+        /// Grey Wolf Optimizer.
+        Gwo(GwoParams),
+        /// Whale Optimization Algorithm.
+        Woa(WoaParams),
+        /// The SPSO benchmark's particle swarm.
+        Spso(SpsoParams),
+        /// Covariance matrix adaptation evolution strategy.
+        Cmaes(CmaesParams),
+        /// Success-history DE with linear population reduction.
+        Lshade(LshadeParams),
+    }
 }
 
 // Written out by hand (see `tagged_schema`): the derived schema could
 // validate no object with its `name`.
 impl utoipa::PartialSchema for AlgorithmSpec {
     fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        use super::tagged_schema::{one_of, variant};
         one_of(
-            vec![
-                variant::<NqsmaParams>("name", "nqsma", "The seed paper's improved MTBO."),
-                variant::<MtboParams>(
-                    "name",
-                    "mtbo",
-                    "Mountaineering Team-Based Optimization (the paper's \"QSMA\").",
-                ),
-                variant::<DboParams>("name", "dbo", "Dung Beetle Optimizer."),
-                variant::<GwoParams>("name", "gwo", "Grey Wolf Optimizer."),
-                variant::<WoaParams>("name", "woa", "Whale Optimization Algorithm."),
-                variant::<SpsoParams>("name", "spso", "The SPSO benchmark's particle swarm."),
-                variant::<CmaesParams>(
-                    "name",
-                    "cmaes",
-                    "Covariance matrix adaptation evolution strategy.",
-                ),
-                variant::<LshadeParams>(
-                    "name",
-                    "lshade",
-                    "Success-history DE with linear population reduction.",
-                ),
-            ],
+            AlgorithmSpec::variant_schemas(),
             "Which algorithm to run, with its parameters: `{\"name\": \"nqsma\", \"alpha\": 0.6}`; \
              omitted parameters take their defaults (the paper's Table 1), unknown ones are rejected.",
         )
@@ -83,293 +143,21 @@ impl Default for AlgorithmSpec {
 }
 
 impl AlgorithmSpec {
-    /// Names accepted by [`AlgorithmSpec::from_name`] and in JSON.
-    pub const NAMES: &'static [&'static str] = &[
-        "nqsma", "mtbo", "dbo", "gwo", "woa", "spso", "cmaes", "lshade",
-    ];
-
     /// The seed paper's algorithm and its four baselines.
-    pub const PAPER_NAMES: &'static [&'static str] = &["nqsma", "mtbo", "dbo", "gwo", "woa"];
-
-    /// The algorithm with default parameters, by (lower-case) name.
-    pub fn from_name(name: &str) -> Option<AlgorithmSpec> {
-        match name {
-            "nqsma" => Some(AlgorithmSpec::Nqsma(NqsmaParams::default())),
-            "mtbo" => Some(AlgorithmSpec::Mtbo(MtboParams::default())),
-            "dbo" => Some(AlgorithmSpec::Dbo(DboParams::default())),
-            "gwo" => Some(AlgorithmSpec::Gwo(GwoParams::default())),
-            "woa" => Some(AlgorithmSpec::Woa(WoaParams::default())),
-            "spso" => Some(AlgorithmSpec::Spso(SpsoParams::default())),
-            "cmaes" => Some(AlgorithmSpec::Cmaes(CmaesParams::default())),
-            "lshade" => Some(AlgorithmSpec::Lshade(LshadeParams::default())),
-            _ => None,
-        }
-    }
-
-    /// The algorithm's name as used in JSON.
-    pub fn name(&self) -> &'static str {
-        match self {
-            AlgorithmSpec::Nqsma(_) => "nqsma",
-            AlgorithmSpec::Mtbo(_) => "mtbo",
-            AlgorithmSpec::Dbo(_) => "dbo",
-            AlgorithmSpec::Gwo(_) => "gwo",
-            AlgorithmSpec::Woa(_) => "woa",
-            AlgorithmSpec::Spso(_) => "spso",
-            AlgorithmSpec::Cmaes(_) => "cmaes",
-            AlgorithmSpec::Lshade(_) => "lshade",
-        }
-    }
-
-    /// Checks every parameter; the error names the field and its range,
-    /// e.g. `nqsma.alpha must be in (0, 1), got 1.3`.
-    pub fn validate(&self) -> Result<(), OptimError> {
-        match self {
-            AlgorithmSpec::Nqsma(p) => p.validate(),
-            AlgorithmSpec::Mtbo(p) => p.validate(),
-            AlgorithmSpec::Dbo(p) => p.validate(),
-            AlgorithmSpec::Gwo(p) => p.validate(),
-            AlgorithmSpec::Woa(p) => p.validate(),
-            AlgorithmSpec::Spso(p) => p.validate(),
-            AlgorithmSpec::Cmaes(p) => p.validate(),
-            AlgorithmSpec::Lshade(p) => p.validate(),
-        }
-    }
-
-    /// Smallest population the algorithm works with.
-    pub fn min_population(&self) -> usize {
-        match self {
-            // Phase 1 pairs each member with a different teammate.
-            AlgorithmSpec::Nqsma(_) | AlgorithmSpec::Mtbo(_) => 2,
-            // Four non-empty groups.
-            AlgorithmSpec::Dbo(_) => 4,
-            // Three distinct leaders.
-            AlgorithmSpec::Gwo(_) => 3,
-            AlgorithmSpec::Woa(_) | AlgorithmSpec::Spso(_) => 2,
-            // μ = λ/2 ≥ 2 parents.
-            AlgorithmSpec::Cmaes(_) => 4,
-            // Mutation needs four distinct members; never below min_population.
-            AlgorithmSpec::Lshade(p) => (p.min_population.round() as usize).max(4),
-        }
-    }
+    pub const PAPER_NAMES: &'static [&'static str] = &[
+        NqsmaParams::NAME,
+        MtboParams::NAME,
+        DboParams::NAME,
+        GwoParams::NAME,
+        WoaParams::NAME,
+    ];
 
     /// Builds the solver for a population of `population` (validates first).
     pub fn build_solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
         self.validate()?;
         // A solver is never built too small, so none checks its own size.
-        Budget::new(population, 1).check(self)?;
-        Ok(match self {
-            AlgorithmSpec::Nqsma(p) => Box::new(MtboEngine::new(p.strategies(), population)),
-            AlgorithmSpec::Mtbo(p) => Box::new(MtboEngine::new(p.strategies(), population)),
-            AlgorithmSpec::Dbo(p) => Box::new(Dbo::new(p.clone(), population)?),
-            AlgorithmSpec::Gwo(p) => Box::new(Gwo::new(p.clone(), population)),
-            AlgorithmSpec::Woa(p) => Box::new(Woa::new(p.clone(), population)),
-            AlgorithmSpec::Spso(p) => Box::new(Spso::new(p.clone(), population)),
-            AlgorithmSpec::Cmaes(p) => Box::new(Cmaes::new(p.clone(), population)),
-            AlgorithmSpec::Lshade(p) => Box::new(Lshade::new(p.clone(), population)),
-        })
-    }
-}
-
-/// One entry of the algorithm catalogue.
-#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
-pub struct AlgorithmInfo {
-    /// Name used in requests.
-    pub name: &'static str,
-    /// Human-readable title.
-    pub title: &'static str,
-    /// Literature reference.
-    pub reference: &'static str,
-    /// Tunable parameters.
-    pub parameters: Vec<ParameterInfo>,
-}
-
-/// One tunable parameter.
-#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
-pub struct ParameterInfo {
-    /// Field name in the request.
-    pub name: &'static str,
-    /// `"number"`, `"boolean"` or `"string"` (one of `choices`).
-    pub kind: &'static str,
-    /// Default value.
-    pub default: serde_json::Value,
-    /// Smallest allowed value (see `description` for open/closed ends).
-    pub minimum: Option<f64>,
-    /// Largest allowed value (see `description` for open/closed ends).
-    pub maximum: Option<f64>,
-    /// The allowed values of a `"string"` parameter (else none).
-    pub choices: Option<Vec<String>>,
-    /// What it does, including the allowed range.
-    pub description: String,
-}
-
-/// Every algorithm with its parameters and defaults.
-pub fn catalogue() -> Vec<AlgorithmInfo> {
-    vec![
-        AlgorithmInfo {
-            name: "nqsma",
-            title: "Improved Mountaineering Team Optimization (NQSMA)",
-            reference: "\"Improved Mountaineering Team Optimization for 3D Path Planning of \
-                        Unmanned Aerial Vehicles\" (seed paper): MTBO with SEL0 chaotic \
-                        initialisation, refraction opposition-based learning, sine-cosine \
-                        disaster phase and Gaussian mutation",
-            parameters: NqsmaParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "mtbo",
-            title: "Mountaineering Team-Based Optimization (MTBO, the paper's QSMA)",
-            reference: "Faridmehr, Nehdi, Faraji Davoudkhani, Poolad, Mathematics 11(5):1273, 2023",
-            parameters: MtboParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "dbo",
-            title: "Dung Beetle Optimizer (DBO)",
-            reference: "Xue & Shen, The Journal of Supercomputing 79:7305-7336, 2023",
-            parameters: DboParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "gwo",
-            title: "Grey Wolf Optimizer (GWO)",
-            reference:
-                "Mirjalili, Mirjalili & Lewis, Advances in Engineering Software 69:46-61, 2014",
-            parameters: GwoParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "woa",
-            title: "Whale Optimization Algorithm (WOA)",
-            reference: "Mirjalili & Lewis, Advances in Engineering Software 95:51-67, 2016",
-            parameters: WoaParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "spso",
-            title: "Particle swarm of the SPSO UAV benchmark",
-            reference: "Phung & Ha, Applied Soft Computing 107:107376, 2021 (SPSO_MAIN.m)",
-            parameters: SpsoParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "cmaes",
-            title: "Covariance Matrix Adaptation Evolution Strategy (CMA-ES)",
-            reference: "Hansen, The CMA Evolution Strategy: A Tutorial, arXiv:1604.00772, 2016",
-            parameters: CmaesParams::parameters(),
-        },
-        AlgorithmInfo {
-            name: "lshade",
-            title: "L-SHADE (success-history DE with linear population size reduction)",
-            reference: "Tanabe & Fukunaga, IEEE CEC 2014, 1658-1665",
-            parameters: LshadeParams::parameters(),
-        },
-    ]
-}
-
-/// A numeric parameter with its allowed interval: the one source for both
-/// validation and the catalogue.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct NumberParam {
-    pub name: &'static str,
-    pub min: f64,
-    pub max: f64,
-    pub min_inclusive: bool,
-    pub max_inclusive: bool,
-    pub description: &'static str,
-}
-
-fn bound_text(v: f64) -> String {
-    if v == f64::INFINITY {
-        "inf".into()
-    } else if v == f64::NEG_INFINITY {
-        "-inf".into()
-    } else {
-        format!("{v}")
-    }
-}
-
-impl NumberParam {
-    /// The interval in mathematical notation, e.g. `(0, 1]`.
-    pub fn interval(&self) -> String {
-        format!(
-            "{}{}, {}{}",
-            if self.min_inclusive { '[' } else { '(' },
-            bound_text(self.min),
-            bound_text(self.max),
-            if self.max_inclusive { ']' } else { ')' },
-        )
-    }
-
-    /// Whether `v` is finite and inside the interval.
-    pub fn contains(&self, v: f64) -> bool {
-        let above = if self.min_inclusive {
-            v >= self.min
-        } else {
-            v > self.min
-        };
-        let below = if self.max_inclusive {
-            v <= self.max
-        } else {
-            v < self.max
-        };
-        v.is_finite() && above && below
-    }
-
-    /// `Err` naming `algorithm.name`, the interval and `v` unless `v` fits.
-    pub fn check(&self, algorithm: &str, v: f64) -> Result<(), OptimError> {
-        if self.contains(v) {
-            Ok(())
-        } else {
-            Err(OptimError::parameter(
-                format!("{algorithm}.{}", self.name),
-                format!("must be in {}, got {v}", self.interval()),
-            ))
-        }
-    }
-
-    /// Catalogue entry with the given default.
-    pub fn info(&self, default: f64) -> ParameterInfo {
-        ParameterInfo {
-            name: self.name,
-            kind: "number",
-            default: serde_json::json!(default),
-            minimum: self.min.is_finite().then_some(self.min),
-            maximum: self.max.is_finite().then_some(self.max),
-            choices: None,
-            description: format!("{} Allowed: {}.", self.description, self.interval()),
-        }
-    }
-}
-
-/// Catalogue entry of a boolean switch.
-pub(crate) fn bool_info(name: &'static str, default: bool, description: &str) -> ParameterInfo {
-    ParameterInfo {
-        name,
-        kind: "boolean",
-        default: serde_json::Value::Bool(default),
-        minimum: None,
-        maximum: None,
-        choices: None,
-        description: description.to_string(),
-    }
-}
-
-/// Catalogue entry of a parameter that names one of a few variants: `all`
-/// lists them, each as its JSON (snake_case) string.
-pub(crate) fn choice_info<C: Serialize>(
-    name: &'static str,
-    default: C,
-    all: &[C],
-    description: &str,
-) -> ParameterInfo {
-    let label = |c: &C| {
-        serde_json::json!(c)
-            .as_str()
-            .unwrap_or_default()
-            .to_string()
-    };
-    ParameterInfo {
-        name,
-        kind: "string",
-        default: serde_json::Value::String(label(&default)),
-        minimum: None,
-        maximum: None,
-        choices: Some(all.iter().map(label).collect()),
-        description: description.to_string(),
+        Budget::new(population, 1).check(self.name(), self.min_population())?;
+        self.solver(population)
     }
 }
 

@@ -4,8 +4,7 @@
 //! origin; a shifted variant `f(x − s)` (optimum moved to `s`, or `s + 1`
 //! for Rosenbrock) checks that an algorithm finds optima that are not at 0.
 
-use super::error::OptimError;
-use super::problem::{Bounds, Problem};
+use super::core::{Bounds, OptimError, Problem};
 
 macro_rules! benchmark {
     ($(#[$doc:meta])* $name:ident, $lo:expr, $hi:expr, $min_dim:expr, $opt:expr) => {

@@ -303,7 +303,7 @@ fn nqsma_initial_population_stays_in_box() {
     // Asymmetric box, so refraction opposites fall outside and are clipped.
     let bounds = Bounds::new(vec![0.0, -3.0, 10.0, 5.0], vec![4.0, 1.0, 50.0, 5.0]).unwrap();
     let problem = Sphere::with_bounds(bounds.clone()).unwrap();
-    let mut engine = mtbo::MtboEngine::new(NqsmaParams::default().strategies(), 40);
+    let mut engine = MtboEngine::new(NqsmaParams::default().strategies(), 40);
     let mut ctx = Context::new(&problem, 5, 10);
     engine.init(&mut ctx).unwrap();
     assert_eq!(ctx.evaluations(), 80);

@@ -1,7 +1,6 @@
 //! How much work a run may do.
 
 use super::error::OptimError;
-use super::spec::AlgorithmSpec;
 use std::time::Instant;
 
 /// Population size, iteration count and optional evaluation / wall-clock
@@ -48,21 +47,20 @@ impl Budget {
         self
     }
 
-    /// The rules every run keeps, whoever asks for it: a population within
-    /// [the algorithm's minimum (at least 1), [`Budget::MAX_POPULATION`]], at least one
-    /// iteration, an evaluation limit (if any) of at least one. The
+    /// The rules every run keeps, whoever asks for it: a population of at
+    /// least `min_population` (the minimum of the algorithm named
+    /// `algorithm`, at least 1) and at most [`Budget::MAX_POPULATION`], at
+    /// least one iteration, an evaluation limit (if any) of at least one. The
     /// executor checks them for every run, and a request's budget check
     /// (`planning::budget`) reports them in the same words, so no solver
     /// checks its population itself. The error names the field:
     /// `population`, `iterations` or `max_evaluations`.
-    pub fn check(&self, algorithm: &AlgorithmSpec) -> Result<(), OptimError> {
-        let min = algorithm.min_population();
-        if self.population < min {
+    pub fn check(&self, algorithm: &str, min_population: usize) -> Result<(), OptimError> {
+        if self.population < min_population {
             return Err(OptimError::budget(
                 "population",
                 format!(
-                    "must be at least {min} for {}, got {}",
-                    algorithm.name(),
+                    "must be at least {min_population} for {algorithm}, got {}",
                     self.population
                 ),
             ));

@@ -34,13 +34,11 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::init::uniform_population;
-use super::population::{argmax, argmin, Elite};
-use super::problem::{clip_between, Bounds};
-use super::solver::Solver;
-use super::spec::{choice_info, NumberParam, ParameterInfo};
+use super::Algorithm;
+use crate::optim::core::{
+    argmax, argmin, choice_info, clip_between, uniform_population, Bounds, BufferShape, Context,
+    Elite, NumberParam, OptimError, ParameterInfo, Solver,
+};
 
 /// DBO parameters. Defaults are the official code's constants.
 ///
@@ -172,29 +170,13 @@ const ALPHA_SIGN: NumberParam = probability(
     "Probability that a roller's deflection sign is +1 rather than -1 (0.9).",
 );
 
-impl DboParams {
-    /// Checks every parameter and that the three fractions leave room for
-    /// thieves.
-    pub fn validate(&self) -> Result<(), OptimError> {
-        ROLLER.check("dbo", self.roller_fraction)?;
-        BROOD.check("dbo", self.brood_fraction)?;
-        SMALL.check("dbo", self.small_fraction)?;
-        let sum = self.roller_fraction + self.brood_fraction + self.small_fraction;
-        if sum >= 1.0 {
-            return Err(OptimError::parameter(
-                "dbo.roller_fraction + dbo.brood_fraction + dbo.small_fraction",
-                format!("must be < 1 (thieves are the rest), got {sum}"),
-            ));
-        }
-        K.check("dbo", self.k)?;
-        B.check("dbo", self.b)?;
-        S.check("dbo", self.s)?;
-        OBSTACLE.check("dbo", self.obstacle_probability)?;
-        ALPHA_SIGN.check("dbo", self.alpha_sign_probability)
-    }
+impl Algorithm for DboParams {
+    const NAME: &'static str = "dbo";
+    const SUMMARY: &'static str = "Dung Beetle Optimizer.";
+    const TITLE: &'static str = "Dung Beetle Optimizer (DBO)";
+    const REFERENCE: &'static str = "Xue & Shen, The Journal of Supercomputing 79:7305-7336, 2023";
 
-    /// Catalogue entries.
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         let d = DboParams::default();
         vec![
             ROLLER.info(d.roller_fraction),
@@ -218,6 +200,44 @@ impl DboParams {
         ]
     }
 
+    /// Checks every parameter and that the three fractions leave room for
+    /// thieves.
+    fn validate(&self) -> Result<(), OptimError> {
+        ROLLER.check(Self::NAME, self.roller_fraction)?;
+        BROOD.check(Self::NAME, self.brood_fraction)?;
+        SMALL.check(Self::NAME, self.small_fraction)?;
+        let sum = self.roller_fraction + self.brood_fraction + self.small_fraction;
+        if sum >= 1.0 {
+            return Err(OptimError::parameter(
+                "dbo.roller_fraction + dbo.brood_fraction + dbo.small_fraction",
+                format!("must be < 1 (thieves are the rest), got {sum}"),
+            ));
+        }
+        K.check(Self::NAME, self.k)?;
+        B.check(Self::NAME, self.b)?;
+        S.check(Self::NAME, self.s)?;
+        OBSTACLE.check(Self::NAME, self.obstacle_probability)?;
+        ALPHA_SIGN.check(Self::NAME, self.alpha_sign_probability)
+    }
+
+    fn min_population(&self) -> usize {
+        // Four non-empty groups.
+        4
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(Dbo::new(self.clone(), population)?))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        // Current positions x, personal bests, the previous iteration's
+        // personal bests, and the moved beetles, built before they replace
+        // x: four populations; costs fit, pbest_fit and a batch.
+        shape.populations_and_scalars(4, 3)
+    }
+}
+
+impl DboParams {
     /// Sizes of the rollers, brood balls, small beetles and thieves for a
     /// population of `n >= 4`, each at least 1, as `group_split` says.
     pub fn group_sizes(&self, n: usize) -> Result<[usize; 4], OptimError> {

@@ -14,11 +14,10 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::population::{order_by_cost, Elite};
-use super::solver::Solver;
-use super::spec::{NumberParam, ParameterInfo};
+use super::Algorithm;
+use crate::optim::core::{
+    order_by_cost, BufferShape, Context, Elite, NumberParam, OptimError, ParameterInfo, Solver,
+};
 
 /// CMA-ES parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -44,13 +43,41 @@ const SIGMA0: NumberParam = NumberParam {
                   seeds (guided initialisation) starts with their spread instead.",
 };
 
-impl CmaesParams {
-    pub fn validate(&self) -> Result<(), OptimError> {
-        SIGMA0.check("cmaes", self.sigma0)
+impl Algorithm for CmaesParams {
+    const NAME: &'static str = "cmaes";
+    const SUMMARY: &'static str = "Covariance matrix adaptation evolution strategy.";
+    const TITLE: &'static str = "Covariance Matrix Adaptation Evolution Strategy (CMA-ES)";
+    const REFERENCE: &'static str =
+        "Hansen, The CMA Evolution Strategy: A Tutorial, arXiv:1604.00772, 2016";
+
+    fn parameters() -> Vec<ParameterInfo> {
+        vec![SIGMA0.info(CmaesParams::default().sigma0)]
     }
 
-    pub fn parameters() -> Vec<ParameterInfo> {
-        vec![SIGMA0.info(CmaesParams::default().sigma0)]
+    fn validate(&self) -> Result<(), OptimError> {
+        SIGMA0.check(Self::NAME, self.sigma0)
+    }
+
+    fn min_population(&self) -> usize {
+        // μ = λ/2 ≥ 2 parents.
+        4
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(Cmaes::new(self.clone(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        let (n, v, d) = (shape.members(), shape.position(), shape.dimension());
+        // λ = N samples, the μ = λ/2 selected steps, costs and order, the
+        // weights (twice: the constants are cloned each generation), and
+        // about eight n × n matrices at once (C, B, the symmetrised copy and
+        // its transpose, the eigenvectors, the rank-one and rank-μ terms, a
+        // product).
+        (n + n / 2)
+            .saturating_mul(v)
+            .saturating_add(shape.scalars(3 * n))
+            .saturating_add(shape.scalars(d.saturating_mul(d).saturating_mul(8)))
     }
 }
 
@@ -188,7 +215,7 @@ impl Solver for Cmaes {
                 bounds.clip(x);
             }
             let costs = ctx.evaluate_batch(&seeds);
-            let i = crate::optim::population::argmin(&costs);
+            let i = crate::optim::core::argmin(&costs);
             let spread = seed_spread(&seeds, i);
             if spread > 0.0 {
                 self.sigma = spread;
@@ -292,9 +319,7 @@ fn seed_spread(seeds: &[Vec<f64>], centre: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optim::executor::run_solver;
-    use crate::optim::test_functions::{Rastrigin, Rosenbrock, Sphere};
-    use crate::optim::{Budget, NoObserver, Problem};
+    use crate::optim::{run_solver, Budget, NoObserver, Problem, Rastrigin, Rosenbrock, Sphere};
 
     fn solve(problem: &dyn Problem, lambda: usize, iterations: usize, seed: u64) -> f64 {
         let mut solver = Cmaes::new(CmaesParams::default(), lambda);

@@ -1,5 +1,6 @@
 //! The one driver loop: validation, evaluation counting, convergence
 //! recording, budget enforcement and cancellation, for every algorithm.
+//! The stopping rules are [`run`](crate::optim::run)'s documentation.
 
 use std::time::Instant;
 
@@ -10,59 +11,12 @@ use super::observer::{Control, Observer, Progress};
 use super::outcome::{ConvergencePoint, Outcome, StopReason};
 use super::problem::Problem;
 use super::solver::Solver;
-use super::spec::AlgorithmSpec;
 
-/// Runs `algorithm` on `problem` within `budget`, seeded with `seed`.
-///
-/// The result is a pure function of (problem, algorithm, budget's
-/// population and iterations, seed), whatever the rayon thread count; the
-/// deadline, evaluation limit and observer only decide *when* it stops.
-///
-/// Stopping rules, checked after initialisation (evaluation limit and
-/// deadline) and after every iteration (observer, then deadline, then
-/// evaluation limit):
-/// - the observer answers [`Control::Stop`] ⇒ [`StopReason::Cancelled`];
-/// - the deadline has passed ⇒ [`StopReason::Deadline`];
-/// - `evaluations >= max_evaluations` ⇒ [`StopReason::EvaluationBudget`].
-///   Evaluations are counted, not pre-empted, so a run overshoots the limit
-///   by at most one iteration's evaluations (or the initialisation's, which
-///   always runs in full);
-/// - otherwise after T iterations ⇒ [`StopReason::IterationsCompleted`].
-///   Once all T iterations have run this is the reason, even if a limit was
-///   also reached by the last one.
-pub fn run(
-    problem: &dyn Problem,
-    algorithm: &AlgorithmSpec,
-    budget: &Budget,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> Result<Outcome, OptimError> {
-    run_seeded(problem, algorithm, budget, seed, Vec::new(), observer)
-}
-
-/// As [`run`], with `seeds` in the initial population: the first members
-/// the algorithm's own initialiser draws are replaced by them (see
-/// [`Context::seed_population`]), so the result is a pure function of the
-/// seeds too.
-pub fn run_seeded(
-    problem: &dyn Problem,
-    algorithm: &AlgorithmSpec,
-    budget: &Budget,
-    seed: u64,
-    seeds: Vec<Vec<f64>>,
-    observer: &mut dyn Observer,
-) -> Result<Outcome, OptimError> {
-    algorithm.validate()?;
-    // Building checks the algorithm's minimum population; `run_solver` the
-    // rest of the budget's shape.
-    let mut solver = algorithm.build_solver(budget.population)?;
-    run_solver(problem, solver.as_mut(), budget, seed, seeds, observer)
-}
-
-/// The driver loop for any [`Solver`] (used by [`run`]; also lets a custom
-/// solver be run with the same bookkeeping). Checks the budget's shape
-/// ([`Budget::check_shape`]); the algorithm's minimum population is
-/// [`run`]'s to check ([`Budget::check`]), or a custom solver's own.
+/// The driver loop for any [`Solver`] (used by [`run`](crate::optim::run);
+/// also lets a custom solver be run with the same bookkeeping). Checks the
+/// budget's shape ([`Budget::check_shape`]); the algorithm's minimum
+/// population is [`run`](crate::optim::run)'s to check ([`Budget::check`]),
+/// or a custom solver's own.
 pub fn run_solver(
     problem: &dyn Problem,
     solver: &mut dyn Solver,

@@ -19,12 +19,11 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::init::uniform_population;
-use super::population::{argmin, Elite};
-use super::solver::Solver;
-use super::spec::{choice_info, NumberParam, ParameterInfo};
+use super::Algorithm;
+use crate::optim::core::{
+    argmin, choice_info, uniform_population, BufferShape, Context, Elite, NumberParam, OptimError,
+    ParameterInfo, Solver,
+};
 
 /// WOA parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -111,14 +110,14 @@ const SPIRAL_B: NumberParam = NumberParam {
     description: "Shape constant b of the logarithmic spiral e^(b·l) (paper: 1).",
 };
 
-impl WoaParams {
-    /// Checks `spiral_b`.
-    pub fn validate(&self) -> Result<(), OptimError> {
-        SPIRAL_B.check("woa", self.spiral_b)
-    }
+impl Algorithm for WoaParams {
+    const NAME: &'static str = "woa";
+    const SUMMARY: &'static str = "Whale Optimization Algorithm.";
+    const TITLE: &'static str = "Whale Optimization Algorithm (WOA)";
+    const REFERENCE: &'static str =
+        "Mirjalili & Lewis, Advances in Engineering Software 95:51-67, 2016";
 
-    /// Catalogue entries.
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         let d = WoaParams::default();
         vec![
             SPIRAL_B.info(d.spiral_b),
@@ -139,6 +138,24 @@ impl WoaParams {
                  dimension, as Mirjalili's WOA.m.",
             ),
         ]
+    }
+
+    /// Checks `spiral_b`.
+    fn validate(&self) -> Result<(), OptimError> {
+        SPIRAL_B.check(Self::NAME, self.spiral_b)
+    }
+
+    fn min_population(&self) -> usize {
+        2
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(Woa::new(self.clone(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        // The population and the next one, built before it replaces it.
+        shape.populations_and_scalars(2, 1)
     }
 }
 

@@ -14,12 +14,11 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::init::uniform_population;
-use super::population::{order_by_cost, Elite};
-use super::solver::Solver;
-use super::spec::{choice_info, ParameterInfo};
+use super::Algorithm;
+use crate::optim::core::{
+    choice_info, order_by_cost, uniform_population, BufferShape, Context, Elite, OptimError,
+    ParameterInfo, Solver,
+};
 
 /// GWO has no preset parameters (Table 1); its one switch chooses between
 /// two readings of the leader update.
@@ -52,14 +51,14 @@ impl LeaderUpdate {
     pub const ALL: [LeaderUpdate; 2] = [LeaderUpdate::Demote, LeaderUpdate::Replace];
 }
 
-impl GwoParams {
-    /// Always valid.
-    pub fn validate(&self) -> Result<(), OptimError> {
-        Ok(())
-    }
+impl Algorithm for GwoParams {
+    const NAME: &'static str = "gwo";
+    const SUMMARY: &'static str = "Grey Wolf Optimizer.";
+    const TITLE: &'static str = "Grey Wolf Optimizer (GWO)";
+    const REFERENCE: &'static str =
+        "Mirjalili, Mirjalili & Lewis, Advances in Engineering Software 69:46-61, 2014";
 
-    /// Catalogue entries.
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         vec![choice_info(
             "leader_update",
             GwoParams::default().leader_update,
@@ -69,6 +68,26 @@ impl GwoParams {
              overwrites only the slot it beats (strictly, alpha first) and drops the old \
              leader, as Mirjalili's GWO.m.",
         )]
+    }
+
+    /// Always valid.
+    fn validate(&self) -> Result<(), OptimError> {
+        Ok(())
+    }
+
+    fn min_population(&self) -> usize {
+        // Three distinct leaders.
+        3
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(Gwo::new(self.clone(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        // One population moved in place, its costs and (at init) the order
+        // that picks the three leaders.
+        shape.populations_and_scalars(1, 2)
     }
 }
 

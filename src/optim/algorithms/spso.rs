@@ -13,12 +13,11 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::init::uniform_population;
-use super::population::Elite;
-use super::solver::Solver;
-use super::spec::{bool_info, NumberParam, ParameterInfo};
+use super::Algorithm;
+use crate::optim::core::{
+    bool_info, uniform_population, BufferShape, Context, Elite, NumberParam, OptimError,
+    ParameterInfo, Solver,
+};
 
 /// Swarm parameters (defaults: the benchmark's `SPSO_MAIN.m`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -92,16 +91,14 @@ const VELOCITY_LIMIT: NumberParam = NumberParam {
     description: "Velocity limit as a fraction of each box side (0.5).",
 };
 
-impl SpsoParams {
-    pub fn validate(&self) -> Result<(), OptimError> {
-        INERTIA.check("spso", self.inertia)?;
-        DAMPING.check("spso", self.inertia_damping)?;
-        C1.check("spso", self.c1)?;
-        C2.check("spso", self.c2)?;
-        VELOCITY_LIMIT.check("spso", self.velocity_limit)
-    }
+impl Algorithm for SpsoParams {
+    const NAME: &'static str = "spso";
+    const SUMMARY: &'static str = "The SPSO benchmark's particle swarm.";
+    const TITLE: &'static str = "Particle swarm of the SPSO UAV benchmark";
+    const REFERENCE: &'static str =
+        "Phung & Ha, Applied Soft Computing 107:107376, 2021 (SPSO_MAIN.m)";
 
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         let d = SpsoParams::default();
         vec![
             INERTIA.info(d.inertia),
@@ -117,6 +114,27 @@ impl SpsoParams {
                  as the reference does).",
             ),
         ]
+    }
+
+    fn validate(&self) -> Result<(), OptimError> {
+        INERTIA.check(Self::NAME, self.inertia)?;
+        DAMPING.check(Self::NAME, self.inertia_damping)?;
+        C1.check(Self::NAME, self.c1)?;
+        C2.check(Self::NAME, self.c2)?;
+        VELOCITY_LIMIT.check(Self::NAME, self.velocity_limit)
+    }
+
+    fn min_population(&self) -> usize {
+        2
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(Spso::new(self.clone(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        // Positions, velocities and personal bests (an `Elite` each).
+        shape.populations_and_scalars(3, 2)
     }
 }
 
@@ -226,9 +244,7 @@ impl Solver for Spso {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optim::executor::run_solver;
-    use crate::optim::test_functions::Sphere;
-    use crate::optim::{Budget, NoObserver};
+    use crate::optim::{run_solver, Budget, NoObserver, Sphere};
 
     #[test]
     fn converges_on_the_shifted_sphere_either_way() {

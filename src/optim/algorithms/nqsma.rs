@@ -4,10 +4,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::OptimError;
-use super::init::Sel0Orbit;
-use super::mtbo::{DisasterPhase, Initialisation, ReplacementPhase, Strategies};
-use super::spec::{bool_info, choice_info, NumberParam, ParameterInfo};
+use super::mtbo::{DisasterPhase, Initialisation, MtboEngine, ReplacementPhase, Strategies};
+use super::Algorithm;
+use crate::optim::core::{
+    bool_info, choice_info, BufferShape, NumberParam, OptimError, ParameterInfo, Sel0Orbit, Solver,
+};
 
 /// NQSMA parameters (defaults: the paper's Table 1, all improvements on).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -83,17 +84,17 @@ const SIGMA: NumberParam = NumberParam {
     description: "Standard deviation of the multiplicative Gaussian mutation (paper: 0.1).",
 };
 
-impl NqsmaParams {
-    /// Every numeric parameter is checked, even when its switch is off.
-    pub fn validate(&self) -> Result<(), OptimError> {
-        ALPHA.check("nqsma", self.alpha)?;
-        K.check("nqsma", self.k)?;
-        THRESHOLD.check("nqsma", self.sine_cosine_threshold)?;
-        SIGMA.check("nqsma", self.sigma)
-    }
+impl Algorithm for NqsmaParams {
+    const NAME: &'static str = "nqsma";
+    const SUMMARY: &'static str = "The seed paper's improved MTBO.";
+    const TITLE: &'static str = "Improved Mountaineering Team Optimization (NQSMA)";
+    const REFERENCE: &'static str =
+        "\"Improved Mountaineering Team Optimization for 3D Path Planning of \
+         Unmanned Aerial Vehicles\" (seed paper): MTBO with SEL0 chaotic \
+         initialisation, refraction opposition-based learning, sine-cosine \
+         disaster phase and Gaussian mutation";
 
-    /// Catalogue entries.
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         let d = NqsmaParams::default();
         vec![
             bool_info(
@@ -133,6 +134,32 @@ impl NqsmaParams {
         ]
     }
 
+    /// Every numeric parameter is checked, even when its switch is off.
+    fn validate(&self) -> Result<(), OptimError> {
+        ALPHA.check(Self::NAME, self.alpha)?;
+        K.check(Self::NAME, self.k)?;
+        THRESHOLD.check(Self::NAME, self.sine_cosine_threshold)?;
+        SIGMA.check(Self::NAME, self.sigma)
+    }
+
+    fn min_population(&self) -> usize {
+        // Phase 1 pairs each member with a different teammate.
+        2
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(MtboEngine::new(self.strategies(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        // Refraction opposition first evaluates 2N members (the N drawn and
+        // their N opposites) and sorts all 2N.
+        let k = if self.refraction_opposition { 2 } else { 1 };
+        MtboEngine::state_bytes(shape, k)
+    }
+}
+
+impl NqsmaParams {
     /// The MTBO engine configuration these switches select.
     pub fn strategies(&self) -> Strategies {
         Strategies {

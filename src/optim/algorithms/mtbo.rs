@@ -32,13 +32,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::init::{refraction_opposite, sel0_population, uniform_population, Sel0Orbit};
-use super::population::{Elite, Population};
-use super::problem::Bounds;
-use super::solver::Solver;
-use super::spec::ParameterInfo;
+use super::Algorithm;
+use crate::optim::core::{
+    refraction_opposite, sel0_population, uniform_population, Bounds, BufferShape, Context, Elite,
+    OptimError, ParameterInfo, Population, Sel0Orbit, Solver,
+};
 
 /// MTBO has no tunable constants besides population and iterations; the
 /// empty struct keeps the request schema uniform (`{"name": "mtbo"}`).
@@ -46,17 +44,38 @@ use super::spec::ParameterInfo;
 #[serde(default, deny_unknown_fields)]
 pub struct MtboParams {}
 
-impl MtboParams {
-    /// Always valid.
-    pub fn validate(&self) -> Result<(), OptimError> {
-        Ok(())
-    }
+impl Algorithm for MtboParams {
+    const NAME: &'static str = "mtbo";
+    const SUMMARY: &'static str = "Mountaineering Team-Based Optimization (the paper's \"QSMA\").";
+    const TITLE: &'static str = "Mountaineering Team-Based Optimization (MTBO, the paper's QSMA)";
+    const REFERENCE: &'static str =
+        "Faridmehr, Nehdi, Faraji Davoudkhani, Poolad, Mathematics 11(5):1273, 2023";
 
     /// No parameters.
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         Vec::new()
     }
 
+    /// Always valid.
+    fn validate(&self) -> Result<(), OptimError> {
+        Ok(())
+    }
+
+    fn min_population(&self) -> usize {
+        // Phase 1 pairs each member with a different teammate.
+        2
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(MtboEngine::new(self.strategies(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        MtboEngine::state_bytes(shape, 1)
+    }
+}
+
+impl MtboParams {
     /// Plain MTBO: uniform start, avalanche, random restart.
     pub fn strategies(&self) -> Strategies {
         Strategies::MTBO
@@ -138,6 +157,14 @@ pub struct MtboEngine {
 }
 
 impl MtboEngine {
+    /// Peak bytes of an engine whose initialisation sorts `k` × N members
+    /// (k = 2 with refraction opposition): the population and, per
+    /// iteration, the sort's order, new buffer and costs
+    /// (`Population::sort_by_cost`), the mean and one candidate.
+    pub(super) fn state_bytes(shape: &BufferShape, k: u128) -> u128 {
+        shape.populations_and_scalars(k, 5 * k)
+    }
+
     /// An engine for `population_size` members (initialised by `init`).
     pub fn new(strategies: Strategies, population_size: usize) -> MtboEngine {
         MtboEngine {

@@ -14,12 +14,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Cauchy, Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use super::context::Context;
-use super::error::OptimError;
-use super::init::uniform_population;
-use super::population::{order_by_cost, Elite};
-use super::solver::Solver;
-use super::spec::{NumberParam, ParameterInfo};
+use super::Algorithm;
+use crate::optim::core::{
+    order_by_cost, uniform_population, BufferShape, Context, Elite, NumberParam, OptimError,
+    ParameterInfo, Solver,
+};
 
 /// L-SHADE parameters (defaults from the paper).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
@@ -79,15 +78,14 @@ const MIN_POPULATION: NumberParam = NumberParam {
     description: "Population after the last iteration of the linear reduction (4).",
 };
 
-impl LshadeParams {
-    pub fn validate(&self) -> Result<(), OptimError> {
-        P_BEST.check("lshade", self.p_best)?;
-        ARCHIVE_RATE.check("lshade", self.archive_rate)?;
-        MEMORY_SIZE.check("lshade", self.memory_size)?;
-        MIN_POPULATION.check("lshade", self.min_population)
-    }
+impl Algorithm for LshadeParams {
+    const NAME: &'static str = "lshade";
+    const SUMMARY: &'static str = "Success-history DE with linear population reduction.";
+    const TITLE: &'static str =
+        "L-SHADE (success-history DE with linear population size reduction)";
+    const REFERENCE: &'static str = "Tanabe & Fukunaga, IEEE CEC 2014, 1658-1665";
 
-    pub fn parameters() -> Vec<ParameterInfo> {
+    fn parameters() -> Vec<ParameterInfo> {
         let d = LshadeParams::default();
         vec![
             P_BEST.info(d.p_best),
@@ -95,6 +93,35 @@ impl LshadeParams {
             MEMORY_SIZE.info(d.memory_size),
             MIN_POPULATION.info(d.min_population),
         ]
+    }
+
+    fn validate(&self) -> Result<(), OptimError> {
+        P_BEST.check(Self::NAME, self.p_best)?;
+        ARCHIVE_RATE.check(Self::NAME, self.archive_rate)?;
+        MEMORY_SIZE.check(Self::NAME, self.memory_size)?;
+        MIN_POPULATION.check(Self::NAME, self.min_population)
+    }
+
+    fn min_population(&self) -> usize {
+        // Mutation needs four distinct members; never below min_population.
+        (self.min_population.round() as usize).max(4)
+    }
+
+    fn solver(&self, population: usize) -> Result<Box<dyn Solver>, OptimError> {
+        Ok(Box::new(Lshade::new(self.clone(), population)))
+    }
+
+    fn state_bytes(&self, shape: &BufferShape) -> u128 {
+        let n = shape.members();
+        // Positions, trials, and the archive (`archive_rate` × N after the
+        // last trim, plus up to N parents moved in by this iteration's
+        // successes), and, when the population shrinks, the kept members
+        // cloned before the old population goes; F/CR settings, trial
+        // costs, orders and success lists per member.
+        let archive = (self.archive_rate * shape.population() as f64).ceil() as u128 + n;
+        (3 * n + archive)
+            .saturating_mul(shape.position())
+            .saturating_add(shape.scalars(9 * n))
     }
 }
 
@@ -322,9 +349,7 @@ impl Solver for Lshade {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optim::executor::run_solver;
-    use crate::optim::test_functions::{Rastrigin, Rosenbrock};
-    use crate::optim::{Budget, NoObserver, Problem};
+    use crate::optim::{run_solver, Budget, NoObserver, Problem, Rastrigin, Rosenbrock};
 
     fn solve(problem: &dyn Problem, n: usize, iterations: usize, seed: u64) -> (f64, u64) {
         let mut solver = Lshade::new(LshadeParams::default(), n);
