@@ -1,3 +1,4 @@
+use crate::planning::{AltitudeReading, PenaltyReading, SmoothnessUnit};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -87,8 +88,29 @@ pub struct ScenarioArgs {
     /// (Deb's) or `static-penalty` (the paper's λ·(1 + v)).
     #[arg(long, value_enum)]
     pub constraint_handling: Option<ConstraintHandlingArg>,
+    /// Override the paper profile's H: `rms` (of the altitude changes
+    /// between successive points) or `std` (of the points' altitudes).
+    #[arg(long, value_name = "rms|std", value_parser = reading::<AltitudeReading>)]
+    pub altitude_reading: Option<AltitudeReading>,
+    /// Override the unit of the paper profile's S: `radians` or `degrees`.
+    #[arg(long, value_name = "radians|degrees", value_parser = reading::<SmoothnessUnit>)]
+    pub smoothness_unit: Option<SmoothnessUnit>,
+    /// Override how the paper profile measures terrain clearance, obstacles
+    /// and altitude limits: `integrated` along the segments, `linear`
+    /// (summed at points along them) or `point_wise` (at the path's points).
+    #[arg(
+        long,
+        value_name = "integrated|linear|point_wise",
+        value_parser = reading::<PenaltyReading>
+    )]
+    pub penalty_reading: Option<PenaltyReading>,
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// A reading's option by its JSON name (`point_wise`).
+fn reading<T: serde::de::DeserializeOwned>(name: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(name.to_string())).map_err(|e| e.to_string())
 }
 
 /// `--constraint-handling`.

@@ -1,6 +1,6 @@
 //! Text renderings for people; `--format json` prints the structs instead.
 
-use crate::planning::{PathReport, PlanResult, RankSumMethod, StudyReport};
+use crate::planning::{PaperReading, PathReport, PlanResult, RankSumMethod, StudyReport};
 use std::fmt::Write;
 
 pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
@@ -58,12 +58,22 @@ pub fn plan_text(scenario: &str, r: &PlanResult) -> String {
 pub fn report_text(r: &PathReport) -> String {
     let mut s = String::new();
     let m = &r.metrics;
-    let _ = writeln!(s, "\ncost breakdown ({} profile):", r.breakdown.profile);
+    let _ = writeln!(
+        s,
+        "\ncost breakdown ({}):",
+        profile_text(&r.breakdown.profile, r.breakdown.paper_reading())
+    );
+    let total = r.breakdown.total;
     for t in &r.breakdown.terms {
         let _ = writeln!(
             s,
-            "  {:<18} {:>12.4} {:<4} × {:<8} = {:>12.4}",
-            t.name, t.value, t.unit, t.weight, t.contribution
+            "  {:<18} {:>12.4} {:<4} × {:<8} = {:>12.4}{}",
+            t.name,
+            t.value,
+            t.unit,
+            t.weight,
+            t.contribution,
+            percent(t.contribution, total).map_or(String::new(), |p| format!("  ({p:.1} %)"))
         );
     }
     let _ = writeln!(s, "  {:<18} {:>44.4}", "total", r.breakdown.total);
@@ -101,7 +111,22 @@ pub fn report_text(r: &PathReport) -> String {
     s
 }
 
-pub fn study_text(r: &StudyReport) -> String {
+/// `paper profile; altitude rms, smoothness radians, penalty integrated`.
+fn profile_text(profile: &str, reading: Option<PaperReading>) -> String {
+    match reading {
+        Some(r) => format!("{profile} profile; {}", r.describe()),
+        None => format!("{profile} profile"),
+    }
+}
+
+/// A contribution's share of the total (%), when both are positive and finite.
+fn percent(contribution: f64, total: f64) -> Option<f64> {
+    (contribution > 0.0 && contribution.is_finite() && total.is_finite() && total > 0.0)
+        .then(|| 100.0 * contribution / total)
+}
+
+/// `reading` names how the scenario's profile was read (see `profile_text`).
+pub fn study_text(r: &StudyReport, profile: &str, reading: Option<PaperReading>) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -180,6 +205,45 @@ pub fn study_text(r: &StudyReport) -> String {
     }
     if !notes.is_empty() {
         let _ = writeln!(s, "\n{}", notes.join("\n"));
+    }
+    s.push_str(&contributions_text(r, profile, reading));
+    s
+}
+
+/// One line per algorithm: each term's mean contribution to the final cost
+/// and its share of their sum, largest first, zero terms left out.
+fn contributions_text(r: &StudyReport, profile: &str, reading: Option<PaperReading>) -> String {
+    let mut s = String::new();
+    if r.algorithms.iter().all(|a| a.mean_contributions.is_empty()) {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "\nmean contribution to the cost per term ({}):",
+        profile_text(profile, reading)
+    );
+    for a in &r.algorithms {
+        let mut terms: Vec<(&String, f64)> = a
+            .mean_contributions
+            .iter()
+            .map(|(name, c)| (name, *c))
+            .filter(|(_, c)| *c != 0.0)
+            .collect();
+        terms.sort_by(|x, y| y.1.total_cmp(&x.1));
+        let sum: f64 = terms.iter().map(|(_, c)| c).sum();
+        let parts: Vec<String> = terms
+            .iter()
+            .map(|(name, c)| match percent(*c, sum) {
+                Some(p) => format!("{name} {} ({p:.1} %)", short(*c)),
+                None => format!("{name} {}", short(*c)),
+            })
+            .collect();
+        let parts = if parts.is_empty() {
+            "–".to_string()
+        } else {
+            parts.join(", ")
+        };
+        let _ = writeln!(s, "  {}: {parts}", a.algorithm);
     }
     s
 }
@@ -278,7 +342,7 @@ mod tests {
         }))
         .unwrap();
         r.compare_with("ref").unwrap();
-        let text = study_text(&r);
+        let text = study_text(&r, "paper", None);
         assert!(
             text.contains("| p vs ref | p (Holm) | A12 | time (s) |"),
             "{text}"
@@ -293,5 +357,37 @@ mod tests {
         assert!(text
             .lines()
             .any(|l| l.starts_with("| ref |") && l.contains("| – | – | – |")));
+    }
+
+    #[test]
+    fn study_text_names_the_reading_and_each_terms_mean_share() {
+        let mut with = row("nqsma", [4.0, 5.0, 6.0]);
+        with["mean_contributions"] =
+            json!({"length": 3.0, "turning": 1.0, "altitude_change": 1.0, "obstacles": 0.0});
+        let r: StudyReport = serde_json::from_value(json!({
+            "scenario": "s", "runs": 3, "seed": 1, "population": 10, "iterations": 5,
+            "algorithms": [with, row("old", [4.0, 5.0, 6.0])],
+        }))
+        .unwrap();
+        let reading = PaperReading {
+            smoothness_unit: crate::planning::SmoothnessUnit::Degrees,
+            ..PaperReading::default()
+        };
+        let text = study_text(&r, "paper", Some(reading));
+        assert!(
+            text.contains(
+                "mean contribution to the cost per term (paper profile; altitude rms, smoothness degrees, penalty integrated):"
+            ),
+            "{text}"
+        );
+        // Largest first, zero terms left out, shares of their sum.
+        assert!(
+            text.contains(
+                "  nqsma: length 3.00 (60.0 %), altitude_change 1.00 (20.0 %), turning 1.00 (20.0 %)\n"
+            ),
+            "{text}"
+        );
+        // A row stored before the field: nothing to show.
+        assert!(text.contains("  old: –\n"), "{text}");
     }
 }

@@ -6,9 +6,9 @@ use crate::geo;
 use crate::optim::{catalogue, AlgorithmSpec, Budget, NoObserver};
 use crate::planning::budget::{self, BudgetLimits, RunShape};
 use crate::planning::{
-    evaluate_given_path, plan, preset, presets, reachable, real_terrain, run_study, PlanSettings,
-    Planner, Scenario, ScenarioSpec, StudySpec, Symmetry, DEFAULT_ITERATIONS, DEFAULT_POPULATION,
-    PRESET_NAMES, UNREACHABLE,
+    evaluate_given_path, plan, preset, presets, reachable, real_terrain, run_study, ObjectiveSpec,
+    PlanSettings, Planner, Scenario, ScenarioSpec, StudySpec, Symmetry, DEFAULT_ITERATIONS,
+    DEFAULT_POPULATION, PRESET_NAMES, UNREACHABLE,
 };
 use crate::terrain::GeoFrame;
 use crate::terrain::{self, Terrain};
@@ -107,6 +107,7 @@ fn load(args: &ScenarioArgs) -> CliResult<Loaded> {
     if let Some(handling) = args.constraint_handling {
         spec.constraint_handling = handling.into();
     }
+    override_reading(&mut spec, args)?;
     let scenario =
         Scenario::new(spec, Arc::clone(&terrain)).map_err(|e| format!("invalid scenario: {e}"))?;
     let mut budget = Budget::new(
@@ -322,8 +323,43 @@ fn study_command(args: StudyArgs) -> CliResult<()> {
     }
     match args.scenario.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
-        Format::Text => print!("{}", output::study_text(&report)),
+        Format::Text => {
+            let objective = &loaded.scenario.spec().objective;
+            print!(
+                "{}",
+                output::study_text(&report, objective.name(), objective.paper_reading())
+            );
+        }
         _ => return Err("--format geojson, qgc, kml and csv are for `plan` only".into()),
+    }
+    Ok(())
+}
+
+/// `--altitude-reading`, `--smoothness-unit` and `--penalty-reading`:
+/// the paper profile's reading, changed where the command line says.
+fn override_reading(spec: &mut ScenarioSpec, args: &ScenarioArgs) -> CliResult<()> {
+    if args.altitude_reading.is_none()
+        && args.smoothness_unit.is_none()
+        && args.penalty_reading.is_none()
+    {
+        return Ok(());
+    }
+    let ObjectiveSpec::Paper(reading) = &mut spec.objective else {
+        return Err(format!(
+            "--altitude-reading, --smoothness-unit and --penalty-reading are for the paper \
+             profile; this scenario uses {:?}",
+            spec.objective.name()
+        )
+        .into());
+    };
+    if let Some(a) = args.altitude_reading {
+        reading.altitude = a;
+    }
+    if let Some(u) = args.smoothness_unit {
+        reading.smoothness_unit = u;
+    }
+    if let Some(p) = args.penalty_reading {
+        reading.penalty = p;
     }
     Ok(())
 }

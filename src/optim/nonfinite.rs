@@ -7,6 +7,7 @@
 //! again either way. Use with `#[serde(deserialize_with = "...")]`.
 
 use serde::{Deserialize, Deserializer};
+use std::collections::BTreeMap;
 
 /// An `f64` whose `null` means +∞.
 pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
@@ -22,6 +23,15 @@ pub fn vec_f64<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
         .collect())
 }
 
+/// A map to `f64` whose `null`s mean +∞.
+pub fn map_f64<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+    let values = BTreeMap::<String, Option<f64>>::deserialize(d)?;
+    Ok(values
+        .into_iter()
+        .map(|(k, v)| (k, v.unwrap_or(f64::INFINITY)))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(serde::Serialize, serde::Deserialize, Debug, PartialEq)]
@@ -30,6 +40,8 @@ mod tests {
         best: f64,
         #[serde(deserialize_with = "super::vec_f64")]
         all: Vec<f64>,
+        #[serde(deserialize_with = "super::map_f64")]
+        by_name: std::collections::BTreeMap<String, f64>,
     }
 
     #[test]
@@ -37,11 +49,12 @@ mod tests {
         let costs = Costs {
             best: f64::INFINITY,
             all: vec![1.5, f64::INFINITY, 0.1 + 0.2],
+            by_name: [("a".to_string(), f64::INFINITY), ("b".to_string(), 2.0)].into(),
         };
         let text = serde_json::to_string(&costs).expect("json");
         assert_eq!(
             text,
-            r#"{"best":null,"all":[1.5,null,0.30000000000000004]}"#
+            r#"{"best":null,"all":[1.5,null,0.30000000000000004],"by_name":{"a":null,"b":2.0}}"#
         );
         let back: Costs = serde_json::from_str(&text).expect("back");
         assert_eq!(back, costs);

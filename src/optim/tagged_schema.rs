@@ -67,6 +67,21 @@ fn fold_field_notes(property: &mut RefOr<Schema>) {
     *property = RefOr::T(Schema::Object(folded));
 }
 
+/// The schema of a string enum `T` as a field: `note` (the field's
+/// description), then the type's, and `T::default()` as the default.
+pub fn enum_field<T: PartialSchema + serde::Serialize + Default>(note: &str) -> RefOr<Schema> {
+    let mut object = match T::schema() {
+        RefOr::T(Schema::Object(object)) => object,
+        _ => Object::with_type(Type::String),
+    };
+    object.default = serde_json::to_value(T::default()).ok();
+    object.description = Some(match object.description.take() {
+        Some(kind) => format!("{note} {kind}"),
+        None => note.to_string(),
+    });
+    RefOr::T(Schema::Object(object))
+}
+
 /// One of `variants`, described as a whole by `description`.
 pub fn one_of(variants: Vec<Object>, description: &str) -> RefOr<Schema> {
     let mut one_of = OneOf::new();

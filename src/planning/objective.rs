@@ -5,7 +5,9 @@
 use super::constraint_handling::ConstraintHandling;
 use super::dynamics::{self, CornerPass, DynamicsViolations};
 use super::geometry::Point;
+use super::point_sampling::{interpolated_violations, point_violations};
 use super::profile::{ObjectiveSpec, SpsoCostParams};
+use super::reading::{PaperReading, SmoothnessUnit};
 use super::sampling::{sampled_violations, SampledViolations};
 use super::scenario::Scenario;
 use super::terms;
@@ -28,6 +30,9 @@ pub struct EvalContext<'a> {
     pub scenario: &'a Scenario,
     pub points: &'a [Point],
     sampled: OnceCell<SampledViolations>,
+    /// The `point_wise` and `linear` readings' measures.
+    at_points: OnceCell<SampledViolations>,
+    interpolated: OnceCell<SampledViolations>,
     corners: OnceCell<CornerPass>,
 }
 
@@ -37,13 +42,29 @@ impl<'a> EvalContext<'a> {
             scenario,
             points,
             sampled: OnceCell::new(),
+            at_points: OnceCell::new(),
+            interpolated: OnceCell::new(),
             corners: OnceCell::new(),
         }
     }
 
+    /// The sampled constraints integrated along the segments (the
+    /// `integrated` penalty reading).
     pub fn sampled(&self) -> &SampledViolations {
         self.sampled
             .get_or_init(|| sampled_violations(self.scenario, self.points))
+    }
+
+    /// The sampled constraints at the path's points (`point_wise`).
+    pub fn at_points(&self) -> &SampledViolations {
+        self.at_points
+            .get_or_init(|| point_violations(self.scenario, self.points))
+    }
+
+    /// The sampled constraints summed at points along the segments (`linear`).
+    pub fn interpolated(&self) -> &SampledViolations {
+        self.interpolated
+            .get_or_init(|| interpolated_violations(self.scenario, self.points))
     }
 
     pub fn dynamics(&self) -> &DynamicsViolations {
@@ -97,6 +118,11 @@ pub struct TermValue {
 pub struct CostBreakdown {
     #[schema(value_type = String)]
     pub profile: Cow<'static, str>,
+    /// The paper profile's reading, when it is not the default (rms,
+    /// radians, integrated); absent otherwise, so that a default breakdown
+    /// reads as before the readings existed (see `paper_reading`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<PaperReading>,
     /// How violated constraints were ranked (see `total`).
     pub constraint_handling: ConstraintHandling,
     pub terms: Vec<TermValue>,
@@ -118,6 +144,14 @@ pub struct CostBreakdown {
     pub infeasible_offset: Option<f64>,
 }
 
+impl CostBreakdown {
+    /// The reading the paper profile's terms were computed under (none for
+    /// another profile).
+    pub fn paper_reading(&self) -> Option<PaperReading> {
+        (self.profile == "paper").then(|| self.reading.unwrap_or_default())
+    }
+}
+
 /// A cost profile: terms with weights, and the rule that folds violated
 /// constraints into the total (see [`ConstraintHandling`]).
 ///
@@ -132,6 +166,8 @@ pub struct CostBreakdown {
 /// feasible path ranks first whatever its length.
 pub struct Objective {
     profile: &'static str,
+    /// The paper profile's reading (none for another profile).
+    reading: Option<PaperReading>,
     terms: Vec<WeightedTerm>,
     handling: ConstraintHandling,
     /// Bound on the cost of a feasible path (feasibility rules).
@@ -142,7 +178,7 @@ impl Objective {
     /// The profile the scenario asks for.
     pub fn for_scenario(scenario: &Scenario) -> Objective {
         match &scenario.spec().objective {
-            ObjectiveSpec::Paper => Self::paper(scenario),
+            ObjectiveSpec::Paper(_) => Self::paper(scenario),
             ObjectiveSpec::Spso(p) => {
                 // Its terms are all costs (a collision is +∞), so both rules
                 // give the same total; the breakdown names the one asked for.
@@ -180,6 +216,7 @@ impl Objective {
     fn from_terms(profile: &'static str, terms: Vec<(Box<dyn CostTerm>, f64)>) -> Objective {
         Objective {
             profile,
+            reading: None,
             terms: terms
                 .into_iter()
                 .map(|(term, weight)| WeightedTerm { term, weight })
@@ -190,24 +227,46 @@ impl Objective {
     }
 
     /// The paper's profile: f = w1·L + w2·H + w3·S + penalties (terrain
-    /// clearance, obstacles, altitude limits, turn speed, climb angle).
+    /// clearance, obstacles, altitude limits, turn speed, climb angle),
+    /// under the scenario's reading of it (the default one if the scenario
+    /// has another profile). The terms keep their names under every
+    /// reading (`altitude_change` is H, `turning` is S); their units and
+    /// the breakdown's `reading` say which.
     pub fn paper(scenario: &Scenario) -> Objective {
+        let reading = scenario
+            .spec()
+            .objective
+            .paper_reading()
+            .unwrap_or_default();
         let w = scenario.weights();
         let lambda = scenario.penalty_weight();
+        let [terrain, obstacles, altitude] = terms::sampled_constraints(reading.penalty);
         let terms: Vec<(Box<dyn CostTerm>, f64)> = vec![
             (Box::new(terms::Length), w.length),
-            (Box::new(terms::AltitudeChange), w.altitude),
-            (Box::new(terms::Turning), w.smoothness),
-            (Box::new(terms::TERRAIN_CLEARANCE), lambda),
-            (Box::new(terms::OBSTACLES), lambda),
-            (Box::new(terms::ALTITUDE_LIMITS), lambda),
+            (
+                Box::new(terms::AltitudeChange(reading.altitude)),
+                w.altitude,
+            ),
+            (
+                Box::new(terms::Turning(reading.smoothness_unit)),
+                w.smoothness,
+            ),
+            (Box::new(terrain), lambda),
+            (Box::new(obstacles), lambda),
+            (Box::new(altitude), lambda),
             (Box::new(terms::TURN_SPEED), lambda),
             (Box::new(terms::CLIMB_ANGLE), lambda),
         ];
         let mut objective = Self::from_terms("paper", terms);
+        objective.reading = Some(reading);
         objective.handling = scenario.constraint_handling();
-        objective.offset = feasible_cost_bound(scenario);
+        objective.offset = feasible_cost_bound(scenario, reading.smoothness_unit);
         objective
+    }
+
+    /// The paper profile's reading (none for another profile).
+    pub fn reading(&self) -> Option<PaperReading> {
+        self.reading
     }
 
     pub fn profile(&self) -> &'static str {
@@ -333,6 +392,7 @@ impl Objective {
         };
         CostBreakdown {
             profile: Cow::Borrowed(self.profile),
+            reading: self.reading.filter(|r| !r.is_default()),
             constraint_handling: self.handling,
             terms,
             cost,
@@ -363,9 +423,9 @@ impl Objective {
 /// An upper bound on w1·L + w2·H + w3·S of any feasible path of the
 /// scenario, with up to the most points any path may have: every segment is
 /// at most the diagonal of the box it must stay in (terrain extent × the
-/// altitudes the band allows), every altitude change at most its height, and
-/// every turn at most π.
-fn feasible_cost_bound(scenario: &Scenario) -> f64 {
+/// altitudes the band allows), every altitude change (and the altitudes'
+/// spread) at most its height, and every turn at most π (180 in degrees).
+fn feasible_cost_bound(scenario: &Scenario, smoothness: SmoothnessUnit) -> f64 {
     use super::limits::AltitudeReference;
     use super::path::MAX_POINTS;
     let e = scenario.terrain().extent();
@@ -382,10 +442,14 @@ fn feasible_cost_bound(scenario: &Scenario) -> f64 {
     let diagonal = (e.width().powi(2) + e.height().powi(2) + vertical.powi(2)).sqrt();
     let segments = (MAX_POINTS - 1) as f64;
     let w = scenario.weights();
+    let half_turn = match smoothness {
+        SmoothnessUnit::Radians => std::f64::consts::PI,
+        SmoothnessUnit::Degrees => 180.0,
+    };
     // Rounded up to a power of ten so that the offset reads as a marker.
     let bound = w.length * segments * diagonal
         + w.altitude * vertical
-        + w.smoothness * segments * std::f64::consts::PI;
+        + w.smoothness * segments * half_turn;
     10f64.powi(bound.max(1.0).log10().ceil() as i32)
 }
 
@@ -442,6 +506,154 @@ mod tests {
             }
             // The shortcut is taken, and not always.
             assert!((100..3000).contains(&early), "{handling:?}: {early}");
+        }
+    }
+
+    /// A path that breaks every constraint the paper presets can break:
+    /// low over the hill, through the columns, above the ceiling, with a
+    /// hairpin.
+    fn rough_path(s: &Scenario) -> Vec<Point> {
+        vec![
+            s.start(),
+            Point::new(210.0, 390.0, 60.0),
+            Point::new(300.0, 300.0, 120.0),
+            Point::new(330.0, 300.0, 460.0),
+            Point::new(320.0, 310.0, 200.0),
+            Point::new(395.0, 205.0, 80.0),
+            Point::new(450.0, 150.0, 250.0),
+            s.goal(),
+        ]
+    }
+
+    /// The default reading scores bit for bit as before the readings
+    /// existed: the totals and terms below were printed by the code of
+    /// commit eb86745 (`cost`, and `breakdown` term by term).
+    #[test]
+    fn the_default_reading_costs_exactly_what_it_cost_before() {
+        let expected: [(&str, ConstraintHandling, u64); 4] = [
+            (
+                "paper-s1",
+                ConstraintHandling::StaticPenalty,
+                0x4193b74ce5385824,
+            ),
+            (
+                "paper-s1",
+                ConstraintHandling::FeasibilityRules,
+                0x41064d11e426c6d6,
+            ),
+            (
+                "paper-s2",
+                ConstraintHandling::StaticPenalty,
+                0x4193d67bd0884e38,
+            ),
+            (
+                "paper-s2",
+                ConstraintHandling::FeasibilityRules,
+                0x41065d092555dc61,
+            ),
+        ];
+        // length, altitude_change, turning, terrain_clearance, obstacles
+        // (paper-s1; paper-s2's below), altitude_limits, turn_speed, climb_angle.
+        let terms_s1: [u64; 8] = [
+            0x40952336aa79805f,
+            0x4066dd36c993ae26,
+            0x4020460d7f9cb22a,
+            0x40e99b77c6c198cc,
+            0x40dd706f93af89ef,
+            0x40591129af125ae6,
+            0x3fded65468ca6f50,
+            0,
+        ];
+        for (name, handling, bits) in expected {
+            let mut spec = preset(name).unwrap().scenario;
+            spec.constraint_handling = handling;
+            let s = Scenario::new(spec, std::sync::Arc::new(crate::terrain::paper())).unwrap();
+            let o = Objective::for_scenario(&s);
+            assert_eq!(o.reading(), Some(PaperReading::default()));
+            let pts = rough_path(&s);
+            let cost = o.cost(&EvalContext::new(&s, &pts));
+            assert_eq!(cost.to_bits(), bits, "{name} {handling:?}: {cost}");
+            let lazy = o.cost_below(&EvalContext::new(&s, &pts), f64::INFINITY);
+            assert_eq!(lazy.to_bits(), bits, "{name} {handling:?}");
+            let b = o.breakdown(&EvalContext::new(&s, &pts));
+            assert_eq!(b.total.to_bits(), bits);
+            assert_eq!(b.reading, None);
+            let mut terms = terms_s1;
+            if name == "paper-s2" {
+                terms[4] = 0x40ddf0299d283649;
+            }
+            let got: Vec<u64> = b.terms.iter().map(|t| t.value.to_bits()).collect();
+            assert_eq!(got, terms, "{name}");
+        }
+    }
+
+    /// A guided, polished NQSMA plan on paper-s1 ends at the same cost, and
+    /// its breakdown writes the same JSON, as before the readings existed.
+    #[test]
+    fn a_default_plan_is_byte_identical_to_before() {
+        use crate::optim::{AlgorithmSpec, Budget};
+        use crate::planning::{plan, PlanSettings, Planner};
+        let s = Scenario::new(
+            preset("paper-s1").unwrap().scenario,
+            std::sync::Arc::new(crate::terrain::paper()),
+        )
+        .unwrap();
+        let planner = Planner::new(std::sync::Arc::new(s)).unwrap();
+        let settings = PlanSettings::job(AlgorithmSpec::default(), Budget::new(20, 10), 7);
+        let r = plan(&planner, &settings, &mut crate::optim::NoObserver).unwrap();
+        assert_eq!(r.report.breakdown.total.to_bits(), 0x4075f53032466116);
+        assert_eq!(
+            serde_json::to_string(&r.report.breakdown).unwrap(),
+            concat!(
+                r#"{"profile":"paper","constraint_handling":"static_penalty","terms":["#,
+                r#"{"name":"length","kind":"cost","unit":"m","value":691.2355232008025,"weight":0.5,"contribution":345.61776160040125},"#,
+                r#"{"name":"altitude_change","kind":"cost","unit":"m","value":18.318783706082247,"weight":0.3,"contribution":5.495635111824674},"#,
+                r#"{"name":"turning","kind":"cost","unit":"rad","value":1.0543499183650127,"weight":0.2,"contribution":0.21086998367300255},"#,
+                r#"{"name":"terrain_clearance","kind":"constraint","unit":"m²","value":0.0,"weight":1000.0,"contribution":0.0},"#,
+                r#"{"name":"obstacles","kind":"constraint","unit":"m²","value":0.0,"weight":1000.0,"contribution":0.0},"#,
+                r#"{"name":"altitude_limits","kind":"constraint","unit":"m²","value":0.0,"weight":1000.0,"contribution":0.0},"#,
+                r#"{"name":"turn_speed","kind":"constraint","unit":"m/s","value":0.0,"weight":1000.0,"contribution":0.0},"#,
+                r#"{"name":"climb_angle","kind":"constraint","unit":"deg","value":0.0,"weight":1000.0,"contribution":0.0}],"#,
+                r#""cost":351.3242666958989,"penalty":0.0,"total":351.3242666958989}"#
+            )
+        );
+    }
+
+    /// Every reading: `cost_below` is still `cost` below the bound, and the
+    /// contributions add up to the total under the static penalty.
+    #[test]
+    fn every_reading_keeps_the_lazy_sum_exact() {
+        use crate::planning::reading::{AltitudeReading, PenaltyReading};
+        for altitude in [AltitudeReading::Rms, AltitudeReading::Std] {
+            for unit in [SmoothnessUnit::Radians, SmoothnessUnit::Degrees] {
+                for penalty in [
+                    PenaltyReading::Integrated,
+                    PenaltyReading::Linear,
+                    PenaltyReading::PointWise,
+                ] {
+                    let reading = PaperReading {
+                        altitude,
+                        smoothness_unit: unit,
+                        penalty,
+                    };
+                    let mut spec = preset("paper-s2").unwrap().scenario;
+                    spec.objective = ObjectiveSpec::Paper(reading);
+                    let s =
+                        Scenario::new(spec, std::sync::Arc::new(crate::terrain::paper())).unwrap();
+                    let o = Objective::for_scenario(&s);
+                    let pts = rough_path(&s);
+                    let cost = o.cost(&EvalContext::new(&s, &pts));
+                    let below = o.cost_below(&EvalContext::new(&s, &pts), cost * 2.0);
+                    assert_eq!(cost.to_bits(), below.to_bits(), "{reading:?}");
+                    let b = o.breakdown(&EvalContext::new(&s, &pts));
+                    assert_eq!(b.paper_reading(), Some(reading));
+                    let sum: f64 = b.terms.iter().map(|t| t.contribution).sum();
+                    assert!((sum - cost).abs() <= 1e-9 * cost, "{reading:?}");
+                    // Every sampled constraint is violated by this path,
+                    // under every reading.
+                    assert!(b.terms[3..6].iter().all(|t| t.value > 0.0), "{reading:?}");
+                }
+            }
         }
     }
 }

@@ -1,19 +1,29 @@
 //! Which cost profile a scenario is scored with, and how it reads the ground.
 
 use super::error::ValidationErrors;
+use super::reading::PaperReading;
 use crate::terrain::Terrain;
 use serde::{Deserialize, Serialize};
 
-/// The cost profile: `{"profile": "paper"}` (default) or
+/// The cost profile: `{"profile": "paper"}` (default; optionally with the
+/// readings of [`PaperReading`], e.g. `{"profile": "paper", "altitude":
+/// "std", "smoothness_unit": "degrees", "penalty": "point_wise"}`) or
 /// `{"profile": "spso", ...}` (the SPSO benchmark, `reference/SPSO.md`).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "profile", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ObjectiveSpec {
-    /// f = w1·L + w2·H + w3·S + penalties (the seed paper).
-    #[default]
-    Paper,
+    /// f = w1·L + w2·H + w3·S + penalties (the seed paper), under one
+    /// reading of its ambiguities (default: Ridgeline's, written
+    /// `{"profile": "paper"}` as before the readings existed).
+    Paper(PaperReading),
     /// F = b1·J1 + b2·J2 + b3·J3 + b4·J4 (Phung & Ha 2021).
     Spso(SpsoCostParams),
+}
+
+impl Default for ObjectiveSpec {
+    fn default() -> Self {
+        ObjectiveSpec::Paper(PaperReading::default())
+    }
 }
 
 /// The SPSO benchmark's constants (`MyCost.m`).
@@ -57,15 +67,14 @@ impl Default for SpsoCostParams {
 // could validate no object with its `profile`.
 impl utoipa::PartialSchema for ObjectiveSpec {
     fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        use crate::optim::tagged_schema::{one_of, tagged, variant};
-        use utoipa::openapi::schema::{Object, Type};
+        use crate::optim::tagged_schema::{one_of, variant};
         one_of(
             vec![
-                tagged(
-                    Object::with_type(Type::Object),
+                variant::<PaperReading>(
                     "profile",
                     "paper",
-                    "f = w1·L + w2·H + w3·S + penalties (the seed paper).",
+                    "f = w1·L + w2·H + w3·S + penalties (the seed paper), under the \
+                     reading its optional fields choose (default: rms, radians, integrated).",
                 ),
                 variant::<SpsoCostParams>(
                     "profile",
@@ -73,7 +82,8 @@ impl utoipa::PartialSchema for ObjectiveSpec {
                     "F = b1·J1 + b2·J2 + b3·J3 + b4·J4 (Phung & Ha 2021).",
                 ),
             ],
-            "The cost profile: `{\"profile\": \"paper\"}` (default) or \
+            "The cost profile: `{\"profile\": \"paper\"}` (default; with optional \
+             `altitude`, `smoothness_unit` and `penalty` readings) or \
              `{\"profile\": \"spso\", ...}` (the SPSO benchmark, `reference/SPSO.md`).",
         )
     }
@@ -102,15 +112,23 @@ impl GroundModel {
 impl ObjectiveSpec {
     pub fn name(&self) -> &'static str {
         match self {
-            ObjectiveSpec::Paper => "paper",
+            ObjectiveSpec::Paper(_) => "paper",
             ObjectiveSpec::Spso(_) => "spso",
         }
     }
 
     pub fn ground_model(&self) -> GroundModel {
         match self {
-            ObjectiveSpec::Paper => GroundModel::Bilinear,
+            ObjectiveSpec::Paper(_) => GroundModel::Bilinear,
             ObjectiveSpec::Spso(_) => GroundModel::NearestSample,
+        }
+    }
+
+    /// The paper profile's reading (none for another profile).
+    pub fn paper_reading(&self) -> Option<PaperReading> {
+        match self {
+            ObjectiveSpec::Paper(r) => Some(*r),
+            ObjectiveSpec::Spso(_) => None,
         }
     }
 

@@ -58,6 +58,10 @@ pub struct ScenarioSpec {
     #[serde(default)]
     pub constraint_handling: ConstraintHandling,
     /// Cost profile: `{"profile": "paper"}` (default) or `{"profile": "spso"}`.
+    /// The paper profile takes optional readings of the paper's ambiguous
+    /// terms: `altitude` (`rms` default, or `std`), `smoothness_unit`
+    /// (`radians` default, or `degrees`) and `penalty` (`integrated`
+    /// default, `linear` or `point_wise`).
     #[serde(default)]
     pub objective: ObjectiveSpec,
     /// Decision-vector encoding: `cartesian` (default, the paper's) or

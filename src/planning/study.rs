@@ -11,6 +11,7 @@ use super::symmetry::Symmetry;
 use crate::optim::{AlgorithmSpec, Budget, Control, OptimError, Progress, StopReason};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// What to compare.
@@ -82,6 +83,16 @@ pub struct AlgorithmSummary {
     /// waypoints at one point on the Cartesian encoding.
     #[serde(default)]
     pub collapsed_runs: usize,
+    /// Each term's mean contribution to the final cost over the runs (term
+    /// name → mean of `contribution`: weight · value for a cost, a violated
+    /// constraint's share as `constraint_handling` says), under the
+    /// scenario's reading of its profile. Empty in rows stored before it.
+    #[serde(
+        default,
+        skip_serializing_if = "BTreeMap::is_empty",
+        deserialize_with = "crate::optim::nonfinite::map_f64"
+    )]
+    pub mean_contributions: BTreeMap<String, f64>,
     /// Two-sided rank-sum test of these runs against the reference
     /// algorithm's (absent for the reference itself, or without one).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -383,6 +394,13 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
         .sum::<f64>()
         / n.max(1) as f64;
     let spreads: Vec<Option<f64>> = runs.iter().map(|r| r.optimized.coordinate_spread).collect();
+    let mut mean_contributions: BTreeMap<String, f64> = BTreeMap::new();
+    for t in runs.iter().flat_map(|r| &r.report.breakdown.terms) {
+        *mean_contributions.entry(t.name.to_string()).or_default() += t.contribution;
+    }
+    for sum in mean_contributions.values_mut() {
+        *sum /= n as f64;
+    }
     AlgorithmSummary {
         algorithm: name.to_string(),
         runs: n,
@@ -406,6 +424,7 @@ pub fn summarise(name: &str, runs: &[PlanResult]) -> AlgorithmSummary {
             .filter(|s| is_collapsed(**s))
             .count(),
         coordinate_spreads: spreads,
+        mean_contributions,
         rank_sum: None,
         p_value_holm: None,
         a12: None,

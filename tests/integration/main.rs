@@ -20,6 +20,7 @@ mod ids;
 mod memory;
 mod metrics;
 mod objective;
+mod objective_readings;
 mod ownership;
 mod paper_scenarios;
 mod pictures;

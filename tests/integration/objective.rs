@@ -8,11 +8,11 @@ use ridgeline::terrain::{self, Terrain};
 use std::sync::Arc;
 
 /// 1000 × 1000 m of flat ground at 20 m, 10 m cells.
-fn flat() -> Arc<Terrain> {
+pub(crate) fn flat() -> Arc<Terrain> {
     Arc::new(terrain::flat(101, 101, 10.0, 20.0).unwrap())
 }
 
-fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
+pub(crate) fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
     ScenarioSpec {
         terrain: "test".into(),
         start: [100.0, 500.0, 100.0],
@@ -30,7 +30,7 @@ fn spec(obstacles: Vec<Obstacle>) -> ScenarioSpec {
     }
 }
 
-fn scenario(spec: ScenarioSpec, terrain: Arc<Terrain>) -> Scenario {
+pub(crate) fn scenario(spec: ScenarioSpec, terrain: Arc<Terrain>) -> Scenario {
     Scenario::new(spec, terrain).expect("valid test scenario")
 }
 
@@ -43,7 +43,7 @@ fn term(s: &Scenario, points: &[Point], name: &str) -> f64 {
         .value
 }
 
-fn p(x: f64, y: f64, z: f64) -> Point {
+pub(crate) fn p(x: f64, y: f64, z: f64) -> Point {
     Point::new(x, y, z)
 }
 

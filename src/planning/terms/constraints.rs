@@ -3,6 +3,7 @@
 //! unit and which measurement it reads.
 
 use crate::planning::objective::{CostTerm, EvalContext, TermKind};
+use crate::planning::reading::PenaltyReading;
 
 /// A constraint term: its violation measure is 0 when satisfied.
 pub struct Constraint {
@@ -48,6 +49,32 @@ pub const ALTITUDE_LIMITS: Constraint = Constraint {
     unit: "m²",
     measure: |ctx| ctx.sampled().altitude,
 };
+
+/// Terrain clearance, obstacles and altitude limits under a penalty
+/// reading (see [`PenaltyReading`] for the formulas): the constants above
+/// for `integrated`, the same names measured at points otherwise.
+pub fn sampled_constraints(reading: PenaltyReading) -> [Constraint; 3] {
+    const fn at(name: &'static str, measure: fn(&EvalContext<'_>) -> f64) -> Constraint {
+        Constraint {
+            name,
+            unit: "m",
+            measure,
+        }
+    }
+    match reading {
+        PenaltyReading::Integrated => [TERRAIN_CLEARANCE, OBSTACLES, ALTITUDE_LIMITS],
+        PenaltyReading::Linear => [
+            at(TERRAIN_CLEARANCE.name, |ctx| ctx.interpolated().terrain),
+            at(OBSTACLES.name, |ctx| ctx.interpolated().obstacles),
+            at(ALTITUDE_LIMITS.name, |ctx| ctx.interpolated().altitude),
+        ],
+        PenaltyReading::PointWise => [
+            at(TERRAIN_CLEARANCE.name, |ctx| ctx.at_points().terrain),
+            at(OBSTACLES.name, |ctx| ctx.at_points().obstacles),
+            at(ALTITUDE_LIMITS.name, |ctx| ctx.at_points().altitude),
+        ],
+    }
+}
 
 /// Corners too sharp to fly at the minimum speed: Σ max(0, v_min − v_corner)
 /// (see `planning::dynamics`).

@@ -8,7 +8,7 @@ mod spso;
 mod turning;
 
 pub use altitude_change::{rms_altitude_change, AltitudeChange};
-pub use constraints::{ALTITUDE_LIMITS, CLIMB_ANGLE, OBSTACLES, TERRAIN_CLEARANCE, TURN_SPEED};
+pub use constraints::{sampled_constraints, CLIMB_ANGLE, TURN_SPEED};
 pub use length::{path_length, Length};
 pub use spso::{SpsoAltitude, SpsoSmoothness, SpsoThreats};
 pub use turning::{total_turning, Turning};

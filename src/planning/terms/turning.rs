@@ -1,10 +1,13 @@
 use crate::planning::geometry::{angle_between, for_each_segment_and_corner, Point};
 use crate::planning::objective::{CostTerm, EvalContext, TermKind};
+use crate::planning::reading::SmoothnessUnit;
 
-/// S: the sum of the 3-D turning angles at the waypoints (radians); 0 for a
-/// straight line, the paper's "smoothness".
-pub struct Turning;
+/// S: the sum of the 3-D turning angles at the waypoints, in radians or
+/// degrees as the reading says; 0 for a straight line, the paper's
+/// "smoothness".
+pub struct Turning(pub SmoothnessUnit);
 
+/// Σ of the turning angles (radians).
 pub fn total_turning(points: &[Point]) -> f64 {
     let mut total = 0.0;
     for_each_segment_and_corner(points, |_| {}, |a, b| total += angle_between(a, b));
@@ -19,10 +22,17 @@ impl CostTerm for Turning {
         TermKind::Cost
     }
     fn unit(&self) -> &'static str {
-        "rad"
+        match self.0 {
+            SmoothnessUnit::Radians => "rad",
+            SmoothnessUnit::Degrees => "deg",
+        }
     }
     fn value(&self, ctx: &EvalContext<'_>) -> f64 {
         // The same angles, in the same order, as `total_turning`.
-        ctx.corners().turning
+        let radians = ctx.corners().turning;
+        match self.0 {
+            SmoothnessUnit::Radians => radians,
+            SmoothnessUnit::Degrees => radians.to_degrees(),
+        }
     }
 }
