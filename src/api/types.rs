@@ -261,7 +261,7 @@ pub struct StudyRequest {
     /// bounds it from above.
     #[schema(minimum = 1, example = 10000)]
     pub evaluations: Option<u64>,
-    /// Several equal-evaluation budgets (2–4 distinct values, instead of
+    /// Several equal-evaluation budgets (1–4 distinct values, instead of
     /// `evaluations`): every run is made at each, and the study reports a
     /// table per budget (`tables`), the main one at the largest.
     #[schema(min_items = 1, max_items = 4, example = json!([10000, 50000]))]

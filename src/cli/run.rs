@@ -416,9 +416,11 @@ fn study_budget(args: &StudyArgs, loaded: &Budget) -> CliResult<(Budget, Vec<u64
     }
     let mut budgets = args.budgets.clone();
     budgets.sort_unstable();
-    budgets.dedup();
-    if budgets.len() > MAX_BUDGETS || budgets.contains(&0) {
-        return Err(format!("--budgets: 1 to {MAX_BUDGETS} budgets, each at least 1").into());
+    let repeated = budgets.windows(2).any(|w| w[0] == w[1]);
+    if budgets.len() > MAX_BUDGETS || budgets.contains(&0) || repeated {
+        return Err(
+            format!("--budgets: 1 to {MAX_BUDGETS} distinct budgets, each at least 1").into(),
+        );
     }
     let largest = match (budgets.last(), loaded.max_evaluations) {
         (Some(&e), _) | (None, Some(e)) => e,

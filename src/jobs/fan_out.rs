@@ -14,6 +14,7 @@ use super::model::{Job, JobStatus, RunInfo, Study, StudyRun, Timestamps};
 use super::store::StudyRecipe;
 use crate::optim::Budget;
 use crate::planning::{run_seed, task_budget, StudyReport, StudySpec, StudyTask, GUIDED_SHARE};
+use std::collections::HashMap;
 
 /// Starts a queued study (queued → running, counted as an attempt, with
 /// no lease: its runs hold their own) and gives the jobs of its runs, in
@@ -105,7 +106,11 @@ pub fn study_outcome(study: &Study, runs: &[Job]) -> StudyOutcome {
     if let Some(failed) = runs.iter().find(|j| j.run.status == JobStatus::Failed) {
         let name = |j: &Job| j.algorithm.name().to_string();
         let which = failed.study_run.map_or_else(String::new, |r| {
-            format!("run {} of {}", r.run, name(failed))
+            let mut which = format!("run {} of {}", r.run, name(failed));
+            if r.instance > 0 {
+                which += &format!(" on instance {}", r.instance);
+            }
+            which
         });
         return StudyOutcome::Ended {
             status: JobStatus::Failed,
@@ -137,6 +142,8 @@ pub fn study_report(
 ) -> Result<StudyReport, String> {
     let spec = study_spec(study, recipe);
     let tasks = spec.tasks();
+    let places: HashMap<StudyTask, usize> =
+        tasks.iter().enumerate().map(|(i, t)| (*t, i)).collect();
     let mut ordered: Vec<(usize, &Job)> = Vec::with_capacity(runs.len());
     for job in runs {
         let Some(run) = job.study_run else {
@@ -148,14 +155,18 @@ pub fn study_report(
             algorithm: run.algorithm,
             run: run.run,
         };
-        let place = tasks
-            .iter()
-            .position(|t| *t == task)
+        let place = *places
+            .get(&task)
             .ok_or_else(|| format!("run job {} is not one of the study's runs", job.id))?;
         ordered.push((place, job));
     }
     ordered.sort_by_key(|(place, _)| *place);
-    ordered.dedup_by_key(|(place, _)| *place);
+    if let Some(w) = ordered.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(format!(
+            "run jobs {} and {} are the same run",
+            w[0].1.id, w[1].1.id
+        ));
+    }
     if ordered.len() != tasks.len() {
         return Err(format!(
             "the study has {} of its {} runs",
@@ -407,8 +418,15 @@ mod tests {
                 error: Some("run 0 of gwo failed: the terrain is gone".into()),
             }
         );
-        // A table needs every run's result.
+        // A table needs every run's result, each once.
         let missing = study_report(&study, &recipe, &runs[..3]);
         assert!(missing.is_err(), "{missing:?}");
+        let mut twice = runs.clone();
+        twice[1] = Job {
+            id: JobId::fresh(),
+            ..runs[0].clone()
+        };
+        let twice = study_report(&study, &recipe, &twice).unwrap_err();
+        assert!(twice.ends_with("are the same run"), "{twice}");
     }
 }

@@ -202,20 +202,15 @@ impl Submission for NewStudy {
             // Every iteration spends at least one evaluation.
             self.run.iterations = usize::try_from(e).unwrap_or(usize::MAX);
         }
-        let instances = match &self.instances {
-            None => Vec::new(),
-            Some(spec) => {
-                spec.check("/instances").map_err(|(pointer, message)| {
-                    ServiceError::Invalid(ValidationErrors::single(pointer, message))
-                })?;
-                generate_instances(&self.run.scenario, spec).map_err(|message| {
-                    ServiceError::Invalid(ValidationErrors::single("/instances", message))
-                })?
-            }
-        };
+        if let Some(spec) = &self.instances {
+            spec.check("/instances").map_err(|(pointer, message)| {
+                ServiceError::Invalid(ValidationErrors::single(pointer, message))
+            })?;
+        }
+        let instance_count = self.instances.map_or(0, |spec| spec.count);
         Symmetry::check_study(self.run.scenario.spec(), &self.symmetries, self.runs)
             .map_err(ServiceError::Invalid)?;
-        let tables = instances.len().max(1) * budgets.len().max(1);
+        let tables = instance_count.max(1) * budgets.len().max(1);
         let total = self
             .algorithms
             .len()
@@ -250,6 +245,13 @@ impl Submission for NewStudy {
             runs: total,
             tables,
         })?;
+        // Generated only once the limits allow the study.
+        let instances = match &self.instances {
+            None => Vec::new(),
+            Some(spec) => generate_instances(&self.run.scenario, spec).map_err(|message| {
+                ServiceError::Invalid(ValidationErrors::single("/instances", message))
+            })?,
+        };
         let reference = match self.reference.take() {
             Some(r) if self.algorithms.iter().any(|a| a.name() == r) => r,
             Some(r) => {

@@ -25,6 +25,12 @@ use crate::terrain::Terrain;
 /// Fewest samples across an obstacle chord.
 pub const MIN_CHORD_SAMPLES: usize = 8;
 
+/// Most samples across one obstacle chord: bounds the work of a path given
+/// to `evaluate`, whose points are checked only to be finite (a segment
+/// rising 1e300 m inside a column would otherwise never end). At the
+/// finest step (0.25 m) a 16 km chord still gets the full sampling.
+pub const MAX_CHORD_SAMPLES: usize = 1 << 16;
+
 /// Violation measures of the sampled constraints (0 = satisfied).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SampledViolations {
@@ -261,7 +267,7 @@ fn obstacle_intrusion(obstacle: &Obstacle, a: &Point, b: &Point, step: f64) -> f
         return 0.0;
     };
     let chord = (b - a).norm() * (t1 - t0);
-    let n = ((chord / step).ceil() as usize).max(MIN_CHORD_SAMPLES);
+    let n = ((chord / step).ceil() as usize).clamp(MIN_CHORD_SAMPLES, MAX_CHORD_SAMPLES);
     let dt = (t1 - t0) / n as f64;
     let ds = chord / n as f64;
     (0..n)
@@ -461,6 +467,21 @@ mod tests {
         // Off the nodes: along y = 5 the ground is 100·(x/10)·0.5 up to x = 10.
         let line = [Point::new(0.0, 5.0, 60.0), Point::new(20.0, 5.0, 60.0)];
         assert!((ground_extremes(&t, &line).min_height - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_chord_of_any_length_is_sampled_a_bounded_number_of_times() {
+        let column = Obstacle::Cylinder {
+            center: [0.0, 0.0],
+            radius: 45.0,
+            top: None,
+        };
+        // Straight up the axis: depth 45 m all along a 1e12 m chord, which
+        // uncapped would take 4e12 samples.
+        let a = Point::new(0.0, 0.0, 0.0);
+        let b = Point::new(0.0, 0.0, 1e12);
+        let v = obstacle_intrusion(&column, &a, &b, crate::planning::scenario::MIN_SAMPLE_STEP);
+        assert!((v / (45.0 * 1e12) - 1.0).abs() < 1e-9, "{v}");
     }
 
     #[test]

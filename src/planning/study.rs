@@ -343,7 +343,7 @@ pub fn run_study_with(
 }
 
 /// One run of a study: which instance, budget, algorithm and run number.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct StudyTask {
     /// Index into `StudySpec::instances` (0 without generated instances).
     pub instance: usize,
@@ -428,7 +428,7 @@ impl StudySpec {
             .cloned()
             .unwrap_or_else(|| StudyTable {
                 instance: None,
-                max_evaluations: budgets[0],
+                max_evaluations: budgets[budgets.len() - 1],
                 scenario: None,
                 algorithms: Vec::new(),
                 guided: None,

@@ -263,7 +263,7 @@ impl Store for MemoryStore {
                 (Run::Study(_), Recipe::Study(recipe)) => {
                     let recipes = recipe.run_recipes(Ok)?;
                     for job in runs {
-                        let recipe = recipes.of(&job).clone();
+                        let recipe = recipes.of(&job)?.clone();
                         inner.runs.insert(
                             job.id.into(),
                             Entry {

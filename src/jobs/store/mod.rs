@@ -152,10 +152,14 @@ pub struct RunRecipes<T> {
 
 impl<T> RunRecipes<T> {
     /// The recipe of `job`, a run of the study.
-    pub fn of(&self, job: &Job) -> &T {
+    pub fn of(&self, job: &Job) -> StoreResult<&T> {
         let instance = job.study_run.map_or(0, |r| r.instance);
-        // `fan_out` numbers instances within the recipe's.
-        &self.by_instance[instance.min(self.by_instance.len() - 1)]
+        self.by_instance.get(instance).ok_or_else(|| {
+            StoreError::permanent(format!(
+                "run {} names instance {instance}, which its study does not have",
+                job.id
+            ))
+        })
     }
 }
 

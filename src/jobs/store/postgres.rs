@@ -311,7 +311,7 @@ fn fan_out_study(
     write_run(tx, &Run::Study(study))?;
     let recipes = recipe.run_recipes(|r| recipe_column(&r))?;
     for job in runs {
-        let run_recipe = recipes.of(&job);
+        let run_recipe = recipes.of(&job)?;
         insert_run_row(tx, &Run::Job(job), run_recipe, Some(turn))?;
     }
     Ok(())

@@ -306,7 +306,7 @@ impl SqliteStore {
         Self::write_run(tx, &Run::Study(study))?;
         let recipes = recipe.run_recipes(|r| recipe_column(&r))?;
         for job in runs {
-            let run_recipe = recipes.of(&job);
+            let run_recipe = recipes.of(&job)?;
             Self::insert_run_row(tx, &Run::Job(job), run_recipe, Some(turn))?;
         }
         Ok(())
