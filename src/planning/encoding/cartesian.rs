@@ -16,11 +16,13 @@ use std::sync::Arc;
 /// The optimizers see that box through a per-coordinate affine map onto
 /// [−1, 1]^{3n}, centred on the middle of the area. Several update rules
 /// (GWO's and WOA's |C·X* − X|, the sine-cosine step, NQSMA's multiplicative
-/// Gaussian mutation, refraction opposition) depend on where the coordinate
-/// origin is. In raw coordinates that origin is the DEM's georeferencing
-/// artefact: the paper's terrain corner, or a point hundreds of kilometres
-/// away on a UTM grid. Centring makes the origin the middle of the search box
-/// on every terrain, and makes refraction opposition symmetric.
+/// Gaussian mutation) depend on where the coordinate origin is. In raw
+/// coordinates that origin is the DEM's georeferencing artefact: the paper's
+/// terrain corner, or a point hundreds of kilometres away on a UTM grid.
+/// Centring makes the origin the middle of the search box on every terrain.
+/// Refraction opposition is not among them: it maps x to m − (x − m)/k
+/// about the interval's midpoint m, so it moves with the box, and only its
+/// clipping sees the bounds.
 ///
 /// With above-ground altitude limits the third coordinate is the height
 /// above the ground under the waypoint, so the box is the allowed band
