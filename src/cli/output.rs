@@ -134,7 +134,6 @@ pub fn study_text(r: &StudyReport, profile: &str, reading: Option<PaperReading>)
         vec![r.max_evaluations]
     } else {
         let mut b: Vec<Option<u64>> = r.tables.iter().map(|t| t.max_evaluations).collect();
-        b.dedup();
         b.sort();
         b.dedup();
         b

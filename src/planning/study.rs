@@ -189,9 +189,8 @@ impl StudyReport {
     /// p-values by Holm's method and gives each its A12 against the
     /// reference.
     pub fn compare_with(&mut self, reference: &str) -> Result<(), String> {
-        compare_rows(&mut self.algorithms, reference)?;
-        for table in &mut self.tables {
-            compare_rows(&mut table.algorithms, reference)?;
+        for rows in self.tables_mut() {
+            compare_rows(rows, reference)?;
         }
         self.reference = Some(reference.to_string());
         Ok(())
@@ -200,20 +199,14 @@ impl StudyReport {
     /// Names the algorithms `labels` (in study order) in every table and
     /// ranking: the command line reports variants under the label asked for.
     pub fn relabel(&mut self, labels: &[String]) {
-        let rows = self
-            .algorithms
-            .iter_mut()
-            .chain(self.tables.iter_mut().flat_map(|t| t.algorithms.iter_mut()));
-        let rows = rows.map(|r| &mut r.algorithm);
-        let standings = self
-            .rankings
-            .iter_mut()
-            .flat_map(|r| r.standings.iter_mut().map(|s| &mut s.algorithm));
-        for (i, name) in rows.chain(standings).enumerate() {
-            // Each table and ranking lists the algorithms in study order.
-            let per = labels.len().max(1);
-            if let Some(label) = labels.get(i % per) {
-                *name = label.clone();
+        for rows in self.tables_mut() {
+            for (row, label) in rows.iter_mut().zip(labels) {
+                row.algorithm = label.clone();
+            }
+        }
+        for ranking in &mut self.rankings {
+            for (standing, label) in ranking.standings.iter_mut().zip(labels) {
+                standing.algorithm = label.clone();
             }
         }
     }
@@ -221,13 +214,16 @@ impl StudyReport {
     /// Drops the wall times (`mean_seconds`) from every table, so that two
     /// runs of a study give identical bytes.
     pub fn drop_timings(&mut self) {
-        let rows = self
-            .algorithms
-            .iter_mut()
-            .chain(self.tables.iter_mut().flat_map(|t| t.algorithms.iter_mut()));
-        for row in rows {
+        for row in self.tables_mut().flatten() {
             row.mean_seconds = None;
         }
+    }
+
+    /// The rows of the main table, then of every (instance, budget) table,
+    /// each in study order.
+    fn tables_mut(&mut self) -> impl Iterator<Item = &mut Vec<AlgorithmSummary>> {
+        std::iter::once(&mut self.algorithms)
+            .chain(self.tables.iter_mut().map(|t| &mut t.algorithms))
     }
 }
 
