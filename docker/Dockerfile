@@ -24,9 +24,12 @@ COPY src src
 COPY benches benches
 # COPY keeps the sources' timestamps, which may be older than the stub
 # build's: touch them so cargo rebuilds the crate itself.
+# The release profile keeps line tables (backtraces of a local build name
+# lines); the image drops all debug info, about three quarters of the
+# binary, and keeps the symbol table so a backtrace still names functions.
 RUN touch src/main.rs src/lib.rs \
  && cargo build --release --locked \
- && cp target/release/ridgeline /usr/local/bin/ridgeline
+ && strip --strip-debug -o /usr/local/bin/ridgeline target/release/ridgeline
 
 # ---- runtime --------------------------------------------------------------
 FROM debian:bookworm-slim

@@ -181,6 +181,10 @@ pub struct ServerSettings {
     /// Log format on stderr.
     #[arg(long, env = "RIDGELINE_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
+    /// Origins whose browser pages may call the API (CORS), comma-separated
+    /// `scheme://host[:port]`, or `*` for any; empty: no CORS headers.
+    #[arg(long, env = "RIDGELINE_CORS_ORIGINS", value_delimiter = ',')]
+    pub cors_origins: Vec<String>,
 }
 
 impl Default for ServerSettings {
@@ -194,6 +198,7 @@ impl Default for ServerSettings {
             max_connections: DEFAULT_MAX_CONNECTIONS,
             shutdown_grace_seconds: DEFAULT_SHUTDOWN_GRACE_SECONDS,
             log_format: LogFormat::Text,
+            cors_origins: Vec::new(),
         }
     }
 }

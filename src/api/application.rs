@@ -31,12 +31,13 @@ impl Application {
     /// picks a free port, see [`Application::local_addr`]).
     pub async fn build(config: Config) -> Result<Application, AppError> {
         super::auth::preflight(&config)?;
+        let cors = super::cors::layer(&config.server.cors_origins)?;
         let store = open_store(&config)?;
         let pool = SolverPool::new(config.solver_threads(), config.server.queue_length)?;
         let service = JobService::new(store, pool, config.service_limits(), config.replica());
         // The app first: it sets the listeners (metrics, webhooks) that must
         // hear about recovered work, which may finish at once.
-        let app = startup::app(Arc::clone(&service), &config);
+        let app = startup::app(Arc::clone(&service), &config, cors);
         // Bound before recovery: a start that cannot listen has started no
         // recovered run (each start counts against a run's attempts).
         let listener = TcpListener::bind(config.server.bind)

@@ -7,15 +7,15 @@
 
 use super::auth::Authenticated;
 use super::error::{ApiResult, Problem};
+use super::event_stream;
 use super::extract::IdPath;
 use super::types::{JobEvent, JobEventName};
 use super::AppState;
 use crate::jobs::{Caller, Job, JobId, JobProgress, JobStatus, JobView, LiveState};
 use axum::extract::State;
-use axum::http::{HeaderMap, HeaderName, HeaderValue};
-use axum::response::sse::{Event, KeepAlive, Sse};
-use axum::response::{IntoResponse, Response};
-use std::convert::Infallible;
+use axum::http::HeaderMap;
+use axum::response::sse::Event;
+use axum::response::Response;
 use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
@@ -78,14 +78,7 @@ impl FromStr for Seen {
     fn from_str(s: &str) -> Result<Seen, ()> {
         let mut parts = s.split('-');
         let attempts = parts.next().ok_or(())?.parse().map_err(|_| ())?;
-        let status = match parts.next().ok_or(())? {
-            "queued" => JobStatus::Queued,
-            "running" => JobStatus::Running,
-            "succeeded" => JobStatus::Succeeded,
-            "failed" => JobStatus::Failed,
-            "cancelled" => JobStatus::Cancelled,
-            _ => return Err(()),
-        };
+        let status = JobStatus::from_name(parts.next().ok_or(())?).ok_or(())?;
         let iteration = parts.next().map(str::parse).transpose().map_err(|_| ())?;
         if parts.next().is_some() {
             return Err(());
@@ -310,15 +303,12 @@ pub async fn job_events(
 ) -> ApiResult<Response> {
     // An id this API did not send (another server's, or none) resumes
     // nothing: the stream starts from the job's current status.
-    let seen = headers
-        .get("last-event-id")
-        .and_then(|value| value.to_str().ok())
-        .and_then(|value| value.parse::<Seen>().ok());
+    let seen = event_stream::last_event_id::<Seen>(&headers);
     let asker = caller.clone();
     let job = state
         .blocking(move |state| state.service.job(&asker, id))
         .await?;
-    let (tx, rx) = mpsc::channel::<Event>(16);
+    let (tx, rx) = mpsc::channel::<Event>(event_stream::CHANNEL_CAPACITY);
     let sink = EventSink {
         tx,
         seen,
@@ -326,20 +316,7 @@ pub async fn job_events(
         next_progress: Instant::now(),
     };
     tokio::spawn(stream_job(state, caller, id, job, sink));
-    let stream = futures_util::stream::unfold(rx, |mut rx| async move {
-        rx.recv()
-            .await
-            .map(|event| (Ok::<_, Infallible>(event), rx))
-    });
-    let mut response = Sse::new(stream)
-        .keep_alive(KeepAlive::default())
-        .into_response();
-    // nginx-style gateways buffer responses unless told not to.
-    response.headers_mut().insert(
-        HeaderName::from_static("x-accel-buffering"),
-        HeaderValue::from_static("no"),
-    );
-    Ok(response)
+    Ok(event_stream::response(rx))
 }
 
 #[cfg(test)]

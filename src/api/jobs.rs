@@ -6,11 +6,13 @@ use super::error::{ApiError, ApiResult, Problem, ResultProblems, SubmitProblems}
 use super::extract::{ApiQuery, IdPath, KeyedJson};
 use super::input;
 use super::types::{
-    ConvergenceResponse, JobDetail, JobRequest, ListQuery, PathQuery, PathResponse,
+    ConvergenceQuery, ConvergenceResponse, JobDetail, JobQuery, JobRequest, ListQuery, PathQuery,
+    PathResponse,
 };
 use super::AppState;
 use crate::export::{ExportFormat, Mission};
 use crate::jobs::{Caller, Job, JobId, JobView, NewJob, Page};
+use crate::optim::ConvergencePoint;
 use axum::extract::State;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -125,9 +127,10 @@ pub async fn list_jobs(
 /// the DEM gives it), next to the result's local `path`.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"), JobQuery),
     responses(
-        (status = 200, description = "The job", body = JobDetail),
+        (status = 200, description = "The job (its result without the convergence curve unless `include=convergence`)", body = JobDetail),
+        (status = 422, description = "Unknown `include` value", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job: never submitted, or finished longer ago than the retention (`--retention-seconds`, `--retained-jobs`) and removed", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -135,7 +138,9 @@ pub async fn get_job(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
+    ApiQuery(q): ApiQuery<JobQuery>,
 ) -> ApiResult<Json<JobDetail>> {
+    let with_convergence = includes_convergence(q.include.as_deref())?;
     let view = state
         .blocking(move |state| {
             let job = state.service.job(&caller, id)?;
@@ -158,13 +163,36 @@ pub async fn get_job(
                     .ok()?
                     .wgs84()
             });
-            Ok::<_, ApiError>(JobDetail {
-                job: JobView::from(job),
-                path_wgs84,
-            })
+            let job = if with_convergence {
+                JobView::with_convergence(job)
+            } else {
+                JobView::from(job)
+            };
+            Ok::<_, ApiError>(JobDetail { job, path_wgs84 })
         })
         .await?;
     Ok(Json(view))
+}
+
+/// Whether `?include=` asks for the convergence curve (the only part a job
+/// document leaves out).
+fn includes_convergence(include: Option<&str>) -> ApiResult<bool> {
+    let mut convergence = false;
+    for part in include.into_iter().flat_map(|list| list.split(',')) {
+        match part.trim() {
+            "convergence" => convergence = true,
+            "" => {}
+            other => {
+                return Err(ApiError::invalid(
+                    "include",
+                    format!(
+                        "{other:?} is not a part a job can include; the one part is: convergence"
+                    ),
+                ))
+            }
+        }
+    }
+    Ok(convergence)
 }
 
 /// Cancel a job.
@@ -310,12 +338,19 @@ pub async fn job_path(
     Ok(response)
 }
 
+/// Most points `?points=` may ask for.
+const MAX_CURVE_POINTS: usize = 1_000_000;
+
 /// The convergence curve of a finished job.
+///
+/// `?points=N` thins a long curve to N points evenly spaced by iteration
+/// (the first and the last always among them).
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/convergence", tag = "jobs",
-    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
+    params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"), ConvergenceQuery),
     responses(
         (status = 200, description = "Best cost per iteration", body = ConvergenceResponse),
+        (status = 422, description = "`points` below 2 or above 1000000", body = Problem, content_type = "application/problem+json"),
         ResultProblems,
     )
 )]
@@ -323,11 +358,24 @@ pub async fn job_convergence(
     State(state): State<AppState>,
     Authenticated(caller): Authenticated,
     IdPath(id): IdPath<JobId>,
+    ApiQuery(q): ApiQuery<ConvergenceQuery>,
 ) -> ApiResult<Json<ConvergenceResponse>> {
+    if let Some(points) = q.points {
+        if !(2..=MAX_CURVE_POINTS).contains(&points) {
+            return Err(ApiError::invalid(
+                "points",
+                format!("must be from 2 to {MAX_CURVE_POINTS}, got {points}"),
+            ));
+        }
+    }
     let (job, result) = finished_job(&state, &caller, id).await?;
+    let convergence = match q.points {
+        Some(points) => ConvergencePoint::evenly_spaced(&result.convergence, points),
+        None => result.convergence,
+    };
     Ok(Json(ConvergenceResponse {
         job: job.id,
         status: job.run.status,
-        convergence: result.convergence,
+        convergence,
     }))
 }

@@ -5,8 +5,10 @@
 mod application;
 mod auth;
 mod body_limit;
+mod cors;
 mod error;
 mod evaluations;
+mod event_stream;
 mod examples;
 mod extract;
 mod healthcheck;
@@ -19,6 +21,7 @@ mod pictures;
 mod server;
 mod startup;
 mod studies;
+mod study_events;
 mod terrains;
 mod types;
 mod ui;
@@ -87,7 +90,7 @@ impl AppState {
                        `application/problem+json`.",
         license(name = "MIT", identifier = "MIT"),
     ),
-    components(schemas(error::Problem, crate::export::ExportFormat)),
+    components(schemas(error::Problem, crate::export::ExportFormat, types::StudyProgressEvent)),
     tags(
         (name = "jobs", description = "Planning jobs on the solver pool"),
         (name = "terrains", description = "Digital elevation models"),
@@ -113,6 +116,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(terrains::elevation))
         .routes(routes!(studies::create_study, studies::list_studies))
         .routes(routes!(studies::get_study, studies::cancel_study))
+        .routes(routes!(study_events::study_events))
         .routes(routes!(evaluations::evaluate))
         .routes(routes!(pictures::job_map))
         .routes(routes!(pictures::job_profile))

@@ -16,8 +16,11 @@ use axum::Router;
 use std::any::Any;
 use std::sync::Arc;
 use std::time::Duration;
+use tower::util::option_layer;
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::CorsLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use tracing::Level;
@@ -26,8 +29,10 @@ use tracing::Level;
 /// on every response, recorded in the request's tracing span), tracing,
 /// a last-resort panic catcher answering a 500 problem, metrics, the body
 /// limit (a declared length over it is refused before the body is read)
-/// and API keys. Also starts webhook delivery when configured.
-pub fn app(service: Arc<JobService>, config: &Config) -> Router {
+/// and API keys; outermost, response compression (gzip or zstd, as the
+/// client's `Accept-Encoding` allows) and, when configured, CORS. Also
+/// starts webhook delivery when configured.
+pub fn app(service: Arc<JobService>, config: &Config, cors: Option<CorsLayer>) -> Router {
     let state = operations(service, config);
     let metrics = Arc::clone(&state.metrics);
     let auth = Arc::new(AuthPolicy::from_config(config));
@@ -62,6 +67,10 @@ pub fn app(service: Arc<JobService>, config: &Config) -> Router {
         ))
         .layer(from_fn_with_state(metrics, crate::metrics::track))
         .layer(middleware)
+        // tower-http's default predicate leaves event streams, small bodies
+        // and images other than SVG alone.
+        .layer(CompressionLayer::new().gzip(true).zstd(true))
+        .layer(option_layer(cors))
 }
 
 /// The handlers' state: metrics and, when configured, webhook delivery,

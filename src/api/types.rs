@@ -520,6 +520,79 @@ pub struct JobEvent {
     pub data: String,
 }
 
+/// The `event:` names of `GET /v1/studies/{id}/events`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyEventName {
+    /// `data` is the study without its table (a `Study` document).
+    Status,
+    /// `data` is a `StudyProgressEvent`: runs finished, best cost per algorithm.
+    Progress,
+}
+
+impl StudyEventName {
+    /// The `event:` line's name.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            StudyEventName::Status => "status",
+            StudyEventName::Progress => "progress",
+        }
+    }
+}
+
+/// One server-sent event of `GET /v1/studies/{id}/events`: its `event:`
+/// and `data:` lines.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct StudyEvent {
+    pub event: StudyEventName,
+    /// The event's JSON document, on one `data:` line.
+    pub data: String,
+}
+
+/// A study's `progress` event: how many runs have finished, and where
+/// every algorithm stands.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct StudyProgressEvent {
+    pub completed_runs: usize,
+    pub total_runs: usize,
+    /// In the study's table order.
+    pub algorithms: Vec<AlgorithmProgress>,
+}
+
+/// One algorithm of a running study.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct AlgorithmProgress {
+    pub algorithm: String,
+    /// Its runs that have ended (succeeded, failed or cancelled).
+    pub completed_runs: usize,
+    /// Its runs in the study (every instance and budget).
+    pub runs: usize,
+    /// The lowest best cost any of its runs has reached so far, finished
+    /// or running: the optimizer's, before polishing (`null` while none
+    /// has a finite one).
+    pub best_cost: Option<f64>,
+}
+
+/// Query of `GET /v1/jobs/{id}`.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct JobQuery {
+    /// Parts left out of the document by default, comma-separated:
+    /// `convergence` adds the result's convergence curve.
+    #[param(example = "convergence")]
+    pub include: Option<String>,
+}
+
+/// Query of `GET /v1/jobs/{id}/convergence`.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct ConvergenceQuery {
+    /// At most this many points, evenly spaced by iteration, always with the
+    /// first and the last; default: every point.
+    #[param(minimum = 2, maximum = 1000000, example = 200)]
+    pub points: Option<usize>,
+}
+
 /// Query of `GET /v1/jobs/{id}/path`.
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]

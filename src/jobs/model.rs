@@ -43,6 +43,19 @@ impl JobStatus {
             JobStatus::Cancelled => "cancelled",
         }
     }
+
+    /// The status [`JobStatus::as_str`] names.
+    pub fn from_name(name: &str) -> Option<JobStatus> {
+        [
+            JobStatus::Queued,
+            JobStatus::Running,
+            JobStatus::Succeeded,
+            JobStatus::Failed,
+            JobStatus::Cancelled,
+        ]
+        .into_iter()
+        .find(|status| status.as_str() == name)
+    }
 }
 
 /// Progress of a running job, updated after every iteration.

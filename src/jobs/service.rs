@@ -351,4 +351,16 @@ impl JobService {
             .filter(|study| caller.sees(study.run.owner.as_ref()))
             .ok_or_else(|| not_found("study", id))
     }
+
+    /// A study `caller` may see and its runs so far, without their results,
+    /// in (instance, algorithm, run) order.
+    pub fn study_with_runs(
+        &self,
+        caller: &Caller,
+        id: StudyId,
+    ) -> ServiceResult<(Study, Vec<Job>)> {
+        let study = self.study(caller, id)?;
+        let runs = self.store.study_runs(id, false)?;
+        Ok((study, runs))
+    }
 }

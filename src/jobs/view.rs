@@ -38,8 +38,9 @@ pub struct JobView {
     pub result: Option<PlanResult>,
 }
 
-impl From<Job> for JobView {
-    fn from(job: Job) -> Self {
+impl JobView {
+    /// The job with its result's convergence curve (`?include=convergence`).
+    pub fn with_convergence(job: Job) -> JobView {
         JobView {
             id: job.id,
             run: job.run,
@@ -50,6 +51,16 @@ impl From<Job> for JobView {
             error: job.error,
             result: job.result,
         }
+    }
+}
+
+/// The job as documents carry it by default: without the convergence curve,
+/// which `GET /v1/jobs/{id}/convergence` serves.
+impl From<Job> for JobView {
+    fn from(job: Job) -> Self {
+        let mut view = JobView::with_convergence(job);
+        view.result = view.result.map(PlanResult::without_convergence);
+        view
     }
 }
 

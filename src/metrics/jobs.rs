@@ -7,7 +7,8 @@ use crate::jobs::{Caller, Job, JobEvents, JobService, JobStatus, RunInfo, Study}
 /// Page size when counting the store's jobs.
 const COUNT_PAGE: usize = 500;
 
-/// The store's jobs by state, and the evaluations running jobs have used.
+/// The store's jobs by state, and the evaluations this replica's running
+/// jobs have used.
 pub struct JobCounts {
     pub by_state: Vec<(&'static str, u64)>,
     pub running_evaluations: u64,
@@ -32,7 +33,13 @@ pub fn count_jobs(service: &JobService) -> JobCounts {
             if let Some(i) = STATES.iter().position(|s| *s == job.run.status) {
                 counts[i] += 1;
             }
-            if job.run.status == JobStatus::Running {
+            // Another replica's running job is counted by that replica.
+            let ours = job
+                .run
+                .lease
+                .as_ref()
+                .is_some_and(|lease| lease.replica == service.replica().id);
+            if job.run.status == JobStatus::Running && ours {
                 running_evaluations += job.progress.map_or(0, |p| p.evaluations);
             }
         }
@@ -64,7 +71,7 @@ impl Metrics {
             self.run_evaluations
                 .get_or_create(&KindLabels { kind })
                 .observe(evaluations as f64);
-            self.evaluations.inc_by(evaluations);
+            self.finished_evaluations.inc_by(evaluations);
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Process metrics in the Prometheus (OpenMetrics) text format: HTTP
 //! traffic by route template, jobs and studies, the solver queue,
-//! objective evaluations, webhook deliveries and build info.
+//! objective evaluations, webhook deliveries, build info and the standard
+//! `process_*` metrics.
 //!
 //! Counters and histograms are updated as things happen ([`http`],
 //! [`jobs`]); gauges of the queue and the store are read when scraped
@@ -8,6 +9,7 @@
 
 mod http;
 mod jobs;
+mod process;
 
 pub use http::{tag_route, track};
 
@@ -19,9 +21,7 @@ use prometheus_client::metrics::gauge::Gauge;
 use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
 use prometheus_client::metrics::info::Info;
 use prometheus_client::registry::Registry;
-use std::sync::atomic::AtomicU64;
 use std::sync::Mutex;
-use std::time::Instant;
 
 /// Media type of [`Metrics::render`]'s output.
 pub const CONTENT_TYPE: &str = "application/openmetrics-text; version=1.0.0; charset=utf-8";
@@ -65,26 +65,32 @@ type HistogramFamily<L> = Family<L, Histogram, fn() -> Histogram>;
 /// Every metric of the process.
 pub struct Metrics {
     registry: Registry,
+    /// The unprefixed `process_*` metrics.
+    process_registry: Registry,
+    process: process::ProcessMetrics,
     pub http_requests: Family<RequestLabels, Counter>,
     pub http_duration: HistogramFamily<RouteLabels>,
     pub finished: Family<StateLabels, Counter>,
     pub run_duration: HistogramFamily<KindLabels>,
     pub run_evaluations: HistogramFamily<KindLabels>,
-    pub evaluations: Counter,
+    /// Evaluations of finished jobs and studies (what `evaluations_total`
+    /// adds running jobs' to).
+    pub finished_evaluations: Counter,
+    /// Evaluations of finished and running jobs, as of the last scrape.
+    evaluations: Counter,
     pub webhook_deliveries: Family<OutcomeLabels, Counter>,
     jobs_retained: Family<StateLabels, Gauge>,
     queue_depth: Gauge,
     queue_capacity: Gauge,
     running: Gauge,
     solver_threads: Gauge,
-    evaluation_rate: Gauge<f64, AtomicU64>,
     terrains_decoded: Counter,
     terrain_cache_bytes: Gauge,
     terrain_cache_entries: Gauge,
     terrains_stored: Gauge,
     terrain_stored_bytes: Gauge,
-    /// Total evaluations (finished + running) at the previous scrape.
-    last_scrape: Mutex<Option<(Instant, u64)>>,
+    /// Serialises scrapes, so concurrent ones add each rise once.
+    scrape: Mutex<()>,
 }
 
 fn latency_histogram() -> Histogram {
@@ -113,11 +119,14 @@ impl Metrics {
         let mut registry = Registry::with_prefix("ridgeline");
         let m = Metrics {
             registry: Registry::default(),
+            process_registry: Registry::default(),
+            process: process::ProcessMetrics::default(),
             http_requests: Family::default(),
             http_duration: Family::new_with_constructor(latency_histogram),
             finished: Family::default(),
             run_duration: Family::new_with_constructor(run_seconds_histogram),
             run_evaluations: Family::new_with_constructor(evaluations_histogram),
+            finished_evaluations: Counter::default(),
             evaluations: Counter::default(),
             webhook_deliveries: Family::default(),
             jobs_retained: Family::default(),
@@ -125,13 +134,12 @@ impl Metrics {
             queue_capacity: Gauge::default(),
             running: Gauge::default(),
             solver_threads: Gauge::default(),
-            evaluation_rate: Gauge::default(),
             terrains_decoded: Counter::default(),
             terrain_cache_bytes: Gauge::default(),
             terrain_cache_entries: Gauge::default(),
             terrains_stored: Gauge::default(),
             terrain_stored_bytes: Gauge::default(),
-            last_scrape: Mutex::new(None),
+            scrape: Mutex::new(()),
         };
         registry.register(
             "build",
@@ -165,13 +173,8 @@ impl Metrics {
         );
         registry.register(
             "objective_evaluations",
-            "Objective evaluations of finished jobs and studies",
+            "Objective evaluations of finished jobs and studies and of running jobs so far",
             m.evaluations.clone(),
-        );
-        registry.register(
-            "objective_evaluations_per_second",
-            "Objective evaluations per second since the previous scrape (finished and running jobs)",
-            m.evaluation_rate.clone(),
         );
         registry.register(
             "jobs",
@@ -239,7 +242,13 @@ impl Metrics {
                 let _ = m.finished.get_or_create(&StateLabels { kind, state });
             }
         }
-        Metrics { registry, ..m }
+        let mut process_registry = Registry::default();
+        m.process.register(&mut process_registry);
+        Metrics {
+            registry,
+            process_registry,
+            ..m
+        }
     }
 
     /// Counts one webhook outcome.
@@ -252,8 +261,12 @@ impl Metrics {
     /// The exposition, with the gauges read from `service` now.
     pub fn render(&self, service: &JobService) -> String {
         self.refresh(service);
+        use prometheus_client::encoding::text::{encode_eof, encode_registry};
         let mut out = String::new();
-        if prometheus_client::encoding::text::encode(&mut out, &self.registry).is_err() {
+        let encoded = encode_registry(&mut out, &self.registry)
+            .and_then(|()| encode_registry(&mut out, &self.process_registry))
+            .and_then(|()| encode_eof(&mut out));
+        if encoded.is_err() {
             tracing::error!("metrics could not be encoded");
         }
         out
@@ -272,32 +285,30 @@ impl Metrics {
             self.terrains_stored.set(usage.count as i64);
             self.terrain_stored_bytes.set(usage.bytes as i64);
         }
+        // Read before the store: a job ending in between is then in
+        // neither count (a dip), never in both.
+        let finished = self.finished_evaluations.get();
         let counts = jobs::count_jobs(service);
         for (state, n) in counts.by_state {
             self.jobs_retained
                 .get_or_create(&StateLabels { kind: "job", state })
                 .set(n as i64);
         }
-        let total = self.evaluations.get() + counts.running_evaluations;
-        let now = Instant::now();
-        let mut last = self
-            .last_scrape
+        let _scrape = self
+            .scrape
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        // Under the lock, so concurrent scrapes add the difference once.
+        // Under the lock, so concurrent scrapes add each rise once.
         self.terrains_decoded
             .inc_by(cache.decoded.saturating_sub(self.terrains_decoded.get()));
-        match *last {
-            Some((at, before)) => {
-                let seconds = now.duration_since(at).as_secs_f64();
-                // Scrapes closer than a second apart keep the last rate.
-                if seconds >= 1.0 {
-                    let rate = total.saturating_sub(before) as f64 / seconds;
-                    self.evaluation_rate.set(rate);
-                    *last = Some((now, total));
-                }
-            }
-            None => *last = Some((now, total)),
-        }
+        // A counter never falls: a job whose progress was counted while it
+        // ran and whose end is not yet (or, re-queued after a crash, never)
+        // in the finished count makes the sum dip, so only rises are added.
+        // Any number of scrapers then see the same counter; `rate()` of it
+        // is the evaluation rate.
+        let total = finished + counts.running_evaluations;
+        self.evaluations
+            .inc_by(total.saturating_sub(self.evaluations.get()));
+        self.process.refresh();
     }
 }

@@ -103,7 +103,23 @@ pub struct PlanResult {
     pub iterations: usize,
     pub stop_reason: StopReason,
     pub elapsed_seconds: f64,
+    /// Best cost after initialisation and after every iteration. Job
+    /// documents (`GET /v1/jobs/{id}`, webhooks, event streams) leave it
+    /// out unless asked (`?include=convergence`); `GET
+    /// /v1/jobs/{id}/convergence` always has it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub convergence: Vec<ConvergencePoint>,
+}
+
+impl PlanResult {
+    /// The result without its convergence curve (a curve of 9,000
+    /// iterations is 600 KB, most of a job document).
+    pub fn without_convergence(self) -> PlanResult {
+        PlanResult {
+            convergence: Vec::new(),
+            ..self
+        }
+    }
 }
 
 /// Runs `settings` on `planner`'s scenario, asking `observer` after every

@@ -6,11 +6,16 @@ use super::axes::{self, Axes, Frame, Scale};
 use super::colour;
 use super::svg::{Anchor, Svg};
 use super::PlotError;
+use crate::optim::ConvergencePoint;
 use crate::planning::{PlanResult, StudyReport};
 
 const WIDTH: f64 = 820.0;
 const HEIGHT: f64 = 420.0;
 const LEGEND_WIDTH: f64 = 150.0;
+
+/// Most points a plan's curve is drawn with: more than two per pixel of
+/// the 820-pixel-wide chart, so thinning does not change the line drawn.
+pub const MAX_DRAWN_POINTS: usize = 2000;
 
 /// One curve: a name and its (iteration, cost) points. Non-finite costs
 /// (nothing feasible found yet) are left out.
@@ -33,12 +38,12 @@ impl Curve {
         }
     }
 
-    /// A plan's best cost after each recorded iteration, named by its algorithm.
+    /// A plan's best cost after each recorded iteration, named by its
+    /// algorithm; a long curve is thinned to [`MAX_DRAWN_POINTS`].
     pub fn of_plan(result: &PlanResult) -> Curve {
         Curve {
             name: result.algorithm.name().to_string(),
-            points: result
-                .convergence
+            points: ConvergencePoint::evenly_spaced(&result.convergence, MAX_DRAWN_POINTS)
                 .iter()
                 .map(|p| (p.iteration as f64, p.best_cost))
                 .collect(),

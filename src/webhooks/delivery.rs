@@ -11,11 +11,16 @@
 //! leaves it to another once the claim has expired.
 //!
 //! Delivery is at least once: a crash after a receiver's 2xx but before the
-//! row is removed sends it again later, with the same `Ridgeline-Delivery` id.
+//! row is removed sends it again later, with the same `Ridgeline-Delivery`
+//! (and `webhook-id`) id.
 
 use super::allow_list::CallbackPolicy;
 use super::signature::signature_header;
-use super::{ATTEMPT_HEADER, DELIVERY_HEADER, EVENT_HEADER, SIGNATURE_HEADER, TIMESTAMP_HEADER};
+use super::standard;
+use super::{
+    ATTEMPT_HEADER, DELIVERY_HEADER, EVENT_HEADER, SIGNATURE_HEADER, STANDARD_ID_HEADER,
+    STANDARD_SIGNATURE_HEADER, STANDARD_TIMESTAMP_HEADER, TIMESTAMP_HEADER,
+};
 use crate::jobs::{
     unix_ms, Job, JobEvents, JobView, Lease, PendingWebhook, Store, Study, StudyView, Timestamp,
 };
@@ -301,6 +306,12 @@ async fn deliver(
             .header(EVENT_HEADER, &delivery.event)
             .header(DELIVERY_HEADER, &delivery.id)
             .header(ATTEMPT_HEADER, attempt.to_string())
+            .header(STANDARD_ID_HEADER, &delivery.id)
+            .header(STANDARD_TIMESTAMP_HEADER, timestamp.to_string())
+            .header(
+                STANDARD_SIGNATURE_HEADER,
+                standard::signature(&settings.secret, &delivery.id, timestamp, &delivery.body),
+            )
             .header(TIMESTAMP_HEADER, timestamp.to_string())
             .header(
                 SIGNATURE_HEADER,

@@ -1,6 +1,7 @@
 //! Webhooks: when a job or study with a `callback_url` ends, its final JSON
-//! is POSTed there, signed with HMAC-SHA256 (Stripe-style headers, see
-//! [`signature`]), retried with exponential backoff on the delivery
+//! is POSTed there, signed with HMAC-SHA256 twice: the Standard Webhooks
+//! headers ([`standard`]) and, for one more release, our own Stripe-style
+//! ones ([`signature`]). Deliveries are retried with exponential backoff on the delivery
 //! thread's own tokio runtime so deliveries never hold up a solver thread.
 //!
 //! Only hosts on a configured allow-list may be called back ([`allow_list`]):
@@ -10,10 +11,19 @@
 mod allow_list;
 mod delivery;
 mod signature;
+mod standard;
 
 pub use allow_list::{CallbackPolicy, MAX_CALLBACK_URL_CHARS};
 pub use delivery::{WebhookNotifier, WebhookSettings, MAX_BACKOFF};
 pub use signature::{sign, signature_header, verify};
+pub use standard::{receiver_secret, signature as standard_signature, verify as verify_standard};
+
+/// Standard Webhooks: the delivery's id (the same on every retry).
+pub const STANDARD_ID_HEADER: &str = "webhook-id";
+/// Standard Webhooks: the Unix time (s) the attempt was signed at.
+pub const STANDARD_TIMESTAMP_HEADER: &str = "webhook-timestamp";
+/// Standard Webhooks: `v1,<base64 HMAC-SHA256(key, "<id>.<timestamp>." + body)>`.
+pub const STANDARD_SIGNATURE_HEADER: &str = "webhook-signature";
 
 /// Header with the Unix time (s) the delivery attempt was signed at.
 pub const TIMESTAMP_HEADER: &str = "Ridgeline-Timestamp";

@@ -358,28 +358,9 @@ async fn full_queue_is_503_and_reads_answer_while_the_pool_is_saturated() {
         .await;
 }
 
-/// `(event, id, data)` of each event of a server-sent event stream.
-fn sse_events(text: &str) -> Vec<(String, Option<String>, Value)> {
-    text.split("\n\n")
-        .filter_map(|block| {
-            let (mut event, mut id, mut data) = (None, None, String::new());
-            for line in block.lines() {
-                if let Some(e) = line.strip_prefix("event:") {
-                    event = Some(e.trim().to_string());
-                } else if let Some(i) = line.strip_prefix("id:") {
-                    id = Some(i.trim().to_string());
-                } else if let Some(d) = line.strip_prefix("data:") {
-                    data.push_str(d.trim_start());
-                }
-            }
-            Some((event?, id, serde_json::from_str(&data).ok()?))
-        })
-        .collect()
-}
-
 /// `(event, data)` pairs of a server-sent event stream.
 fn parse_sse(text: &str) -> Vec<(String, Value)> {
-    sse_events(text)
+    crate::support::sse::events(text)
         .into_iter()
         .map(|(event, _, data)| (event, data))
         .collect()
@@ -426,14 +407,6 @@ async fn event_stream_reports_progress_and_ends_with_the_final_status() {
     assert_eq!(events[0].1["status"], "succeeded");
 }
 
-/// `(event, id, data)` triples of the events of a stream that have an id.
-fn sse_with_ids(text: &str) -> Vec<(String, String, Value)> {
-    sse_events(text)
-        .into_iter()
-        .filter_map(|(event, id, data)| Some((event, id?, data)))
-        .collect()
-}
-
 /// Reads `r`'s body until it holds a complete `progress` event.
 async fn until_a_progress_event(mut r: reqwest::Response) -> String {
     let mut text = String::new();
@@ -466,7 +439,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
     assert_eq!(r.status(), StatusCode::OK);
     // Gateways must pass events on, not buffer the response.
     assert_eq!(header(&r, "x-accel-buffering"), "no");
-    let first = sse_with_ids(&until_a_progress_event(r).await);
+    let first = crate::support::sse::with_ids(&until_a_progress_event(r).await);
     let (kind, last_id, progress) = first.last().expect("events");
     assert_eq!(kind, "progress");
     let iteration = progress["iteration"].as_u64().expect("iteration");
@@ -477,7 +450,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
     // later iterations.
     let r = resume_from(last_id).await.expect("GET");
     assert_eq!(r.status(), StatusCode::OK);
-    let resumed = sse_with_ids(&until_a_progress_event(r).await);
+    let resumed = crate::support::sse::with_ids(&until_a_progress_event(r).await);
     assert_eq!(resumed[0].0, "progress", "{resumed:?}");
     assert!(resumed[0].2["iteration"].as_u64().expect("iteration") > iteration);
 
@@ -493,7 +466,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         .text()
         .await
         .expect("body");
-    let tail = sse_with_ids(&text);
+    let tail = crate::support::sse::with_ids(&text);
     let (kind, end_id, end) = tail.last().expect("events");
     assert_eq!(
         (kind.as_str(), end["status"].as_str()),
@@ -507,7 +480,10 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         .text()
         .await
         .expect("body");
-    assert!(sse_with_ids(&after_end).is_empty(), "{after_end}");
+    assert!(
+        crate::support::sse::with_ids(&after_end).is_empty(),
+        "{after_end}"
+    );
 
     // An id this API never sends resumes nothing: the whole stream.
     let whole = resume_from("null")
@@ -516,7 +492,7 @@ async fn an_event_stream_resumes_after_its_last_event_id() {
         .text()
         .await
         .expect("body");
-    let whole = sse_with_ids(&whole);
+    let whole = crate::support::sse::with_ids(&whole);
     assert_eq!(whole.len(), 1, "{whole:?}");
     assert_eq!(whole[0].1, "1-cancelled");
 }

@@ -20,7 +20,13 @@ async fn exposition_parses_and_has_every_family() {
         "ridgeline_solver_threads",
         "ridgeline_jobs",
         "ridgeline_objective_evaluations_total",
-        "ridgeline_objective_evaluations_per_second",
+        "process_cpu_seconds_total",
+        "process_resident_memory_bytes",
+        "process_virtual_memory_bytes",
+        "process_threads",
+        "process_open_fds",
+        "process_max_fds",
+        "process_start_time_seconds",
     ] {
         assert!(names.contains(name), "{name} missing from {names:?}");
     }
@@ -32,6 +38,11 @@ async fn exposition_parses_and_has_every_family() {
         ),
         1.0
     );
+    assert!(!names.contains("ridgeline_objective_evaluations_per_second"));
+    // This test's process: its solver threads at least, and real memory.
+    assert!(metric(&m, "process_threads", &[]) >= 2.0);
+    assert!(metric(&m, "process_resident_memory_bytes", &[]) > 1e6);
+    assert!(metric(&m, "process_open_fds", &[]) <= metric(&m, "process_max_fds", &[]));
     assert_eq!(metric(&m, "ridgeline_solver_threads", &[]), 2.0);
     assert_eq!(metric(&m, "ridgeline_queue_capacity", &[]), 64.0);
 }
@@ -93,6 +104,61 @@ async fn request_counters_use_route_templates() {
             &[("route", "/metrics")]
         ) >= 1.0
     );
+}
+
+/// The evaluations counter counts a running job's evaluations as it goes,
+/// never falls, and ends at the finished job's count.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn evaluations_counter_counts_running_jobs_and_never_falls() {
+    let s = start(small_config()).await;
+    let long = serde_json::json!({"scenario": "paper-s1", "population": 20, "iterations": 90000, "seed": 3});
+    let job = s.accepted("/v1/jobs", &long).await;
+    let path = format!("/v1/jobs/{}", job["id"].as_str().expect("id"));
+    let until = Instant::now() + Duration::from_secs(60);
+    let mut last = 0.0;
+    let seen_running = loop {
+        let job = s.get_json(&path).await;
+        let progress = job["progress"]["evaluations"].as_f64().unwrap_or(0.0);
+        let counted = metric(
+            &s.metrics().await,
+            "ridgeline_objective_evaluations_total",
+            &[],
+        );
+        assert!(counted >= last, "the counter fell from {last} to {counted}");
+        last = counted;
+        if job["status"] == "running" && progress > 0.0 {
+            // Read after the job's progress, so it has counted at least that.
+            assert!(counted >= progress, "{counted} < {progress} while running");
+            break progress;
+        }
+        assert!(Instant::now() < until, "the job did not start");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert_eq!(s.delete(&path).await.status(), StatusCode::ACCEPTED);
+    let done = s.wait_finished(&path, 60).await;
+    let evaluations = done["progress"]["evaluations"]
+        .as_f64()
+        .expect("evaluations");
+    assert!(evaluations >= seen_running);
+    let until = Instant::now() + Duration::from_secs(5);
+    loop {
+        let counted = metric(
+            &s.metrics().await,
+            "ridgeline_objective_evaluations_total",
+            &[],
+        );
+        assert!(counted >= last, "the counter fell from {last} to {counted}");
+        last = counted;
+        if counted == evaluations {
+            break;
+        }
+        assert!(
+            counted < evaluations,
+            "{counted} counts more than the job's {evaluations}"
+        );
+        assert!(Instant::now() < until, "the finished job is not counted");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

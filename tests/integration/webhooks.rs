@@ -150,6 +150,32 @@ fn assert_signed(r: &Received) {
         now,
         300
     ));
+    assert_standard_signed(r, timestamp);
+}
+
+/// Checks the Standard Webhooks headers: the same id and time as ours, and
+/// `v1,<base64 HMAC-SHA256(secret, "<id>.<t>." + body)>` recomputed here.
+fn assert_standard_signed(r: &Received, timestamp: &str) {
+    use base64::Engine;
+    let id = header(r, "webhook-id");
+    assert_eq!(id, header(r, "ridgeline-delivery"));
+    assert_eq!(header(r, "webhook-timestamp"), timestamp);
+    let mut mac = Hmac::<Sha256>::new_from_slice(SECRET.as_bytes()).expect("key");
+    mac.update(format!("{id}.{timestamp}.").as_bytes());
+    mac.update(&r.body);
+    let expected = base64::engine::general_purpose::STANDARD.encode(mac.finalize().into_bytes());
+    let signature = header(r, "webhook-signature");
+    assert_eq!(signature, format!("v1,{expected}"));
+    let t: u64 = timestamp.parse().expect("unix seconds");
+    assert!(ridgeline::webhooks::verify_standard(
+        SECRET.as_bytes(),
+        id,
+        t,
+        signature,
+        &r.body,
+        t,
+        300
+    ));
 }
 
 async fn submit(s: &Server, path: &str, body: &Value) -> Value {

@@ -28,6 +28,23 @@ pub struct ConvergencePoint {
     pub best_cost: f64,
 }
 
+impl ConvergencePoint {
+    /// At most `points` of `curve`, evenly spaced by index, always with its
+    /// first and last point (the start and the final best cost); the whole
+    /// curve when it is no longer.
+    pub fn evenly_spaced(curve: &[ConvergencePoint], points: usize) -> Vec<ConvergencePoint> {
+        let points = points.max(2);
+        if curve.len() <= points {
+            return curve.to_vec();
+        }
+        let last = curve.len() - 1;
+        (0..points)
+            // Exact in integers: index k of points−1 steps over 0..=last.
+            .map(|k| curve[k * last / (points - 1)].clone())
+            .collect()
+    }
+}
+
 /// Best solution found, bookkeeping and the convergence curve.
 ///
 /// Note: `serde_json` writes non-finite floats as `null`; a run whose best
@@ -48,4 +65,45 @@ pub struct Outcome {
     pub stop_reason: StopReason,
     /// Wall-clock time of the run.
     pub elapsed_seconds: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ConvergencePoint;
+
+    fn curve(n: usize) -> Vec<ConvergencePoint> {
+        (0..n)
+            .map(|i| ConvergencePoint {
+                iteration: i,
+                evaluations: 10 * i as u64,
+                best_cost: 100.0 - i as f64,
+            })
+            .collect()
+    }
+
+    fn iterations(points: &[ConvergencePoint]) -> Vec<usize> {
+        points.iter().map(|p| p.iteration).collect()
+    }
+
+    #[test]
+    fn evenly_spaced_keeps_the_ends_and_spaces_the_rest() {
+        assert_eq!(
+            iterations(&ConvergencePoint::evenly_spaced(&curve(10), 4)),
+            [0, 3, 6, 9]
+        );
+        assert_eq!(
+            iterations(&ConvergencePoint::evenly_spaced(&curve(9001), 3)),
+            [0, 4500, 9000]
+        );
+        // Never more than asked, never fewer than the ends.
+        assert_eq!(
+            iterations(&ConvergencePoint::evenly_spaced(&curve(7), 1)),
+            [0, 6]
+        );
+        assert_eq!(ConvergencePoint::evenly_spaced(&curve(5), 50), curve(5));
+        assert!(ConvergencePoint::evenly_spaced(&[], 2).is_empty());
+        let thinned = ConvergencePoint::evenly_spaced(&curve(101), 7);
+        assert_eq!(thinned.len(), 7);
+        assert!(thinned.windows(2).all(|w| w[0].iteration < w[1].iteration));
+    }
 }

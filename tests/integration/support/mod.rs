@@ -7,6 +7,7 @@ pub mod openmetrics;
 pub mod postgres;
 pub mod process;
 pub mod server;
+pub mod sse;
 
 use reqwest::{Response, StatusCode};
 use serde_json::Value;

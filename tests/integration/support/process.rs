@@ -270,8 +270,13 @@ pub fn assert_same_result(job: &Value, expected: &PlanResult) {
         "{}",
         job["id"]
     );
+    // Job documents leave the curve out: its length is the iterations run.
     assert_eq!(
-        job["result"]["convergence"].as_array().map(Vec::len),
-        Some(expected.convergence.len())
+        job["result"]["iterations"].as_u64(),
+        Some(expected.iterations as u64)
+    );
+    assert_eq!(
+        job["result"]["evaluations"].as_u64(),
+        Some(expected.evaluations)
     );
 }
