@@ -494,6 +494,7 @@ impl Config {
         if config.webhooks.webhook_max_attempts == 0 {
             return Err("--webhook-max-attempts must be at least 1".into());
         }
+        crate::webhooks::check_secret(secret.as_bytes())?;
         Ok(Some(WebhookSettings {
             secret: secret.as_bytes().to_vec(),
             max_attempts: config.webhooks.webhook_max_attempts,

@@ -62,6 +62,15 @@ fn origin(text: &str) -> Result<HeaderValue, String> {
     if rest.is_empty() || rest.contains(['/', '?', '#', '@', ' ']) {
         return refuse("only a host and port may follow the scheme, no path");
     }
+    // Browsers send origins serialised: a lower-case host and no default
+    // port. Any other spelling would never match, so it is refused.
+    if rest.chars().any(|c| c.is_ascii_uppercase()) {
+        return refuse("write the host in lower case, as browsers send it");
+    }
+    let default_port = if scheme == "https" { ":443" } else { ":80" };
+    if rest.ends_with(default_port) {
+        return refuse("leave out the default port, as browsers do");
+    }
     HeaderValue::from_str(text).or_else(|_| refuse("not a header value"))
 }
 
@@ -73,6 +82,7 @@ mod tests {
     fn origins_are_exact_scheme_host_and_port() {
         assert!(origin("https://fleet.example.com").is_ok());
         assert!(origin("http://127.0.0.1:5173").is_ok());
+        assert!(origin("https://fleet.example.com:8443").is_ok());
         for bad in [
             "fleet.example.com",
             "ftp://fleet.example.com",
@@ -80,6 +90,9 @@ mod tests {
             "https://fleet.example.com/ui",
             "https://",
             "https://user@fleet.example.com",
+            "https://Fleet.example.com",
+            "https://fleet.example.com:443",
+            "http://fleet.example.com:80",
         ] {
             let e = origin(bad).expect_err(bad);
             assert!(e.contains("--cors-origins") && e.contains(bad), "{e}");

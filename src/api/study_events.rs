@@ -81,7 +81,8 @@ fn progress_of(study: &Study, runs: &[Job]) -> StudyProgressEvent {
             let mut completed_runs = 0;
             let mut best_cost: Option<f64> = None;
             for job in own {
-                if job.run.status.is_finished() {
+                // As the study's own `progress` counts them.
+                if job.run.status == JobStatus::Succeeded {
                     completed_runs += 1;
                 }
                 let cost = job.progress.map(|p| p.best_cost).filter(|c| c.is_finite());
@@ -169,6 +170,11 @@ async fn stream_study(
     mut sink: EventSink,
 ) -> Result<(), Gone> {
     loop {
+        // A client gone between events is noticed here, not only at the
+        // next send, so no stream outlives its connection by more than a poll.
+        if sink.tx.is_closed() {
+            return Err(Gone);
+        }
         let asker = caller.clone();
         let Ok((study, runs)) = state
             .blocking(move |state| state.service.study_with_runs(&asker, id))
@@ -190,7 +196,10 @@ async fn stream_study(
         }
         sink.status(&study).await?;
         sink.progress(progress).await?;
-        tokio::time::sleep(STORE_POLL).await;
+        tokio::select! {
+            _ = sink.tx.closed() => return Err(Gone),
+            _ = tokio::time::sleep(STORE_POLL) => {}
+        }
     }
 }
 

@@ -563,7 +563,7 @@ pub struct StudyProgressEvent {
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
 pub struct AlgorithmProgress {
     pub algorithm: String,
-    /// Its runs that have ended (succeeded, failed or cancelled).
+    /// Its runs that have succeeded (as the study's `progress` counts them).
     pub completed_runs: usize,
     /// Its runs in the study (every instance and budget).
     pub runs: usize,

@@ -161,6 +161,9 @@ pub struct Runner {
     jobs: Mutex<HashMap<JobId, Arc<LiveJob>>>,
     /// Told when a job or study reaches its final state (webhooks, metrics).
     events: OnceLock<Arc<dyn JobEvents>>,
+    /// Objective evaluations of every run this replica has run, added as
+    /// each iteration ends (the `/metrics` counter).
+    evaluations: AtomicU64,
     /// Set on shutdown: no queued run starts.
     draining: AtomicBool,
     /// Set once the runs are given back: the scheduler ends.
@@ -193,6 +196,7 @@ impl Runner {
             replica,
             jobs: Mutex::new(HashMap::new()),
             events: OnceLock::new(),
+            evaluations: AtomicU64::new(0),
             draining: AtomicBool::new(false),
             stopped: AtomicBool::new(false),
             health: StoreHealth::default(),
@@ -650,7 +654,11 @@ impl Runner {
                 return;
             }
         };
+        let mut counted = 0;
         let mut observer = |p: &Progress| {
+            self.evaluations
+                .fetch_add(p.evaluations.saturating_sub(counted), Ordering::Relaxed);
+            counted = p.evaluations;
             let progress = JobProgress {
                 iteration: p.iteration,
                 max_iterations: p.max_iterations,
@@ -881,6 +889,12 @@ impl Runner {
         if let Some(progress) = live {
             job.progress = Some(progress);
         }
+    }
+
+    /// Objective evaluations of the jobs and study runs run here so far,
+    /// running ones included.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations.load(Ordering::Relaxed)
     }
 
     /// Updates of a job running here; `None` otherwise (read the store).

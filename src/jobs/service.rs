@@ -152,6 +152,12 @@ impl JobService {
         &self.limits
     }
 
+    /// Objective evaluations of the jobs and study runs this replica has
+    /// run, running ones as far as they have got.
+    pub fn evaluations(&self) -> u64 {
+        self.runner.evaluations()
+    }
+
     /// This replica's solver threads and what runs on them, with the
     /// queue: the runs every replica's submissions left waiting in the
     /// store, a started study's runs each counted (what an autoscaler

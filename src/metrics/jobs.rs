@@ -7,11 +7,9 @@ use crate::jobs::{Caller, Job, JobEvents, JobService, JobStatus, RunInfo, Study}
 /// Page size when counting the store's jobs.
 const COUNT_PAGE: usize = 500;
 
-/// The store's jobs by state, and the evaluations this replica's running
-/// jobs have used.
+/// The store's jobs by state.
 pub struct JobCounts {
     pub by_state: Vec<(&'static str, u64)>,
-    pub running_evaluations: u64,
 }
 
 const STATES: [JobStatus; 5] = [
@@ -25,22 +23,12 @@ const STATES: [JobStatus; 5] = [
 /// Counts the jobs the store holds (finished ones up to the retention limit).
 pub fn count_jobs(service: &JobService) -> JobCounts {
     let mut counts = [0u64; 5];
-    let mut running_evaluations = 0;
     let mut cursor = None;
     // A store error leaves the counts partial until the next scrape.
     while let Ok(page) = service.list_jobs(&Caller::Open, None, cursor, COUNT_PAGE) {
         for job in &page.items {
             if let Some(i) = STATES.iter().position(|s| *s == job.run.status) {
                 counts[i] += 1;
-            }
-            // Another replica's running job is counted by that replica.
-            let ours = job
-                .run
-                .lease
-                .as_ref()
-                .is_some_and(|lease| lease.replica == service.replica().id);
-            if job.run.status == JobStatus::Running && ours {
-                running_evaluations += job.progress.map_or(0, |p| p.evaluations);
             }
         }
         match page.next_cursor.and_then(|c| c.parse::<u64>().ok()) {
@@ -50,7 +38,6 @@ pub fn count_jobs(service: &JobService) -> JobCounts {
     }
     JobCounts {
         by_state: STATES.iter().map(|s| s.as_str()).zip(counts).collect(),
-        running_evaluations,
     }
 }
 
@@ -71,7 +58,6 @@ impl Metrics {
             self.run_evaluations
                 .get_or_create(&KindLabels { kind })
                 .observe(evaluations as f64);
-            self.finished_evaluations.inc_by(evaluations);
         }
     }
 }

@@ -73,10 +73,7 @@ pub struct Metrics {
     pub finished: Family<StateLabels, Counter>,
     pub run_duration: HistogramFamily<KindLabels>,
     pub run_evaluations: HistogramFamily<KindLabels>,
-    /// Evaluations of finished jobs and studies (what `evaluations_total`
-    /// adds running jobs' to).
-    pub finished_evaluations: Counter,
-    /// Evaluations of finished and running jobs, as of the last scrape.
+    /// Evaluations this replica's runs have made, as of the last scrape.
     evaluations: Counter,
     pub webhook_deliveries: Family<OutcomeLabels, Counter>,
     jobs_retained: Family<StateLabels, Gauge>,
@@ -126,7 +123,6 @@ impl Metrics {
             finished: Family::default(),
             run_duration: Family::new_with_constructor(run_seconds_histogram),
             run_evaluations: Family::new_with_constructor(evaluations_histogram),
-            finished_evaluations: Counter::default(),
             evaluations: Counter::default(),
             webhook_deliveries: Family::default(),
             jobs_retained: Family::default(),
@@ -173,7 +169,7 @@ impl Metrics {
         );
         registry.register(
             "objective_evaluations",
-            "Objective evaluations of finished jobs and studies and of running jobs so far",
+            "Objective evaluations of the jobs and study runs this replica has run, running ones so far",
             m.evaluations.clone(),
         );
         registry.register(
@@ -243,7 +239,10 @@ impl Metrics {
             }
         }
         let mut process_registry = Registry::default();
-        m.process.register(&mut process_registry);
+        // Off Linux (or without /proc) they are left out, not exported as 0.
+        if process::read().is_some() {
+            m.process.register(&mut process_registry);
+        }
         Metrics {
             registry,
             process_registry,
@@ -285,9 +284,6 @@ impl Metrics {
             self.terrains_stored.set(usage.count as i64);
             self.terrain_stored_bytes.set(usage.bytes as i64);
         }
-        // Read before the store: a job ending in between is then in
-        // neither count (a dip), never in both.
-        let finished = self.finished_evaluations.get();
         let counts = jobs::count_jobs(service);
         for (state, n) in counts.by_state {
             self.jobs_retained
@@ -301,14 +297,11 @@ impl Metrics {
         // Under the lock, so concurrent scrapes add each rise once.
         self.terrains_decoded
             .inc_by(cache.decoded.saturating_sub(self.terrains_decoded.get()));
-        // A counter never falls: a job whose progress was counted while it
-        // ran and whose end is not yet (or, re-queued after a crash, never)
-        // in the finished count makes the sum dip, so only rises are added.
-        // Any number of scrapers then see the same counter; `rate()` of it
-        // is the evaluation rate.
-        let total = finished + counts.running_evaluations;
+        // The runner adds every iteration's evaluations as it ends, so the
+        // counter rises while runs run and any number of scrapers see the
+        // same one; `rate()` of it is the evaluation rate.
         self.evaluations
-            .inc_by(total.saturating_sub(self.evaluations.get()));
+            .inc_by(service.evaluations().saturating_sub(self.evaluations.get()));
         self.process.refresh();
     }
 }

@@ -16,7 +16,9 @@ mod standard;
 pub use allow_list::{CallbackPolicy, MAX_CALLBACK_URL_CHARS};
 pub use delivery::{WebhookNotifier, WebhookSettings, MAX_BACKOFF};
 pub use signature::{sign, signature_header, verify};
-pub use standard::{receiver_secret, signature as standard_signature, verify as verify_standard};
+pub use standard::{
+    check_secret, receiver_secret, signature as standard_signature, verify as verify_standard,
+};
 
 /// Standard Webhooks: the delivery's id (the same on every retry).
 pub const STANDARD_ID_HEADER: &str = "webhook-id";

@@ -8,7 +8,8 @@
 //! signs with its own bytes, and receivers are given `whsec_` + base64 of
 //! them ([`receiver_secret`]).
 
-use base64::engine::general_purpose::STANDARD;
+use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig, STANDARD};
+use base64::engine::DecodePaddingMode;
 use base64::Engine;
 use hmac::{Hmac, Mac};
 use sha2::Sha256;
@@ -18,14 +19,43 @@ type HmacSha256 = Hmac<Sha256>;
 /// The prefix of a Standard Webhooks secret.
 pub const SECRET_PREFIX: &str = "whsec_";
 
+/// Standard base64 with or without its padding, as the spec's libraries
+/// read a secret.
+const LENIENT: GeneralPurpose = GeneralPurpose::new(
+    &base64::alphabet::STANDARD,
+    GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
+);
+
+/// The key of a `whsec_` secret, if `secret` is one.
+fn whsec_key(secret: &[u8]) -> Option<Result<Vec<u8>, base64::DecodeError>> {
+    let key = std::str::from_utf8(secret)
+        .ok()?
+        .strip_prefix(SECRET_PREFIX)?;
+    Some(LENIENT.decode(key))
+}
+
+/// Refuses a `whsec_` secret whose key is not base64 (or is empty): the
+/// receivers' libraries would decode it differently, or not at all, and
+/// every delivery would fail their check.
+pub fn check_secret(secret: &[u8]) -> Result<(), String> {
+    match whsec_key(secret) {
+        Some(Ok(key)) if !key.is_empty() => Ok(()),
+        Some(_) => Err(format!(
+            "--webhook-secret starts with {SECRET_PREFIX} but what follows is not a base64 key; \
+             give a whsec_<base64> secret or one without the prefix"
+        )),
+        None => Ok(()),
+    }
+}
+
 /// The HMAC key a configured secret stands for.
 pub fn signing_key(secret: &[u8]) -> Vec<u8> {
-    std::str::from_utf8(secret)
-        .ok()
-        .and_then(|s| s.strip_prefix(SECRET_PREFIX))
-        .and_then(|key| STANDARD.decode(key).ok())
-        .filter(|key| !key.is_empty())
-        .unwrap_or_else(|| secret.to_vec())
+    match whsec_key(secret) {
+        Some(Ok(key)) if !key.is_empty() => key,
+        // Refused at start-up by `check_secret`; signed as plain bytes if
+        // a caller skipped it.
+        _ => secret.to_vec(),
+    }
 }
 
 /// What a receiver gives its Standard Webhooks library for `secret`.
@@ -104,8 +134,21 @@ mod tests {
             signature(receiver_secret(plain).as_bytes(), ID, 5, BODY),
             signature(plain, ID, 5, BODY)
         );
-        // Not base64 after the prefix: the whole string is the key.
-        assert_eq!(signing_key(b"whsec_!!"), b"whsec_!!");
+        // Not base64 after the prefix: refused at start-up.
+        assert!(check_secret(b"whsec_!!").is_err());
+        assert!(check_secret(b"whsec_").is_err());
+        assert!(check_secret(b"hmac-secret").is_ok());
+        assert!(check_secret(SECRET.as_bytes()).is_ok());
+    }
+
+    #[test]
+    fn an_unpadded_whsec_secret_has_the_padded_ones_key() {
+        // As the spec's libraries read it: padding optional.
+        let padded = receiver_secret(b"0123456789abcdef0");
+        assert!(padded.ends_with('='), "{padded}");
+        let unpadded = padded.trim_end_matches('=');
+        assert!(check_secret(unpadded.as_bytes()).is_ok());
+        assert_eq!(signing_key(unpadded.as_bytes()), b"0123456789abcdef0");
     }
 
     #[test]

@@ -199,7 +199,7 @@ async fn a_study_event_stream_reports_runs_and_resumes_after_its_last_event_id()
         .accepted(
             "/v1/studies",
             &json!({"scenario": "paper-s1", "algorithms": ["gwo", "woa"], "runs": 3,
-                    "population": 30, "iterations": 1500, "seed": 2}),
+                    "population": 30, "iterations": 4000, "seed": 2}),
         )
         .await;
     let id = study["id"].as_str().expect("id");

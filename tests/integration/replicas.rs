@@ -177,7 +177,9 @@ async fn three_replicas_share_the_queue_and_a_killed_one_loses_nothing() {
     let jobs = jobs_by_id(&c).await;
     assert_eq!(jobs.len(), 60, "each job once");
     for (seed, id) in &submitted {
-        let job = c.get_json(&format!("/v1/jobs/{id}")).await;
+        let job = c
+            .get_json(&format!("/v1/jobs/{id}?include=convergence"))
+            .await;
         assert_eq!(job["status"], "succeeded");
         assert!(job.get("lease").is_none(), "a finished run holds no lease");
         let want = tokio::task::spawn_blocking({

@@ -109,7 +109,9 @@ async fn a_job_finishing_within_the_grace_period_ends_before_the_exit() {
     assert!(signalled.elapsed() < Duration::from_secs(45));
 
     let service = Service::start(&db, free_port(), &[]).await;
-    let job = service.get_json(&format!("/v1/jobs/{id}")).await;
+    let job = service
+        .get_json(&format!("/v1/jobs/{id}?include=convergence"))
+        .await;
     assert_eq!(job["status"], "succeeded", "{job}");
     let expected = tokio::task::spawn_blocking(|| expected(31, "nqsma", QUICK))
         .await

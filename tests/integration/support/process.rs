@@ -3,7 +3,7 @@
 
 use super::header;
 use reqwest::{Client, Response, StatusCode};
-use ridgeline::optim::{AlgorithmSpec, Budget, NoObserver};
+use ridgeline::optim::{AlgorithmSpec, Budget, ConvergencePoint, NoObserver};
 use ridgeline::planning::{plan, preset, PlanResult, PlanSettings, Scenario};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -143,9 +143,11 @@ impl Service {
         id
     }
 
-    /// Polls a job until `done(status)` (at most `secs` seconds).
+    /// Polls a job until `done(status)` (at most `secs` seconds); the
+    /// document has the result's convergence curve.
     pub async fn wait_for(&self, id: &str, secs: u64, done: impl Fn(&str) -> bool) -> Value {
-        self.poll(&format!("/v1/jobs/{id}"), secs, done).await
+        self.poll(&format!("/v1/jobs/{id}?include=convergence"), secs, done)
+            .await
     }
 
     /// Polls a job or study at `path` until `done(status)` (at most `secs`
@@ -270,13 +272,7 @@ pub fn assert_same_result(job: &Value, expected: &PlanResult) {
         "{}",
         job["id"]
     );
-    // Job documents leave the curve out: its length is the iterations run.
-    assert_eq!(
-        job["result"]["iterations"].as_u64(),
-        Some(expected.iterations as u64)
-    );
-    assert_eq!(
-        job["result"]["evaluations"].as_u64(),
-        Some(expected.evaluations)
-    );
+    let curve: Vec<ConvergencePoint> = serde_json::from_value(job["result"]["convergence"].clone())
+        .expect("the curve: read the job with ?include=convergence");
+    assert_eq!(curve, expected.convergence, "{}", job["id"]);
 }
