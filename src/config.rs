@@ -14,10 +14,23 @@ use crate::webhooks::{CallbackPolicy, WebhookSettings};
 pub const DEFAULT_BIND: &str = "127.0.0.1:8080";
 /// Jobs (or studies) waiting for a solver thread before submissions get 503.
 pub const DEFAULT_QUEUE_LENGTH: usize = 64;
-/// Largest request body (16 MiB: a 2-million-cell ESRI ASCII grid).
+/// Largest request body other than a DEM file (16 MiB: JSON jobs, studies,
+/// and JSON terrains).
 pub const DEFAULT_MAX_BODY_BYTES: usize = 16 * 1024 * 1024;
-/// Largest uploaded or generated terrain (4 million samples = 16 MB of f32).
-pub const DEFAULT_MAX_DEM_CELLS: usize = 4_000_000;
+/// Largest DEM file body of `POST /v1/terrains`, after any `Content-Encoding:
+/// gzip` is undone (64 MiB: a 1″ SRTM tile is 25.9 MB, a float32 GeoTIFF of
+/// 16 M cells 64 MB).
+pub const DEFAULT_MAX_UPLOAD_BYTES: usize = 64 * 1024 * 1024;
+/// DEM uploads read and decoded at once; more get 503 with Retry-After.
+/// One upload at the limits holds at most its body (64 MiB), the decoded
+/// raster (16 M cells × 8 B for f64 pixels), the f32 grid (64 MB) and a
+/// resampled grid (64 MB): about 320 MiB, within the ~360 MiB the shipped
+/// pod leaves for requests in flight.
+pub const DEFAULT_MAX_CONCURRENT_UPLOADS: usize = 1;
+/// Largest uploaded, resampled or generated terrain (16 million samples =
+/// 64 MB of f32): a 1″ SRTM tile (3601² = 13 M) fits, and so does its UTM
+/// resampling (the cell grows to fit, see `geo::resample`).
+pub const DEFAULT_MAX_DEM_CELLS: usize = 16_000_000;
 /// Most objective evaluations one job (or one study run) may use,
 /// counted as population × (iterations + 1).
 pub const DEFAULT_MAX_EVALUATIONS: u64 = 2_000_000;
@@ -201,10 +214,18 @@ impl Default for ServerSettings {
 /// What one request, job or study may ask for, and the memory and storage budgets.
 #[derive(Clone, Debug, Args)]
 pub struct LimitSettings {
-    /// Largest accepted request body in bytes; larger ones get 413.
+    /// Largest accepted request body in bytes (all but DEM files); larger ones get 413.
     #[arg(long, env = "RIDGELINE_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
     pub max_body_bytes: usize,
-    /// Largest terrain (cols × rows) accepted or generated.
+    /// Largest DEM file body of POST /v1/terrains in bytes, counted after
+    /// gzip decompression; larger ones get 413.
+    #[arg(long, env = "RIDGELINE_MAX_UPLOAD_BYTES", default_value_t = DEFAULT_MAX_UPLOAD_BYTES)]
+    pub max_upload_bytes: usize,
+    /// DEM uploads read and decoded at once; more get 503 with Retry-After.
+    #[arg(long, env = "RIDGELINE_MAX_CONCURRENT_UPLOADS", default_value_t = DEFAULT_MAX_CONCURRENT_UPLOADS,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=64))]
+    pub max_concurrent_uploads: usize,
+    /// Largest terrain (cols × rows) accepted, resampled or generated.
     #[arg(long, env = "RIDGELINE_MAX_DEM_CELLS", default_value_t = DEFAULT_MAX_DEM_CELLS)]
     pub max_dem_cells: usize,
     /// Evaluation budget of one job or study run: population × (iterations + 1).
@@ -244,6 +265,8 @@ impl Default for LimitSettings {
     fn default() -> Self {
         LimitSettings {
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            max_upload_bytes: DEFAULT_MAX_UPLOAD_BYTES,
+            max_concurrent_uploads: DEFAULT_MAX_CONCURRENT_UPLOADS,
             max_dem_cells: DEFAULT_MAX_DEM_CELLS,
             max_evaluations: DEFAULT_MAX_EVALUATIONS,
             job_deadline_seconds: DEFAULT_JOB_DEADLINE_SECONDS,
@@ -518,6 +541,8 @@ impl Config {
             max_evaluations: self.limits.max_evaluations,
             max_dem_cells: self.limits.max_dem_cells,
             max_body_bytes: self.limits.max_body_bytes,
+            max_upload_bytes: self.limits.max_upload_bytes,
+            max_concurrent_uploads: self.limits.max_concurrent_uploads.max(1),
             job_deadline: self.job_deadline(),
             retained_jobs: self.store.retained_jobs,
             max_study_runs: self.limits.max_study_runs,

@@ -14,6 +14,9 @@ pub const PROBLEM_JSON: &str = "application/problem+json";
 /// Seconds a client should wait after a 503 (full queue).
 pub const RETRY_AFTER_SECONDS: u64 = 5;
 
+/// Seconds a refused upload is told to wait (a 1″ tile decodes in a few).
+pub const UPLOAD_RETRY_SECONDS: u64 = 2;
+
 /// An RFC 9457 problem.
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
 #[schema(example = json!({
@@ -103,6 +106,22 @@ impl ApiError {
             detail,
         )
         .with_limit(limit, value)
+    }
+
+    /// 503: every DEM decoding slot (`max_concurrent_uploads`) is taken.
+    pub fn uploads_busy(limit: usize) -> Self {
+        let mut e = Self::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "uploads-busy",
+            "Uploads busy",
+            format!(
+                "{limit} DEM upload(s) are being read and decoded, the limit \
+                 max_concurrent_uploads = {limit}; retry in {UPLOAD_RETRY_SECONDS} s"
+            ),
+        )
+        .with_limit("max_concurrent_uploads", limit as u64);
+        e.0.retry_after = Some(UPLOAD_RETRY_SECONDS);
+        e
     }
 
     pub fn not_found(detail: impl Into<String>) -> Self {
@@ -275,8 +294,9 @@ impl From<TerrainError> for ApiError {
             TerrainError::TooManyCells { limit, .. } => {
                 ApiError::payload_too_large("max_dem_cells", *limit as u64, e.to_string())
             }
+            // Only DEM files are read with a byte limit: max_upload_bytes.
             TerrainError::TooManyBytes { limit } => {
-                ApiError::payload_too_large("max_body_bytes", *limit as u64, e.to_string())
+                ApiError::payload_too_large("max_upload_bytes", *limit as u64, e.to_string())
             }
             _ => ApiError::new(
                 StatusCode::UNPROCESSABLE_ENTITY,

@@ -84,6 +84,40 @@ impl FromRequest<AppState> for ApiBytes {
     }
 }
 
+/// The DEM file body of a terrain upload, within `max_upload_bytes` counted
+/// after gzip decompression (413 naming that limit beyond it). It is read
+/// chunk by chunk into one buffer sized from `Content-Length` when given, so
+/// the file is held once, and a gzip bomb stops at the limit.
+pub struct UploadBytes(pub Bytes);
+
+impl FromRequest<AppState> for UploadBytes {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> ApiResult<Self> {
+        use futures_util::StreamExt;
+        let limit = state.service.limits().max_upload_bytes;
+        // After decompression no length is declared; then grow as needed.
+        let declared = req
+            .headers()
+            .get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.trim().parse::<usize>().ok())
+            .unwrap_or(0);
+        let mut buffer = Vec::with_capacity(declared.min(limit));
+        let mut chunks = req.into_body().into_data_stream();
+        while let Some(chunk) = chunks.next().await {
+            let chunk = chunk.map_err(|e| {
+                ApiError::bad_request(format!("could not read the request body: {e}"))
+            })?;
+            if buffer.len() + chunk.len() > limit {
+                return Err(super::body_limit::upload_too_large(limit));
+            }
+            buffer.extend_from_slice(&chunk);
+        }
+        Ok(UploadBytes(Bytes::from(buffer)))
+    }
+}
+
 fn body_rejection(r: BytesRejection, state: &AppState) -> ApiError {
     let limit = state.service.limits().max_body_bytes;
     if r.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {

@@ -43,6 +43,9 @@ pub struct AppState {
     pub metrics: Arc<crate::metrics::Metrics>,
     /// Which `callback_url`s submissions may name.
     pub callbacks: Arc<crate::webhooks::CallbackPolicy>,
+    /// DEM uploads read and decoded at once (`max_concurrent_uploads`),
+    /// each up to its body, raster and grids: what bounds their memory.
+    pub uploads: Arc<tokio::sync::Semaphore>,
 }
 
 impl AppState {
@@ -71,9 +74,12 @@ impl AppState {
     /// The state of a service without webhooks, with fresh metrics.
     pub fn new(service: Arc<JobService>) -> AppState {
         AppState {
-            service,
             metrics: Arc::default(),
             callbacks: Arc::default(),
+            uploads: Arc::new(tokio::sync::Semaphore::new(
+                service.limits().max_concurrent_uploads.max(1),
+            )),
+            service,
         }
     }
 }
@@ -108,7 +114,10 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(jobs::job_path))
         .routes(routes!(jobs::job_convergence))
         .routes(routes!(job_events::job_events))
-        .routes(routes!(terrains::create_terrain, terrains::list_terrains))
+        .routes(terrains::upload_layers(routes!(
+            terrains::create_terrain,
+            terrains::list_terrains
+        )))
         .routes(routes!(terrains::get_terrain, terrains::delete_terrain))
         .routes(routes!(terrains::elevation))
         .routes(routes!(studies::create_study, studies::list_studies))

@@ -2,6 +2,7 @@
 //! stop it (the composition root is [`super::application`]).
 
 use super::auth::{require_key, AuthPolicy};
+use super::body_limit::BodyLimits;
 use super::error::ApiError;
 use super::AppState;
 use crate::config::{Config, LogFormat};
@@ -25,7 +26,8 @@ use tracing::Level;
 /// The routes behind the middleware: request ids (set when absent, echoed
 /// on every response, recorded in the request's tracing span), tracing,
 /// a last-resort panic catcher answering a 500 problem, metrics, the body
-/// limit (a declared length over it is refused before the body is read)
+/// limits (`max_body_bytes`, and `max_upload_bytes` for DEM files; a
+/// declared length over its limit is refused before the body is read)
 /// and API keys. Also starts webhook delivery when configured.
 pub fn app(service: Arc<JobService>, config: &Config) -> Router {
     let state = operations(service, config);
@@ -57,7 +59,10 @@ pub fn app(service: Arc<JobService>, config: &Config) -> Router {
         .route_layer(from_fn(crate::metrics::tag_route))
         .layer(DefaultBodyLimit::max(config.limits.max_body_bytes))
         .layer(from_fn_with_state(
-            config.limits.max_body_bytes,
+            BodyLimits {
+                body: config.limits.max_body_bytes,
+                upload: config.limits.max_upload_bytes,
+            },
             super::body_limit::refuse_declared_oversize,
         ))
         .layer(from_fn_with_state(metrics, crate::metrics::track))
@@ -92,10 +97,14 @@ fn operations(service: Arc<JobService>, config: &Config) -> AppState {
     if !service.set_events(Arc::new(EventFanout(listeners))) {
         tracing::warn!("the job service already reports to another app; metrics of jobs go there");
     }
+    let uploads = Arc::new(tokio::sync::Semaphore::new(
+        service.limits().max_concurrent_uploads.max(1),
+    ));
     AppState {
         service,
         metrics,
         callbacks: Arc::new(callbacks),
+        uploads,
     }
 }
 

@@ -3,7 +3,7 @@
 
 use super::auth::Authenticated;
 use super::error::{ApiError, ApiResult, Problem};
-use super::extract::{is_json, media_type, parse_json, ApiBytes, ApiQuery, IdPath};
+use super::extract::{is_json, media_type, parse_json, ApiQuery, IdPath, UploadBytes};
 use super::input;
 use super::jobs::created;
 use super::types::{
@@ -16,10 +16,26 @@ use crate::jobs::{Page, TerrainId, TerrainView};
 use crate::terrain::{
     self, DemFormat, DemSource, ReadLimits, Terrain, TerrainError, MAX_CELLS_HARD,
 };
-use axum::extract::State;
+use axum::extract::{FromRequest, State};
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::Response;
 use axum::Json;
+
+/// The upload route's own middleware: gzip bodies are decompressed as they
+/// are read (tower-http), so `UploadBytes` counts the decompressed bytes
+/// against `max_upload_bytes`; any other `Content-Encoding` is a 415
+/// problem first. (The list shares the path; a GET has no body to decode.)
+pub fn upload_layers(
+    routes: utoipa_axum::router::UtoipaMethodRouter<AppState>,
+) -> utoipa_axum::router::UtoipaMethodRouter<AppState> {
+    use tower_http::decompression::RequestDecompressionLayer;
+    use utoipa_axum::router::UtoipaMethodRouterExt;
+    routes
+        .layer(RequestDecompressionLayer::new().gzip(true))
+        .layer(axum::middleware::from_fn(
+            super::body_limit::refuse_unknown_encoding,
+        ))
+}
 
 /// Default samples along a `line`.
 pub const DEFAULT_LINE_SAMPLES: usize = 100;
@@ -34,6 +50,9 @@ pub const DEFAULT_LINE_SAMPLES: usize = 100;
 /// ESRI ASCII grid (CRS from `?prj=` WKT or `?epsg=`);
 /// `application/octet-stream`: the `?format=` given, or detected from the
 /// content. `?format=` always wins over the Content-Type.
+///
+/// A DEM file may be up to `max_upload_bytes` (counted after decompression:
+/// `Content-Encoding: gzip` is accepted); a JSON body up to `max_body_bytes`.
 ///
 /// NODATA cells (GeoTIFF `GDAL_NODATA`, NaN, SRTM voids −32768, ASCII
 /// `nodata_value`) are filled from their neighbours and counted in
@@ -65,13 +84,15 @@ pub const DEFAULT_LINE_SAMPLES: usize = 100;
              ("preview" = (operation_id = "terrain_preview", parameters(("id" = "$response.body#/id"))))
          )),
         (status = 400, description = "Malformed body or query", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over max_body_bytes or grid over max_dem_cells", body = Problem, content_type = "application/problem+json",
+        (status = 413, description = "DEM file over max_upload_bytes (after gzip decompression), JSON body over max_body_bytes, or grid over max_dem_cells", body = Problem, content_type = "application/problem+json",
          example = json!({"type": "urn:ridgeline:problem:payload-too-large", "title": "Payload too large", "status": 413,
-                          "detail": "grid has 10000000000 cells, more than the limit of 4000000", "limit": "max_dem_cells", "limit_value": 4000000})),
-        (status = 415, description = "Unsupported content type", body = Problem, content_type = "application/problem+json"),
+                          "detail": "grid has 10000000000 cells, more than the limit of 16000000", "limit": "max_dem_cells", "limit_value": 16000000})),
+        (status = 415, description = "Unsupported content type, or a Content-Encoding other than gzip", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid or corrupt DEM, unknown CRS, bad query value, or a terrain larger than max_terrain_bytes on its own", body = Problem, content_type = "application/problem+json",
          example = json!({"type": "urn:ridgeline:problem:invalid-terrain", "title": "Invalid terrain", "status": 422,
                           "detail": "invalid GeoTIFF file: not a TIFF file"})),
+        (status = 503, description = "Every upload slot (max_concurrent_uploads) is reading and decoding another upload: retry after Retry-After", body = Problem, content_type = "application/problem+json",
+         headers(("Retry-After" = u64, description = "Seconds to wait before retrying"))),
         (status = 507, description = "The uploaded terrains are at max_terrains, or this one would take them over max_terrain_bytes (named in `limit`): delete some first", body = Problem, content_type = "application/problem+json",
          example = json!({"type": "urn:ridgeline:problem:insufficient-storage", "title": "Insufficient storage", "status": 507,
                           "detail": "100 uploaded terrains are stored, the limit max_terrains = 100; delete one (DELETE /v1/terrains/{id}) to make room",
@@ -83,7 +104,7 @@ pub async fn create_terrain(
     Authenticated(caller): Authenticated,
     ApiQuery(q): ApiQuery<TerrainUploadQuery>,
     headers: HeaderMap,
-    ApiBytes(body): ApiBytes,
+    request: axum::extract::Request,
 ) -> ApiResult<Response> {
     let query_format = q.format;
     // The query is checked whatever the body, so a bad value is refused
@@ -96,15 +117,28 @@ pub async fn create_terrain(
             move |state| state.service.terrains().check_room(&caller)
         })
         .await?;
+    // One decoding slot for the whole upload, taken before the body is
+    // read, so that bodies, rasters and grids in memory stay bounded.
+    let _slot = state
+        .uploads
+        .clone()
+        .try_acquire_owned()
+        .map_err(|_| ApiError::uploads_busy(state.service.limits().max_concurrent_uploads))?;
+    let UploadBytes(body) = UploadBytes::from_request(request, &state).await?;
     let media = media_type(&headers).unwrap_or_default();
     let max_cells = state.service.limits().max_dem_cells.min(MAX_CELLS_HARD);
-    let max_bytes = state.service.limits().max_body_bytes;
+    let max_bytes = state.service.limits().max_upload_bytes;
     type Build = Box<dyn FnOnce() -> ApiResult<GeoTerrain> + Send>;
     let local = |grid: Terrain| GeoTerrain {
         terrain: grid,
         frame: None,
     };
     let build: Build = if is_json(&media) && query_format.is_none() {
+        // JSON is held to the JSON limit; only DEM files get max_upload_bytes.
+        let json_limit = state.service.limits().max_body_bytes;
+        if body.len() > json_limit {
+            return Err(super::body_limit::too_large(json_limit));
+        }
         let req: TerrainRequest = parse_json(&body)?;
         let name = input::label(req.name, "/name")?;
         match (req.synthetic, req.grid) {
@@ -175,6 +209,17 @@ pub async fn create_terrain(
                 origin: upload.origin,
             };
             let (grid, crs) = terrain::read_dem(&body, format, &source, &limits)?;
+            // The file is no longer needed: free it before cropping and resampling.
+            drop(body);
+            let grid = match upload.bbox {
+                None => grid,
+                Some((bbox, in_wgs84)) => {
+                    geo::crop(&grid, &crs, bbox, in_wgs84).map_err(|e| match e {
+                        TerrainError::Field { field, message } => ApiError::invalid(field, message),
+                        other => other.into(),
+                    })?
+                }
+            };
             Ok(geo::georeference(grid, &crs, max_cells)?)
         })
     };
@@ -259,6 +304,8 @@ struct UploadOptions {
     epsg: Option<u32>,
     prj: Option<String>,
     origin: Option<(f64, f64)>,
+    /// `?bbox=` and whether it is in WGS 84.
+    bbox: Option<([f64; 4], bool)>,
 }
 
 fn upload_options(q: TerrainUploadQuery) -> ApiResult<UploadOptions> {
@@ -284,11 +331,42 @@ fn upload_options(q: TerrainUploadQuery) -> ApiResult<UploadOptions> {
             }
         },
     };
+    let in_wgs84 = match q.bbox_crs.as_deref() {
+        None | Some("wgs84") => true,
+        Some("file") => false,
+        Some(other) => {
+            return Err(ApiError::invalid(
+                "bbox_crs",
+                format!("must be wgs84 or file, got {other:?}"),
+            ))
+        }
+    };
+    let bbox = match q.bbox.as_deref() {
+        None => None,
+        Some(text) => match numbers(text, "bbox")?.as_slice() {
+            &[w, s, e, n] if w < e && s < n => {
+                if in_wgs84 && !(w >= -180.0 && e <= 180.0 && s >= -90.0 && n <= 90.0) {
+                    return Err(ApiError::invalid(
+                        "bbox",
+                        "a WGS 84 box must lie within longitudes -180..180 and latitudes -90..90",
+                    ));
+                }
+                Some(([w, s, e, n], in_wgs84))
+            }
+            _ => {
+                return Err(ApiError::invalid(
+                    "bbox",
+                    "must be west,south,east,north with west < east and south < north",
+                ))
+            }
+        },
+    };
     Ok(UploadOptions {
         name,
         epsg: q.epsg,
         prj: q.prj,
         origin,
+        bbox,
     })
 }
 

@@ -378,6 +378,26 @@ pub struct TerrainUploadQuery {
         example = "6,45"
     )]
     pub origin: Option<String>,
+    /// Keep only this box of the DEM file: `west,south,east,north`, in WGS
+    /// 84 degrees (default) or in the file's own CRS (`bbox_crs=file`). The
+    /// crop keeps every sample needed inside the box, and happens before
+    /// any resampling.
+    #[param(
+        pattern = r"^-?[0-9]{1,12}(\.[0-9]{1,12})?(,-?[0-9]{1,12}(\.[0-9]{1,12})?){3}$",
+        example = "7.2,46.2,7.6,46.5"
+    )]
+    pub bbox: Option<String>,
+    /// What `bbox` is in: `wgs84` (longitude/latitude, the default) or
+    /// `file` (the DEM's own x/y).
+    #[param(schema_with = bbox_crs_schema, example = "wgs84")]
+    pub bbox_crs: Option<String>,
+}
+
+fn bbox_crs_schema() -> utoipa::openapi::schema::Object {
+    utoipa::openapi::schema::ObjectBuilder::new()
+        .schema_type(utoipa::openapi::schema::Type::String)
+        .enum_values(Some(["wgs84", "file"]))
+        .build()
 }
 
 /// `?format=` of a DEM upload: the names [`DemFormat`] reads, aliases too.

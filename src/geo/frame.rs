@@ -74,6 +74,65 @@ pub fn resolve(crs: &GeoReference) -> Result<Resolved, TerrainError> {
     }
 }
 
+/// Largest departure from 1 of a projected grid's scale (map metres per
+/// ground metre, east-west or north-south) for it to be planned on as it is:
+/// 0.5 %. UTM stays within 0.1 % inside its zone, national conformal grids
+/// (Lambert 93, State Plane) within 0.05 %; Web Mercator is 1.52 at 49° N.
+pub const MAX_SCALE_ERROR: f64 = 0.005;
+
+/// The map scale (CRS metres per ground metre, east-west or north-south)
+/// furthest from 1 at the centre and the corners of a projected grid,
+/// from one-cell steps measured on the WGS 84 ellipsoid. `row_spacing` is
+/// the rows' true spacing when the pixels are not square.
+pub fn worst_scale(
+    grid: &Terrain,
+    row_spacing: Option<f64>,
+    projector: &Projector,
+) -> Result<f64, TerrainError> {
+    const A: f64 = 6_378_137.0;
+    const F: f64 = 1.0 / 298.257_223_563;
+    let e2 = F * (2.0 - F);
+    let e = grid.extent();
+    let dx = grid.cell_size();
+    let dy = row_spacing.unwrap_or(dx);
+    let y_max = e.y_min + (e.y_max - e.y_min) * dy / dx;
+    // Ground length of a small step between two longitudes/latitudes:
+    // radii of curvature in the meridian (M) and the prime vertical (N).
+    let ground = |(lon0, lat0): (f64, f64), (lon1, lat1): (f64, f64)| {
+        let phi = ((lat0 + lat1) / 2.0).to_radians();
+        let w = (1.0 - e2 * phi.sin().powi(2)).sqrt();
+        let (m, n) = (A * (1.0 - e2) / w.powi(3), A / w);
+        let east = n * phi.cos() * (lon1 - lon0).to_radians();
+        let north = m * (lat1 - lat0).to_radians();
+        east.hypot(north)
+    };
+    let mut worst: f64 = 1.0;
+    let (xc, yc) = ((e.x_min + e.x_max) / 2.0, (e.y_min + y_max) / 2.0);
+    for (x, y) in [
+        (xc, yc),
+        (e.x_min, e.y_min),
+        (e.x_max, e.y_min),
+        (e.x_min, y_max - dy),
+        (e.x_max - dx, y_max - dy),
+    ] {
+        let here = projector.to_wgs84(x, y)?;
+        let east = projector.to_wgs84(x + dx, y)?;
+        let north = projector.to_wgs84(x, y + dy)?;
+        for (step, there) in [(dx, east), (dy, north)] {
+            let scale = step / ground(here, there);
+            if !scale.is_finite() {
+                return Err(TerrainError::Crs(format!(
+                    "cannot measure the scale of the projection at ({x}, {y})"
+                )));
+            }
+            if (scale - 1.0).abs() > (worst - 1.0).abs() {
+                worst = scale;
+            }
+        }
+    }
+    Ok(worst)
+}
+
 /// The frame of a metric grid: its CRS and WGS 84 bounding box (from 8
 /// points per edge of the extent).
 pub fn metric_frame(

@@ -8,6 +8,10 @@ pub struct Limits {
     pub max_evaluations: u64,
     pub max_dem_cells: usize,
     pub max_body_bytes: usize,
+    /// Largest DEM file body (decompressed) of a terrain upload.
+    pub max_upload_bytes: usize,
+    /// Terrain uploads read and decoded at once (the API's semaphore).
+    pub max_concurrent_uploads: usize,
     pub job_deadline: Duration,
     pub retained_jobs: usize,
     pub max_study_runs: usize,

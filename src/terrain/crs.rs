@@ -10,7 +10,10 @@
 //! geographic, `hgt`) and ESRI `.prj` / OGC WKT text
 //! ([`GeoReference::from_wkt`]), which accepts WKT1 (`PROJCS`, `GEOGCS`,
 //! `AUTHORITY`, ESRI spellings) and the common WKT2 keywords (`PROJCRS`,
-//! `GEOGCRS`, `BASEGEOGCRS`, `CONVERSION`, `ID`, `LENGTHUNIT`).
+//! `GEOGCRS`, `BASEGEOGCRS`, `CONVERSION`, `ID`, `LENGTHUNIT`). A projected
+//! WKT that names neither an EPSG code nor a UTM zone (an ESRI `.prj` of a
+//! Lambert, Albers or State Plane grid) keeps the PROJ string of its
+//! parameters ([`GeoReference::proj`], through `proj4wkt`).
 
 use serde::Serialize;
 
@@ -73,6 +76,17 @@ pub struct GeoReference {
     pub geographic_epsg: Option<u32>,
     /// Ellipsoid parameters when the file gives them (or a known code).
     pub ellipsoid: Option<Ellipsoid>,
+    /// PROJ string of a projection the file describes by its parameters
+    /// (`.prj` WKT without an EPSG code, e.g. an ESRI Lambert conformal
+    /// conic), when it is not a UTM zone the readers build themselves.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub proj: Option<String>,
+    /// Grid geometry no CRS states: the north-south spacing of the file's
+    /// rows (CRS units) when its pixels are not square. The grid read with
+    /// it has square cells of the east-west spacing, so its y coordinates
+    /// are NOT the CRS's until `geo::georeference` resamples it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub row_spacing: Option<f64>,
 }
 
 /// Datums the readers know: (datum EPSG, geographic CRS EPSG, name, PROJ
@@ -222,6 +236,8 @@ impl GeoReference {
             datum_epsg: None,
             geographic_epsg: None,
             ellipsoid: None,
+            proj: None,
+            row_spacing: None,
         }
     }
 
@@ -247,6 +263,8 @@ impl GeoReference {
                 datum_epsg: Some(d.0),
                 geographic_epsg: Some(d.1),
                 ellipsoid: Some(d.4),
+                proj: None,
+                row_spacing: None,
             };
         }
         for &(base, south, first, last, datum) in UTM_FAMILIES {
@@ -271,6 +289,8 @@ impl GeoReference {
                     datum_epsg: Some(datum),
                     geographic_epsg: geog,
                     ellipsoid: ell,
+                    proj: None,
+                    row_spacing: None,
                 };
             }
         }
@@ -305,9 +325,14 @@ impl GeoReference {
 
     /// A PROJ string for the CRS when it is a UTM zone or geographic on a
     /// known datum or an explicit ellipsoid, e.g. `+proj=utm +zone=48 +south
-    /// +ellps=GRS80 +towgs84=0,0,0,0,0,0,0 +units=m +no_defs`; `None`
-    /// otherwise (then use [`Self::implied_epsg`] with an EPSG database).
+    /// +ellps=GRS80 +towgs84=0,0,0,0,0,0,0 +units=m +no_defs`; else the
+    /// [`Self::proj`] a WKT's parameters gave; `None` otherwise (then use
+    /// [`Self::implied_epsg`] with an EPSG database).
     pub fn proj_string(&self) -> Option<String> {
+        self.built_proj_string().or_else(|| self.proj.clone())
+    }
+
+    fn built_proj_string(&self) -> Option<String> {
         let datum = match (
             datum_entry(self.datum_epsg, self.geographic_epsg),
             self.ellipsoid,
@@ -335,9 +360,92 @@ impl GeoReference {
     /// are [`TerrainError::Crs`]; well-formed WKT of a kind the parser does
     /// not understand (e.g. `LOCAL_CS`) gives [`CrsKind::Unknown`].
     pub fn from_wkt(text: &str) -> Result<GeoReference, TerrainError> {
+        // Size and depth are checked here first, so proj4wkt below only
+        // sees bounded, well-formed WKT.
         let root = wkt::parse(text)?;
-        Ok(wkt::interpret(&root))
+        let mut g = wkt::interpret(&root);
+        if g.kind == CrsKind::Projected && g.utm_zone.is_none() && g.epsg.is_none() {
+            g.proj = proj_from_parameters(text);
+        }
+        Ok(g)
     }
+}
+
+/// The PROJ string of a projected WKT's method and parameters (Lambert
+/// conformal conic, Albers, Transverse Mercator off the UTM grid, ...), by
+/// `proj4wkt`; `None` when it does not know the method. A panic in it is
+/// taken as `None` too: WKT comes from requests.
+fn proj_from_parameters(text: &str) -> Option<String> {
+    let text = ogc_spelling(text.trim_start_matches('\u{feff}'));
+    let proj = std::panic::catch_unwind(|| proj4wkt::wkt_to_projstring(&text).ok())
+        .ok()
+        .flatten()
+        .filter(|p| p.contains("+proj="))?;
+    // proj4wkt adds `+towgs84=0,0,0,0,0,0,0` to every datum. A WKT without
+    // TOWGS84 states no shift, and a zero shift through geocentric space
+    // moves a Clarke 1866 (NAD27) latitude by ~200 m; without it proj4rs
+    // keeps longitude/latitude as they are (PROJ's "ballpark"), closer to
+    // the truth for such datums and identical for WGS 84 / GRS80 ones.
+    if text.to_ascii_uppercase().contains("TOWGS84") {
+        return Some(proj);
+    }
+    Some(
+        proj.split_whitespace()
+            .filter(|p| !p.starts_with("+towgs84="))
+            .collect::<Vec<_>>()
+            .join(" "),
+    )
+}
+
+/// ESRI `.prj` files name two common methods otherwise than OGC WKT1, the
+/// spelling `proj4wkt` reads: `Lambert_Conformal_Conic` (2SP when it has a
+/// second standard parallel, else 1SP) and `Albers` (whose origin ESRI
+/// calls `Central_Meridian` / `Latitude_Of_Origin`, OGC
+/// `longitude_of_center` / `latitude_of_center`). GDAL's ESRI morphing
+/// renames them the same way; other quoted names are left alone.
+fn ogc_spelling(text: &str) -> String {
+    let lower = text.to_ascii_lowercase();
+    let quoted = |name: &str| format!("\"{name}\"");
+    let mut renames: Vec<(&str, &str)> = Vec::new();
+    if lower.contains(&quoted("lambert_conformal_conic")) {
+        let two = lower.contains(&quoted("standard_parallel_2"));
+        renames.push((
+            "lambert_conformal_conic",
+            if two {
+                "Lambert_Conformal_Conic_2SP"
+            } else {
+                "Lambert_Conformal_Conic_1SP"
+            },
+        ));
+    }
+    if lower.contains(&quoted("albers")) {
+        renames.push(("albers", "Albers_Conic_Equal_Area"));
+        renames.push(("central_meridian", "longitude_of_center"));
+        renames.push(("latitude_of_origin", "latitude_of_center"));
+    }
+    if renames.is_empty() {
+        return text.to_string();
+    }
+    // Rewrite quoted tokens equal (ignoring case) to a renamed one.
+    let mut out = String::with_capacity(text.len() + 32);
+    let mut rest = text;
+    while let Some(open) = rest.find('"') {
+        out.push_str(&rest[..=open]);
+        rest = &rest[open + 1..];
+        let Some(close) = rest.find('"') else { break };
+        let token = &rest[..close];
+        match renames
+            .iter()
+            .find(|(from, _)| token.eq_ignore_ascii_case(from))
+        {
+            Some((_, to)) => out.push_str(to),
+            None => out.push_str(token),
+        }
+        out.push('"');
+        rest = &rest[close + 1..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// A tiny WKT reader: a tree of `KEYWORD[item, ...]` nodes.
@@ -678,6 +786,8 @@ mod wkt {
             datum_epsg,
             geographic_epsg,
             ellipsoid,
+            proj: None,
+            row_spacing: None,
         };
         if geographic {
             if out.units == LinearUnit::Unknown && unit_of(root, true).is_none() {
@@ -838,7 +948,9 @@ mod tests {
             (g.kind, g.utm_zone, g.units),
             (CrsKind::Projected, None, LinearUnit::Metre)
         );
-        assert_eq!((g.implied_epsg(), g.proj_string()), (None, None));
+        // Its PROJ string has no parameters; proj4rs refuses it later.
+        assert_eq!(g.implied_epsg(), None);
+        assert!(g.proj_string().is_some_and(|p| p.starts_with("+proj=lcc")));
 
         // Compound and local systems.
         let g = GeoReference::from_wkt(&format!(
@@ -852,6 +964,36 @@ mod tests {
         // Round brackets are WKT too.
         let g = GeoReference::from_wkt(&UTM16N_PRJ.replace('[', "(").replace(']', ")")).unwrap();
         assert_eq!(g.epsg, Some(32616));
+    }
+
+    #[test]
+    fn prj_without_an_epsg_code_keeps_its_parameters() {
+        // ESRI spellings, no AUTHORITY anywhere: the PROJ string comes from
+        // the method and parameters.
+        let lcc = r#"PROJCS["Texas_South_Central",GEOGCS["GCS_North_American_1927",DATUM["D_North_American_1927",SPHEROID["Clarke_1866",6378206.4,294.9786982]],PRIMEM["Greenwich",0.0],UNIT["Degree",0.0174532925199433]],PROJECTION["Lambert_Conformal_Conic"],PARAMETER["False_Easting",609601.2192024384],PARAMETER["False_Northing",0.0],PARAMETER["Central_Meridian",-99.0],PARAMETER["Standard_Parallel_1",28.38333333333333],PARAMETER["Standard_Parallel_2",30.28333333333333],PARAMETER["Latitude_Of_Origin",27.83333333333333],UNIT["Meter",1.0]]"#;
+        let g = GeoReference::from_wkt(lcc).unwrap();
+        assert_eq!(
+            (g.kind, g.units, g.epsg),
+            (CrsKind::Projected, LinearUnit::Metre, None)
+        );
+        let p = g.proj_string().expect("a PROJ string");
+        for part in [
+            "+proj=lcc",
+            "+lat_1=28.38333",
+            "+lat_2=30.28333",
+            "+lon_0=-99",
+            "+x_0=609601.2192",
+        ] {
+            assert!(p.contains(part), "{part} not in {p}");
+        }
+        let albers = r#"PROJCS["USA_Contiguous_Albers_Equal_Area_Conic",GEOGCS["GCS_North_American_1983",DATUM["D_North_American_1983",SPHEROID["GRS_1980",6378137.0,298.257222101]],PRIMEM["Greenwich",0.0],UNIT["Degree",0.0174532925199433]],PROJECTION["Albers"],PARAMETER["False_Easting",0.0],PARAMETER["False_Northing",0.0],PARAMETER["Central_Meridian",-96.0],PARAMETER["Standard_Parallel_1",29.5],PARAMETER["Standard_Parallel_2",45.5],PARAMETER["Latitude_Of_Origin",37.5],UNIT["Meter",1.0]]"#;
+        let p = GeoReference::from_wkt(albers)
+            .unwrap()
+            .proj_string()
+            .expect("PROJ");
+        assert!(p.contains("+proj=aea") && p.contains("+lat_0=37.5"), "{p}");
+        // A named EPSG code or UTM zone is not second-guessed.
+        assert_eq!(GeoReference::from_wkt(UTM16N_PRJ).unwrap().proj, None);
     }
 
     #[test]

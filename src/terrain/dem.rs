@@ -91,7 +91,11 @@ pub fn read_dem(
         DemFormat::Hgt => read_hgt(bytes, source.name, source.origin, limits)?,
     };
     let crs = match source.epsg {
-        Some(code) => GeoReference::from_epsg(code),
+        // The code replaces the CRS, not the grid's own geometry.
+        Some(code) => GeoReference {
+            row_spacing: file_crs.row_spacing,
+            ..GeoReference::from_epsg(code)
+        },
         None => file_crs,
     };
     Ok((grid, crs))

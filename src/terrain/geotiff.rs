@@ -4,7 +4,7 @@
 //! The first image of the file: one sample per pixel (`BlackIsZero`),
 //! unsigned or signed 8/16/32-bit integers or 16/32/64-bit floats, in strips
 //! or tiles, uncompressed or compressed with anything the `tiff` crate
-//! decodes here (Deflate, LZW, PackBits; with or without a predictor).
+//! decodes here (Deflate, LZW, PackBits, ZSTD; with or without a predictor).
 //! Classic TIFF and BigTIFF, either byte order. `tiff` 0.11.x wrongly
 //! rejects some valid LZW tiles/strips ("no lzw end code found",
 //! image-rs/image-tiff#395); such LZW rasters are decoded by a small
@@ -15,7 +15,11 @@
 //! (33922), or else a `ModelTransformationTag` (34264) that is a pure scale
 //! and translation (rotation or shear is refused). A TIFF without either is
 //! refused ([`TerrainError::Unsupported`]): there is no documented default.
-//! Pixels must be square (`|scale_x| == |scale_y|` within 1e-9 relative).
+//! Pixels need not be square: when `|scale_x| != |scale_y|` (beyond 1e-9
+//! relative) the grid is returned with square cells of `|scale_x|`, its
+//! origin where the file puts it, and the true row spacing `|scale_y|` in
+//! [`GeoReference::row_spacing`] (so its y coordinates are not the CRS's
+//! until `geo::georeference` resamples it onto square cells).
 //! `GTRasterTypeGeoKey` says where a pixel's sample is: PixelIsArea (the
 //! default) puts it at the pixel centre, half a pixel from the corner the
 //! tie point names; PixelIsPoint at the tie point itself. Rows are flipped
@@ -426,6 +430,8 @@ fn crs_from_keys(k: &GeoKeys) -> GeoReference {
                 datum_epsg,
                 geographic_epsg,
                 ellipsoid,
+                proj: None,
+                row_spacing: None,
             }
         }
         CrsKind::Geographic => {
@@ -534,13 +540,6 @@ fn affine(
         return Err(invalid(format!(
             "degenerate geo-referencing: pixel size ({}, {}), offset ({}, {})",
             t.a, -t.e, t.c, t.f
-        )));
-    }
-    let (ax, ay) = (t.a.abs(), t.e.abs());
-    // Both finite and non-zero here.
-    if (ax - ay).abs() > 1e-9 * ax.max(ay) {
-        return Err(unsupported(format!(
-            "pixels are not square ({ax} x {ay}); only square cells are supported"
         )));
     }
     Ok(t)
@@ -889,6 +888,11 @@ pub fn read_geotiff(
     let filled = fill_nodata(cols, rows, &mut heights)?;
 
     let cell = t.a.abs();
+    // Non-square pixels: rows are kept `cell` apart in the grid and their
+    // true spacing goes with the CRS, for `geo` to resample onto square cells.
+    let (ax, ay) = (t.a.abs(), t.e.abs());
+    let row_spacing = ((ax - ay).abs() > 1e-9 * ax.max(ay)).then_some(ay);
+    let crs = GeoReference { row_spacing, ..crs };
     let origin_x = if t.a > 0.0 {
         t.c + t.a * offset
     } else {
@@ -1125,6 +1129,8 @@ mod tests {
                 chunks.push(match compression {
                     32773 => packbits(&raw),
                     5 => lzw::encode_literal(&raw),
+                    // ZSTD (50000), as GDAL writes it: one zstd frame a tile.
+                    50000 => zstd::encode_all(&raw[..], 3).unwrap(),
                     _ => raw,
                 });
             }
@@ -1267,6 +1273,19 @@ mod tests {
                 check_pattern(&t, 37, 20);
                 assert_eq!(t.origin(), (1005.0, 2000.0 - 19.5 * 10.0));
             }
+        }
+    }
+
+    #[test]
+    fn zstd_tiles() {
+        // GDAL's COMPRESS=ZSTD: the `tiff` crate's zstd feature decodes it.
+        for px in [Px::U16, Px::I16, Px::F32] {
+            let bytes = tiles(37, 20, px, 50000);
+            let (t, crs) = read(&bytes).unwrap();
+            check_pattern(&t, 37, 20);
+            assert_eq!(crs.epsg, Some(32616));
+            // The tiles really are compressed.
+            assert!(bytes.len() < tiles(37, 20, px, 1).len(), "{}", bytes.len());
         }
     }
 
@@ -1419,7 +1438,7 @@ mod tests {
         let (t, _) = with(m(-10.0, 0.0, 0.0, -10.0)).unwrap();
         assert_eq!(t.origin(), (1000.0 - 35.0, 1975.0));
         assert_eq!(f64::from(t.height(0, 2)), pattern(3, 0));
-        // Rotation, shear and non-square pixels are refused.
+        // Rotation and shear are refused.
         for geo in [m(10.0, 0.5, 0.0, -10.0), m(10.0, 0.0, 0.1, -10.0)] {
             let e = with(geo).unwrap_err();
             assert!(
@@ -1427,19 +1446,23 @@ mod tests {
                 "{e}"
             );
         }
-        let e = with(vec![
+        // Non-square pixels: square cells of the x step, the true row
+        // spacing beside the CRS, the origin where the file puts it.
+        let (t, crs) = with(vec![
             (33550, Val::Double(vec![10.0, 10.5, 0.0])),
             (33922, Val::Double(vec![0.0, 0.0, 0.0, 1000.0, 2000.0, 0.0])),
         ])
-        .unwrap_err();
-        assert!(e.to_string().contains("not square"), "{e}");
+        .unwrap();
+        assert_eq!((t.cell_size(), crs.row_spacing), (10.0, Some(10.5)));
+        let south = 2000.0 - (t.rows() as f64 - 0.5) * 10.5;
+        assert!((t.origin().1 - south).abs() < 1e-9, "{:?}", t.origin());
         // Within 1e-9 relative is square.
-        let (t, _) = with(vec![
+        let (t, crs) = with(vec![
             (33550, Val::Double(vec![10.0, 10.0 * (1.0 + 1e-12), 0.0])),
             (33922, Val::Double(vec![0.0, 0.0, 0.0, 1000.0, 2000.0, 0.0])),
         ])
         .unwrap();
-        assert_eq!(t.cell_size(), 10.0);
+        assert_eq!((t.cell_size(), crs.row_spacing), (10.0, None));
         // Missing, partial or broken geo tags.
         for (geo, needle) in [
             (vec![], "no geo-referencing"),

@@ -226,6 +226,66 @@ impl Terrain {
         self
     }
 
+    /// The smallest sub-grid whose samples cover `[x0, x1] × [y0, y1]`
+    /// (grid coordinates) clipped to the grid: a `bbox` crop. Fails (field
+    /// `bbox`) when the box is empty, misses the grid or covers fewer than
+    /// 2 × 2 samples.
+    pub fn crop(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> Result<Terrain, TerrainError> {
+        let field = |message: String| TerrainError::Field {
+            field: "bbox",
+            message,
+        };
+        // Written so that NaN fails.
+        if !(x0 < x1 && y0 < y1) {
+            return Err(field(format!(
+                "must be west,south,east,north with west < east and south < north, got {x0},{y0},{x1},{y1}"
+            )));
+        }
+        let e = self.extent;
+        if x1 < e.x_min || x0 > e.x_max || y1 < e.y_min || y0 > e.y_max {
+            return Err(field(format!(
+                "({x0}, {y0})–({x1}, {y1}) does not overlap the grid (x {}..{}, y {}..{})",
+                e.x_min, e.x_max, e.y_min, e.y_max
+            )));
+        }
+        let index = |v: f64, o: f64, last: usize, up: bool| {
+            let f = (v - o) * self.inv_cell;
+            let f = if up { f.ceil() } else { f.floor() };
+            f.clamp(0.0, last as f64) as usize
+        };
+        let (c0, c1) = (
+            index(x0, e.x_min, self.cols - 1, false),
+            index(x1, e.x_min, self.cols - 1, true),
+        );
+        let (r0, r1) = (
+            index(y0, e.y_min, self.rows - 1, false),
+            index(y1, e.y_min, self.rows - 1, true),
+        );
+        let (cols, rows) = (c1 - c0 + 1, r1 - r0 + 1);
+        if cols < 2 || rows < 2 {
+            return Err(field(format!(
+                "covers {cols} x {rows} samples of the grid; it needs at least 2 x 2"
+            )));
+        }
+        let mut heights = Vec::with_capacity(cols * rows);
+        for r in r0..=r1 {
+            heights.extend_from_slice(&self.heights[r * self.cols + c0..=r * self.cols + c1]);
+        }
+        let origin = (
+            self.origin_x + c0 as f64 * self.cell_size,
+            self.origin_y + r0 as f64 * self.cell_size,
+        );
+        Ok(Terrain::new(
+            self.name.clone(),
+            cols,
+            rows,
+            self.cell_size,
+            origin,
+            heights,
+        )?
+        .with_filled_cells(self.filled_cells))
+    }
+
     /// Same terrain under another name.
     pub fn rename(mut self, name: impl Into<String>) -> Self {
         self.name = name.into();

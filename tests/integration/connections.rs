@@ -166,7 +166,7 @@ async fn a_declared_body_over_the_limit_gets_413_without_100_continue() {
     let server = start(edge_config()).await;
     let request = |length: usize| {
         format!(
-            "POST /v1/terrains HTTP/1.1\r\nhost: ridgeline\r\ncontent-type: text/plain\r\n\
+            "POST /v1/jobs HTTP/1.1\r\nhost: ridgeline\r\ncontent-type: application/json\r\n\
              content-length: {length}\r\nexpect: 100-continue\r\n\r\n"
         )
     };

@@ -10,6 +10,7 @@ mod bounds;
 mod cli;
 mod connections;
 mod crash_loop;
+mod dem_files;
 mod export_http;
 mod geo_cli;
 mod geo_projection;
