@@ -11,6 +11,7 @@ mod cli;
 mod connections;
 mod crash_loop;
 mod documents;
+mod dem_files;
 mod export_http;
 mod geo_cli;
 mod geo_projection;
