@@ -4,6 +4,7 @@ live server: `scripts/record-examples.py http://127.0.0.1:PORT >
 src/api/examples.json` against a fresh
 `ridgeline serve --solver-threads 1 --queue-length 2`. Long arrays are cut to a few items."""
 import json
+import os
 import sys
 import time
 import urllib.error
@@ -75,12 +76,13 @@ rid = json.loads(running)["id"]
 time.sleep(0.5)
 record("DELETE /v1/jobs/{id}", "DELETE", f"/v1/jobs/{rid}")
 wait(f"/v1/jobs/{rid}")
-status, raw = call("GET", f"/v1/jobs/{jid}/events")
-responses[f"GET /v1/jobs/{{id}} events"] = None
-sse = raw.decode()
-events = [block for block in sse.strip().split("\n\n") if block]
-responses["GET /v1/jobs/{id}/events 200"] = "\n\n".join(events[:1] + events[-1:]) + "\n\n"
-del responses["GET /v1/jobs/{id} events"]
+# The events of a job followed from its start (the stream ends with its
+# final status): the first status, the first progress, the final status.
+_, raw = call("POST", "/v1/jobs", dict(job, seed=9))
+_, raw = call("GET", f"/v1/jobs/{json.loads(raw)['id']}/events")
+events = [block for block in raw.decode().strip().split("\n\n") if block]
+progress = [e for e in events if e.startswith("event: progress")]
+responses["GET /v1/jobs/{id}/events 200"] = "\n\n".join(events[:1] + progress[:1] + events[-1:]) + "\n\n"
 
 study = {"scenario": "paper-s1", "algorithms": ["nqsma", "gwo"], "runs": 3, "population": 20, "iterations": 20, "seed": 1, "reference": "nqsma"}
 _, s = record("POST /v1/studies", "POST", "/v1/studies", study)
@@ -99,6 +101,23 @@ _, t = record("POST /v1/terrains", "POST", "/v1/terrains", hills)
 record("GET /v1/terrains/{id}", "GET", f"/v1/terrains/{t['id']}")
 record("GET /v1/terrains", "GET", "/v1/terrains?limit=1")
 record("GET /v1/terrains/{id}/elevation", "GET", f"/v1/terrains/{t['id']}/elevation?points=100,500;250,250")
+
+# The path's file formats, each its own example: a job on the
+# geo-referenced Christmas Island DEM (../shared/data), one waypoint so
+# the files stay short.
+here = os.path.dirname(os.path.abspath(__file__))
+with open(os.path.join(here, "..", "..", "shared", "data", "ChrismasTerrain.tif"), "rb") as f:
+    _, raw = call("POST", "/v1/terrains?name=christmas", f.read(), "image/tiff")
+with open(os.path.join(here, "..", "examples", "christmas-lonlat.job.json")) as f:
+    geo_job = json.loads(f.read().replace("TERRAIN_ID", json.loads(raw)["id"]))
+geo_job["scenario"]["waypoints"] = 1
+_, raw = call("POST", "/v1/jobs", geo_job)
+gid = json.loads(raw)["id"]
+wait(f"/v1/jobs/{gid}")
+for name, media_type in [("geojson", "application/geo+json"), ("kml", "application/vnd.google-earth.kml+xml"), ("csv", "text/csv")]:
+    _, raw = call("GET", f"/v1/jobs/{gid}/path?format={name}")
+    text = raw.decode()
+    responses[f"GET /v1/jobs/{{id}}/path 200 {media_type}"] = json.loads(text) if name == "geojson" else text
 record("POST /v1/evaluations", "POST", "/v1/evaluations", {"scenario": "paper-s1", "path": [[100, 500, 100], [300, 520, 220], [500, 100, 300]]})
 record("GET /v1/algorithms", "GET", "/v1/algorithms")
 record("GET /v1/scenarios", "GET", "/v1/scenarios")
@@ -132,6 +151,6 @@ problems.setdefault("500", {"type": "urn:ridgeline:problem:internal", "title": "
                             "detail": "the request could not be handled"})
 # The problem examples per status are the generic ones; keep per-operation
 # success examples only.
-responses = {k: v for k, v in responses.items() if int(k.rsplit(" ", 1)[1]) < 400 or k.startswith("GET /readyz")}
+responses = {k: v for k, v in responses.items() if int(k.split(" ")[2]) < 400 or k.startswith("GET /readyz")}
 json.dump({"responses": responses, "problems": problems}, sys.stdout, indent=1, ensure_ascii=False)
 print()

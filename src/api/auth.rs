@@ -291,8 +291,10 @@ impl<S: Send + Sync> FromRequestParts<S> for Authenticated {
 pub const SCHEME: &str = "bearer";
 
 /// Documents the bearer scheme: a security requirement and a 401 response
-/// on every `/v1` operation. (`/livez`, `/readyz`, `/openapi.json` and
-/// `/docs` stay open; `/metrics` documents its own optional 401.)
+/// on every `/v1` operation; `security: []` (open) on the others
+/// (`/livez`, `/readyz`, `/ui`; `/openapi.json` and `/docs` are not in
+/// the document), except `/metrics`, open or keyed (`[{}, {bearer: []}]`:
+/// `--metrics-require-key` decides; it documents its own 401).
 pub fn document(api: &mut utoipa::openapi::OpenApi) {
     use utoipa::openapi::security::{
         HttpAuthScheme, HttpBuilder, SecurityRequirement, SecurityScheme,
@@ -334,10 +336,14 @@ pub fn document(api: &mut utoipa::openapi::OpenApi) {
                 .build(),
         )
         .build();
+    let bearer = || SecurityRequirement::new(SCHEME, Vec::<String>::new());
     for (path, item) in api.paths.paths.iter_mut() {
-        if !(path == "/v1" || path.starts_with("/v1/")) {
-            continue;
-        }
+        let protected = path == "/v1" || path.starts_with("/v1/");
+        let security = match path.as_str() {
+            _ if protected => vec![bearer()],
+            "/metrics" => vec![SecurityRequirement::default(), bearer()],
+            _ => Vec::new(),
+        };
         let operations = [
             &mut item.get,
             &mut item.put,
@@ -349,7 +355,10 @@ pub fn document(api: &mut utoipa::openapi::OpenApi) {
             &mut item.trace,
         ];
         for operation in operations.into_iter().flatten() {
-            operation.security = Some(vec![SecurityRequirement::new(SCHEME, Vec::<String>::new())]);
+            operation.security = Some(security.clone());
+            if !protected {
+                continue;
+            }
             operation
                 .responses
                 .responses

@@ -7,7 +7,10 @@
 use serde_json::{json, Map, Value};
 use utoipa::openapi::OpenApi;
 
-/// Recorded bodies: `responses["METHOD /path STATUS"]` for one operation,
+/// Recorded bodies: `responses["METHOD /path STATUS"]` for one operation
+/// (its JSON body, or the body of its only media type),
+/// `responses["METHOD /path STATUS MEDIA/TYPE"]` for one media type of an
+/// operation that has several (`GET /v1/jobs/{id}/path`'s files), and
 /// `problems["STATUS"]` for every problem+json response of that status
 /// that has none of its own.
 const EXAMPLES: &str = include_str!("examples.json");
@@ -38,9 +41,9 @@ fn add(doc: &mut Value, examples: &Value) {
             };
             for (status, response) in responses.iter_mut() {
                 let key = format!("{} {path} {status}", method.to_uppercase());
-                let own = examples.pointer(&format!("/responses/{}", escape(&key)));
+                let recorded = |key: &str| examples.pointer(&format!("/responses/{}", escape(key)));
                 let generic = examples.pointer(&format!("/problems/{status}"));
-                document_response(response, path, own, generic);
+                document_response(response, path, &key, &recorded, generic);
             }
         }
     }
@@ -51,12 +54,14 @@ fn escape(token: &str) -> String {
     token.replace('~', "~0").replace('/', "~1")
 }
 
-fn document_response(
+fn document_response<'a>(
     response: &mut Value,
     path: &str,
-    own: Option<&Value>,
-    generic: Option<&Value>,
+    key: &str,
+    recorded: &dyn Fn(&str) -> Option<&'a Value>,
+    generic: Option<&'a Value>,
 ) {
+    let own = recorded(key);
     let Some(response) = response.as_object_mut() else {
         return;
     };
@@ -85,6 +90,7 @@ fn document_response(
     let Some(content) = response.get_mut("content").and_then(Value::as_object_mut) else {
         return;
     };
+    let only = content.len() == 1;
     for (media_type, body) in content.iter_mut() {
         let Some(body) = body.as_object_mut() else {
             continue;
@@ -92,9 +98,12 @@ fn document_response(
         if body.contains_key("example") || body.contains_key("examples") {
             continue;
         }
+        // The operation's recorded body is its JSON or its only body: a
+        // JSON document is no example of a file in another format.
         let example = match media_type.as_str() {
             "application/problem+json" => own.or(generic),
-            _ => own,
+            "application/json" => own,
+            other => recorded(&format!("{key} {other}")).or(own.filter(|_| only)),
         };
         if let Some(example) = example {
             body.insert("example".into(), example.clone());
@@ -249,7 +258,9 @@ mod tests {
                     for (media, body) in response["content"].as_object().into_iter().flatten() {
                         if !matches!(
                             media.as_str(),
-                            "application/json" | "application/problem+json"
+                            "application/json"
+                                | "application/problem+json"
+                                | "application/geo+json"
                         ) {
                             continue;
                         }
@@ -291,17 +302,19 @@ mod tests {
         let examples: Value = serde_json::from_str(EXAMPLES).expect("examples.json");
         let doc = crate::api::openapi();
         for key in examples["responses"].as_object().expect("responses").keys() {
-            let mut parts = key.split(' ');
+            let mut parts = key.splitn(4, ' ');
             let (method, path, status) = (parts.next(), parts.next(), parts.next());
             let (Some(method), Some(path), Some(status)) = (method, path, status) else {
                 panic!("bad key {key}");
             };
-            assert!(
-                doc["paths"][path][method.to_lowercase()]["responses"]
-                    .get(status)
-                    .is_some(),
-                "{key} is not an operation's response"
-            );
+            let response = &doc["paths"][path][method.to_lowercase()]["responses"][status];
+            assert!(response.is_object(), "{key} is not an operation's response");
+            if let Some(media_type) = parts.next() {
+                assert!(
+                    response["content"].get(media_type).is_some(),
+                    "{key}: the response has no {media_type} body"
+                );
+            }
         }
     }
 }

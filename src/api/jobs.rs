@@ -98,6 +98,10 @@ pub async fn create_job(
 }
 
 /// List jobs, newest first.
+///
+/// The caller's own jobs (every job for an admin key, or on a server
+/// without keys), without their results; `next_cursor` fetches the next
+/// page.
 #[utoipa::path(
     get, path = "/v1/jobs", tag = "jobs", params(ListQuery),
     responses(
@@ -228,7 +232,7 @@ async fn finished_job(
          headers(("Content-Disposition" = String, description = "attachment; filename=\"ID.EXT\" (ID: the job id) for the file formats")),
          content(
             (PathResponse = "application/json"),
-            (String = "application/geo+json"),
+            (Object = "application/geo+json"),
             (String = "application/vnd.google-earth.kml+xml"),
             (String = "text/csv"),
          )),
@@ -311,6 +315,9 @@ pub async fn job_path(
 }
 
 /// The convergence curve of a finished job.
+///
+/// The best cost after initialisation (iteration 0) and after every
+/// iteration; 409 while the job has no result.
 #[utoipa::path(
     get, path = "/v1/jobs/{id}/convergence", tag = "jobs",
     params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),

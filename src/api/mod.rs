@@ -87,6 +87,9 @@ impl AppState {
                        `application/problem+json`.",
         license(name = "MIT", identifier = "MIT"),
     ),
+    // Relative: the host and port that served the document (a server
+    // listens where `--bind` says; 127.0.0.1:8080 by default).
+    servers((url = "/", description = "The server that serves this document")),
     components(schemas(error::Problem, crate::export::ExportFormat)),
     tags(
         (name = "jobs", description = "Planning jobs on the solver pool"),
@@ -127,11 +130,27 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(ui::index))
 }
 
+/// The serde-tagged `oneOf` components, their tag and the suffix of their
+/// variants' names (see [`name_variants`](crate::optim::tagged_schema::name_variants)).
+const TAGGED: [(&str, &str, &str); 3] = [
+    ("AlgorithmSpec", "name", "Algorithm"),
+    ("ObjectiveSpec", "profile", "Objective"),
+    ("Obstacle", "type", "Obstacle"),
+];
+
+/// The generated description completed: security, named variants of the
+/// tagged enums, examples and common headers.
+fn document(mut api: utoipa::openapi::OpenApi) -> serde_json::Value {
+    auth::document(&mut api);
+    for (schema, tag, suffix) in TAGGED {
+        crate::optim::tagged_schema::name_variants(&mut api, schema, tag, suffix);
+    }
+    examples::document(api)
+}
+
 /// The OpenAPI document (what `GET /openapi.json` serves).
 pub fn openapi() -> serde_json::Value {
-    let mut api = api_router().split_for_parts().1;
-    auth::document(&mut api);
-    examples::document(api)
+    document(api_router().split_for_parts().1)
 }
 
 /// `ridgeline openapi`: the document as pretty JSON.
@@ -142,9 +161,8 @@ pub fn openapi_json() -> String {
 /// Every route, `/docs` and `/openapi.json`, without middleware (see
 /// [`startup::app`]).
 pub fn routes(state: AppState) -> Router {
-    let (router, mut api) = api_router().split_for_parts();
-    auth::document(&mut api);
-    let api = examples::document(api);
+    let (router, api) = api_router().split_for_parts();
+    let api = document(api);
     router
         .route("/ui/", axum::routing::get(ui::index))
         .route("/ui/app.css", axum::routing::get(ui::stylesheet))

@@ -11,6 +11,10 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 
 /// The optimizers with their parameters, defaults, ranges and references.
+///
+/// Each entry's `name` is what a job's `algorithm` (or a study's
+/// `algorithms`) takes, alone or as `{"name": …}` with any of the listed
+/// parameters; parameters left out take the defaults shown.
 #[utoipa::path(
     get, path = "/v1/algorithms", tag = "catalogue",
     responses((status = 200, description = "Every algorithm", body = Vec<AlgorithmInfo>))
@@ -20,6 +24,10 @@ pub async fn algorithms() -> Json<Vec<AlgorithmInfo>> {
 }
 
 /// The scenario presets with their full definitions and default budgets.
+///
+/// A preset's `name` can stand for its `scenario` in a job, study or
+/// evaluation; its `population` and `iterations` are the defaults of a
+/// request that names the preset and gives none.
 #[utoipa::path(
     get, path = "/v1/scenarios", tag = "catalogue",
     responses((status = 200, description = "Every preset", body = Vec<ScenarioPreset>))
@@ -29,6 +37,9 @@ pub async fn scenarios() -> Json<Vec<ScenarioPreset>> {
 }
 
 /// Liveness: the process answers.
+///
+/// Always `200 {"status": "ok"}` while the server runs; it reads neither
+/// the store nor the pool (see `/readyz` for that).
 #[utoipa::path(
     get, path = "/livez", tag = "operations",
     responses((status = 200, description = "Alive", body = Health))

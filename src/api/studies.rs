@@ -147,6 +147,10 @@ fn study_budget(
 }
 
 /// List studies, newest first.
+///
+/// The caller's own studies (every study for an admin key, or on a server
+/// without keys), without their tables; `next_cursor` fetches the next
+/// page.
 #[utoipa::path(
     get, path = "/v1/studies", tag = "studies", params(ListQuery),
     responses(
@@ -168,6 +172,10 @@ pub async fn list_studies(
 }
 
 /// A study: status, progress (finished runs) and, when done, the table.
+///
+/// The table compares the algorithms over their runs (best, mean, std,
+/// median, worst, feasible runs, evaluations, time, mean convergence) with
+/// rank-sum tests against the reference algorithm.
 #[utoipa::path(
     get, path = "/v1/studies/{id}", tag = "studies",
     params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-6a10-7b2c-8e4f-5c7d9a1b3e62")),

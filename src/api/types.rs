@@ -511,15 +511,6 @@ impl JobEventName {
     }
 }
 
-/// One server-sent event of `GET /v1/jobs/{id}/events`: its `event:`
-/// and `data:` lines.
-#[derive(Debug, Serialize, ToSchema)]
-pub struct JobEvent {
-    pub event: JobEventName,
-    /// The event's JSON document, on one `data:` line.
-    pub data: String,
-}
-
 /// Query of `GET /v1/jobs/{id}/path`.
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]

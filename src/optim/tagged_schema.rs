@@ -10,9 +10,15 @@
 //! default as `allOf: [{enum…}, {description, default, type: object}]`,
 //! which no string satisfies (the second part demands an object); the
 //! variant's properties are folded back into one schema.
+//!
+//! In the document, [`name_variants`] then moves each variant to a
+//! component of its own under a discriminator, so that client generators
+//! name them (`NqsmaAlgorithm`, not `AlgorithmSpec1`).
 
-use utoipa::openapi::schema::{AdditionalProperties, Object, ObjectBuilder, OneOf, Schema, Type};
-use utoipa::openapi::RefOr;
+use utoipa::openapi::schema::{
+    AdditionalProperties, Discriminator, Object, ObjectBuilder, OneOf, Schema, SchemaType, Type,
+};
+use utoipa::openapi::{OpenApi, Ref, RefOr};
 use utoipa::PartialSchema;
 
 /// The variant `tag_field: tag` with the properties of `P`'s schema.
@@ -88,6 +94,67 @@ pub fn one_of(variants: Vec<Object>, description: &str) -> RefOr<Schema> {
     one_of.items = variants.into_iter().map(Into::into).collect();
     one_of.description = Some(description.to_string());
     RefOr::T(Schema::OneOf(one_of))
+}
+
+/// Names the variants of the tagged `oneOf` component `schema`: each
+/// variant whose `tag_field` is one string moves to the component
+/// `{Tag}{suffix}` (`nqsma` and `Algorithm`: `NqsmaAlgorithm`), titled so,
+/// and the `oneOf` refers to them under a discriminator on `tag_field`
+/// with an explicit mapping. What a request may send is unchanged; client
+/// generators get one named class per variant and dispatch on the tag.
+pub fn name_variants(api: &mut OpenApi, schema: &str, tag_field: &str, suffix: &str) {
+    let Some(components) = api.components.as_mut() else {
+        return;
+    };
+    let Some(RefOr::T(Schema::OneOf(one_of))) = components.schemas.get_mut(schema) else {
+        return;
+    };
+    let mut discriminator = Discriminator::new(tag_field);
+    let mut named = Vec::new();
+    for item in one_of.items.iter_mut() {
+        let RefOr::T(Schema::Object(object)) = item else {
+            continue;
+        };
+        let Some(tag) = tag_of(object, tag_field) else {
+            continue;
+        };
+        let name = format!("{}{suffix}", pascal_case(&tag));
+        object.title = Some(name.clone());
+        let reference = format!("#/components/schemas/{name}");
+        discriminator.mapping.insert(tag, reference.clone());
+        named.push((name, std::mem::replace(item, Ref::new(reference).into())));
+    }
+    one_of.discriminator = Some(discriminator);
+    // Every variant is an object; saying so on the union too keeps
+    // validators that let the discriminator stand for the `oneOf` (Ajv,
+    // in Redocly) from accepting a bare string, as `AlgorithmInput`'s
+    // other branch is.
+    one_of.schema_type = SchemaType::Type(Type::Object);
+    components.schemas.extend(named);
+}
+
+/// The one value `object`'s `tag_field` may take.
+fn tag_of(object: &Object, tag_field: &str) -> Option<String> {
+    let RefOr::T(Schema::Object(tag)) = object.properties.get(tag_field)? else {
+        return None;
+    };
+    match tag.enum_values.as_deref()? {
+        [serde_json::Value::String(value)] => Some(value.clone()),
+        _ => None,
+    }
+}
+
+/// `per_whale` → `PerWhale`.
+fn pascal_case(tag: &str) -> String {
+    tag.split('_')
+        .map(|word| {
+            let mut chars = word.chars();
+            chars
+                .next()
+                .map(|first| first.to_uppercase().chain(chars).collect::<String>())
+                .unwrap_or_default()
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -63,6 +63,7 @@ pub struct TerrainInfo {
     /// Distance between neighbouring samples (m, or the file's unit).
     pub cell_size: f64,
     /// Coordinates of sample (0, 0).
+    #[schema(schema_with = origin_schema)]
     pub origin: (f64, f64),
     /// First/last sample coordinates.
     pub extent: Extent,
@@ -70,6 +71,23 @@ pub struct TerrainInfo {
     pub stats: HeightStats,
     /// NODATA cells that were filled from their neighbours.
     pub filled_cells: usize,
+}
+
+/// `origin`: serde writes the tuple as `[x, y]`; the derived schema's
+/// `prefixItems` with `items: false` stops openapi-python-client, so it is
+/// stated as an array of exactly two numbers.
+fn origin_schema() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ArrayBuilder, KnownFormat, ObjectBuilder, SchemaFormat, Type};
+    ArrayBuilder::new()
+        .items(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double))),
+        )
+        .min_items(Some(2))
+        .max_items(Some(2))
+        .description(Some("Coordinates [x, y] of sample (0, 0)."))
+        .build()
 }
 
 /// A regular, node-registered grid of heights.

@@ -151,7 +151,15 @@ fn openapi_documents_the_bearer_scheme() {
     let create = &api["paths"]["/v1/jobs"]["post"];
     assert_eq!(create["security"], serde_json::json!([{"bearer": []}]));
     assert!(create["responses"]["401"].is_object());
-    assert!(api["paths"]["/livez"]["get"]["security"].is_null());
+    assert_eq!(
+        api["paths"]["/livez"]["get"]["security"],
+        serde_json::json!([])
+    );
+    assert!(api["paths"]["/livez"]["get"]["responses"]["401"].is_null());
+    assert_eq!(
+        api["paths"]["/metrics"]["get"]["security"],
+        serde_json::json!([{}, {"bearer": []}])
+    );
     assert!(api["paths"]["/metrics"]["get"]["responses"]["401"].is_object());
 }
 

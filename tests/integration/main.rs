@@ -21,6 +21,7 @@ mod memory;
 mod metrics;
 mod objective;
 mod objective_readings;
+mod openapi_contract;
 mod ownership;
 mod paper_scenarios;
 mod pictures;
