@@ -8,7 +8,7 @@
 use super::auth::Authenticated;
 use super::error::{ApiResult, Problem};
 use super::extract::IdPath;
-use super::types::JobEventName;
+use super::types::{JobEventName, JobEventStream};
 use super::AppState;
 use crate::jobs::{Caller, Job, JobId, JobProgress, JobStatus, JobView, LiveState};
 use axum::extract::State;
@@ -297,13 +297,12 @@ async fn stream_job(
     get, path = "/v1/jobs/{id}/events", tag = "jobs",
     params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51")),
     responses(
-        // The body is text, so its schema is a string; the events are described here.
         (status = 200, description = "An event stream (text, not JSON) of `status` events, whose \
                                       `data:` line is the job without its result (a `Job`), and \
                                       `progress` events, whose `data:` is a `JobProgress`; each \
                                       event's `id:` (`{attempt}-{status}[-{iteration}]`) resumes \
                                       the stream when sent back as `Last-Event-ID`",
-         content_type = "text/event-stream", body = String,
+         content_type = "text/event-stream", body = JobEventStream,
          headers(("X-Accel-Buffering" = String, description = "`no`: proxies must pass events on at once"))),
         (status = 404, description = "No such job (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
     )

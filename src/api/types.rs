@@ -501,6 +501,34 @@ pub enum JobEventName {
     Progress,
 }
 
+/// One event of `GET /v1/jobs/{id}/events`, as an SSE client (or
+/// schemathesis) parses it from the stream.
+#[allow(dead_code)]
+#[derive(Debug, Serialize, ToSchema)]
+pub struct JobEvent {
+    pub event: JobEventName,
+    /// `{attempt}-{status}[-{iteration}]`: sent back as `Last-Event-ID`,
+    /// the stream resumes after it.
+    pub id: String,
+    /// The event's JSON document, on one `data:` line.
+    pub data: String,
+}
+
+/// The body of `GET /v1/jobs/{id}/events`: the stream is text (what the
+/// document's example shows, and linters check it against); each event
+/// in it parses to a `JobEvent` (what schemathesis checks every real
+/// event against). OpenAPI 3.1 has no way to say "a stream of these".
+#[allow(dead_code)]
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum JobEventStream {
+    /// The stream as sent: `event:`, `id:` and `data:` lines, a blank line
+    /// after each event.
+    Text(String),
+    /// One event of it, parsed.
+    Event(JobEvent),
+}
+
 impl JobEventName {
     /// The `event:` line's name.
     pub fn as_str(&self) -> &'static str {

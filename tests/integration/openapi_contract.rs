@@ -259,7 +259,15 @@ fn openapi_event_stream_example_is_text_of_events() {
     let doc = document();
     let body = &doc["paths"]["/v1/jobs/{id}/events"]["get"]["responses"]["200"]["content"]
         ["text/event-stream"];
-    assert_eq!(body["schema"]["type"], "string");
+    // The stream is text; each event in it parses to a JobEvent.
+    let schema = component(&doc, body["schema"]["$ref"].as_str().expect("a reference"));
+    assert_eq!(schema["oneOf"][0]["type"], "string", "{schema:#}");
+    let event = component(&doc, schema["oneOf"][1]["$ref"].as_str().expect("JobEvent"));
+    assert_eq!(
+        event["required"],
+        json!(["event", "id", "data"]),
+        "{event:#}"
+    );
     let stream = body["example"].as_str().expect("the example is text");
     let events: Vec<&str> = stream.split("\n\n").filter(|e| !e.is_empty()).collect();
     assert!(events.len() >= 3, "{stream}");
