@@ -100,6 +100,10 @@ pub async fn create_job(
 }
 
 /// List jobs, newest first.
+///
+/// The caller's own jobs (every job for an admin key, or on a server
+/// without keys), without their results; `next_cursor` fetches the next
+/// page.
 #[utoipa::path(
     get, path = "/v1/jobs", tag = "jobs", params(ListQuery),
     responses(
@@ -256,7 +260,7 @@ async fn finished_job(
          headers(("Content-Disposition" = String, description = "attachment; filename=\"ID.EXT\" (ID: the job id) for the file formats")),
          content(
             (PathResponse = "application/json"),
-            (String = "application/geo+json"),
+            (Object = "application/geo+json"),
             (String = "application/vnd.google-earth.kml+xml"),
             (String = "text/csv"),
          )),
@@ -342,6 +346,9 @@ pub async fn job_path(
 const MAX_CURVE_POINTS: usize = 1_000_000;
 
 /// The convergence curve of a finished job.
+///
+/// The best cost after initialisation (iteration 0) and after every
+/// iteration; 409 while the job has no result.
 ///
 /// `?points=N` thins a long curve to N points evenly spaced by iteration
 /// (the first and the last always among them).

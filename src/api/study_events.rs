@@ -12,7 +12,7 @@ use super::auth::Authenticated;
 use super::error::{ApiResult, Problem};
 use super::event_stream;
 use super::extract::IdPath;
-use super::types::{AlgorithmProgress, StudyEvent, StudyEventName, StudyProgressEvent};
+use super::types::{AlgorithmProgress, StudyEventName, StudyEventStream, StudyProgressEvent};
 use super::AppState;
 use crate::jobs::{Caller, Job, JobStatus, Study, StudyId, StudyView};
 use axum::extract::State;
@@ -217,7 +217,7 @@ async fn stream_study(
     get, path = "/v1/studies/{id}/events", tag = "studies",
     params(("id" = String, Path, description = "Study id", example = "study-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a52")),
     responses(
-        (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = StudyEvent,
+        (status = 200, description = "An event stream: `status` and `progress` events", content_type = "text/event-stream", body = StudyEventStream,
          headers(("X-Accel-Buffering" = String, description = "`no`: proxies must pass events on at once"))),
         (status = 404, description = "No such study (never submitted, or removed after the retention)", body = Problem, content_type = "application/problem+json"),
     )

@@ -521,6 +521,34 @@ pub enum JobEventName {
     Progress,
 }
 
+/// One event of `GET /v1/jobs/{id}/events`, as an SSE client (or
+/// schemathesis) parses it from the stream.
+#[allow(dead_code)]
+#[derive(Debug, Serialize, ToSchema)]
+pub struct JobEvent {
+    pub event: JobEventName,
+    /// `{attempt}-{status}[-{iteration}]`: sent back as `Last-Event-ID`,
+    /// the stream resumes after it.
+    pub id: String,
+    /// The event's JSON document, on one `data:` line.
+    pub data: String,
+}
+
+/// The body of `GET /v1/jobs/{id}/events`: the stream is text (what the
+/// document's example shows, and linters check it against); each event
+/// in it parses to a `JobEvent` (what schemathesis checks every real
+/// event against). OpenAPI 3.1 has no way to say "a stream of these".
+#[allow(dead_code)]
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum JobEventStream {
+    /// The stream as sent: `event:`, `id:` and `data:` lines, a blank line
+    /// after each event.
+    Text(String),
+    /// One event of it, parsed.
+    Event(JobEvent),
+}
+
 impl JobEventName {
     /// The `event:` line's name.
     pub fn as_str(&self) -> &'static str {
@@ -529,15 +557,6 @@ impl JobEventName {
             JobEventName::Progress => "progress",
         }
     }
-}
-
-/// One server-sent event of `GET /v1/jobs/{id}/events`: its `event:`
-/// and `data:` lines.
-#[derive(Debug, Serialize, ToSchema)]
-pub struct JobEvent {
-    pub event: JobEventName,
-    /// The event's JSON document, on one `data:` line.
-    pub data: String,
 }
 
 /// The `event:` names of `GET /v1/studies/{id}/events`.
@@ -560,13 +579,30 @@ impl StudyEventName {
     }
 }
 
-/// One server-sent event of `GET /v1/studies/{id}/events`: its `event:`
-/// and `data:` lines.
+/// One event of `GET /v1/studies/{id}/events`, as an SSE client parses
+/// it from the stream.
+#[allow(dead_code)]
 #[derive(Debug, Serialize, ToSchema)]
 pub struct StudyEvent {
     pub event: StudyEventName,
+    /// `{status}[-{completed runs}]`: sent back as `Last-Event-ID`, the
+    /// stream resumes after it.
+    pub id: String,
     /// The event's JSON document, on one `data:` line.
     pub data: String,
+}
+
+/// The body of `GET /v1/studies/{id}/events`: text, each event of which
+/// parses to a `StudyEvent` (as for a job's stream, `JobEventStream`).
+#[allow(dead_code)]
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum StudyEventStream {
+    /// The stream as sent: `event:`, `id:` and `data:` lines, a blank line
+    /// after each event.
+    Text(String),
+    /// One event of it, parsed.
+    Event(StudyEvent),
 }
 
 /// A study's `progress` event: how many runs have finished, and where
