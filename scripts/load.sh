@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Load figures for the README: status reads per second (wrk) on an idle and
+# Load figures for docs/development.md: status reads per second (wrk) on an idle and
 # on a saturated solver pool, and paper-sized jobs per second.
 #
 #   cargo build --release && scripts/load.sh [jobs] [seconds]

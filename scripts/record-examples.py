@@ -89,6 +89,13 @@ _, s = record("POST /v1/studies", "POST", "/v1/studies", study)
 wait(f"/v1/studies/{s['id']}")
 record("GET /v1/studies/{id}", "GET", f"/v1/studies/{s['id']}")
 record("GET /v1/studies", "GET", "/v1/studies?limit=1")
+# The events of a study followed from its submission: its first status,
+# its first progress, its last progress and its final status.
+_, raw = call("POST", "/v1/studies", dict(study, iterations=400, seed=4))
+_, raw = call("GET", f"/v1/studies/{json.loads(raw)['id']}/events")
+events = [block for block in raw.decode().strip().split("\n\n") if block]
+progress = [e for e in events if e.startswith("event: progress")]
+responses["GET /v1/studies/{id}/events 200"] = "\n\n".join(events[:1] + progress[:1] + progress[-1:] + events[-1:]) + "\n\n"
 long_study = dict(study, algorithms=["gwo"], reference="gwo", runs=1, population=200, iterations=9000, seed=2)
 _, running_study = call("POST", "/v1/studies", long_study)
 lsid = json.loads(running_study)["id"]

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # Throughput and claim latency of N `ridgeline serve` replicas on one
-# PostgreSQL database (a fresh one per N, dropped after), for the README.
+# PostgreSQL database (a fresh one per N, dropped after), for docs/operations.md.
 #
 #   cargo build && python3 scripts/replica_throughput.py [jobs] [replica counts...]
 #   e.g. python3 scripts/replica_throughput.py 60 1 2 3

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Start-up time and RSS over a SQLite store of many large terrains, for the
-# README's operations section: terrains are uploaded through the API, the
+# docs/operations.md: terrains are uploaded through the API, the
 # service is stopped (SIGTERM) and started again, and the second start is
 # timed until /livez answers; RSS and the decoded-terrain counter are read
 # then, and again after one terrain's heights are asked for.

@@ -77,7 +77,7 @@ pub const DEFAULT_RETENTION_SECONDS: u64 = 7 * 86_400;
 // ---- store: memory and storage budgets, crash loops ----
 /// Estimated peak memory of one job or study (MiB). The shipped pod has
 /// 1 GiB: two solver threads × 256 MiB, the terrain cache (128 MiB), the
-/// process itself and requests in flight (README, "Memory, quotas and crash loops").
+/// process itself and requests in flight (docs/operations.md, "Memory, quotas and crash loops").
 pub const DEFAULT_MAX_JOB_MEMORY_MB: u64 = 256;
 /// Decoded terrain grids kept in memory (MiB): eight 4 M-cell terrains.
 pub const DEFAULT_TERRAIN_CACHE_MB: u64 = 128;

@@ -52,7 +52,7 @@ fn main() -> ExitCode {
             command,
         }),
     };
-    // What the memory estimates are checked against (README, "Memory, quotas and crash loops").
+    // What the memory estimates are checked against (docs/operations.md, "Memory, quotas and crash loops").
     if std::env::var_os("RIDGELINE_REPORT_PEAK_RSS").is_some() {
         if let Some(bytes) = ridgeline::optim::peak_rss_bytes() {
             eprintln!("peak RSS: {bytes} bytes");

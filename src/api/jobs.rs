@@ -134,6 +134,7 @@ pub async fn list_jobs(
     params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"), JobQuery),
     responses(
         (status = 200, description = "The job (its result without the convergence curve unless `include=convergence`)", body = JobDetail),
+        (status = 400, description = "Malformed query (e.g. `include` given twice)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Unknown `include` value", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job: never submitted, or finished longer ago than the retention (`--retention-seconds`, `--retained-jobs`) and removed", body = Problem, content_type = "application/problem+json"),
     )
@@ -357,6 +358,7 @@ const MAX_CURVE_POINTS: usize = 1_000_000;
     params(("id" = String, Path, description = "Job id", example = "job-0193d5e2-4b7a-7c1e-9f3a-2d6b8e0c4a51"), ConvergenceQuery),
     responses(
         (status = 200, description = "Best cost per iteration", body = ConvergenceResponse),
+        (status = 400, description = "Malformed query (e.g. `points` not a number)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "`points` below 2 or above 1000000", body = Problem, content_type = "application/problem+json"),
         ResultProblems,
     )

@@ -81,7 +81,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_enum, default_value_t = InitializationArg::Guided)]
     pub initialization: InitializationArg,
     /// Share of each initial population the guided path seeds, in (0, 1]
-    /// (default 0.2; for experiments: see README "Feasible plans on real terrain").
+    /// (default 0.2; for experiments: see docs/science.md, "Feasible plans on real terrain").
     #[arg(long, default_value_t = crate::planning::GUIDED_SHARE)]
     pub guided_share: f64,
     /// Override the scenario's constraint handling: `feasibility-rules`

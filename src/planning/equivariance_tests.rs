@@ -110,7 +110,7 @@ fn equivariant_algorithms_end_alike_on_the_mirrored_paper_scenario() {
 }
 
 /// The mirror test of all eight algorithms at a budget of your choice, for
-/// the README's table: `RIDGELINE_MIRROR_BUDGET=population,iterations,runs,seed
+/// the table in docs/science.md: `RIDGELINE_MIRROR_BUDGET=population,iterations,runs,seed
 /// cargo test --lib mirror_test_of_every_algorithm -- --ignored --nocapture`
 /// (runs per frame; default 20,30,16,1, the CI check's study).
 #[test]

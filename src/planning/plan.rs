@@ -120,6 +120,12 @@ impl PlanResult {
             ..self
         }
     }
+
+    /// At most `points` of the convergence curve, evenly spaced, with its
+    /// first and last ([`ConvergencePoint::evenly_spaced`]).
+    pub fn convergence_evenly_spaced(&self, points: usize) -> Vec<ConvergencePoint> {
+        ConvergencePoint::evenly_spaced(&self.convergence, points)
+    }
 }
 
 /// Runs `settings` on `planner`'s scenario, asking `observer` after every

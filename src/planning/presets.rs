@@ -2,7 +2,7 @@
 //!
 //! The paper gives the area, start, goal, limits and budget but not its
 //! terrain or obstacles, so both are ours (documented here and in the
-//! README). Obstacles are vertical columns without a top unless stated, so
+//! docs/science.md). Obstacles are vertical columns without a top unless stated, so
 //! they must be flown around, not over.
 //!
 //! `paper-s1` (5 obstacles): three columns sit on the straight start→goal

@@ -5,7 +5,7 @@
 //! obstacle penalty P = Σ_{i=1}^{m} max(0, d_i − r_i) at "a path point".
 //! Each choice below changes how algorithms rank (on paper-s1, S is
 //! 0.1–0.3 % of f in radians, 4–13 % in degrees; the point-wise penalty
-//! puts MTBO ahead of NQSMA: README, "Readings of the paper's objective"),
+//! puts MTBO ahead of NQSMA: docs/science.md, "Readings of the paper's objective"),
 //! so each is an option of `{"profile": "paper"}`, defaulting to
 //! what Ridgeline has always computed. A default field is not written, so
 //! `{"profile": "paper"}` still reads and writes as before.

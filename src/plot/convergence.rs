@@ -6,7 +6,6 @@ use super::axes::{self, Axes, Frame, Scale};
 use super::colour;
 use super::svg::{Anchor, Svg};
 use super::PlotError;
-use crate::optim::ConvergencePoint;
 use crate::planning::{PlanResult, StudyReport};
 
 const WIDTH: f64 = 820.0;
@@ -43,7 +42,8 @@ impl Curve {
     pub fn of_plan(result: &PlanResult) -> Curve {
         Curve {
             name: result.algorithm.name().to_string(),
-            points: ConvergencePoint::evenly_spaced(&result.convergence, MAX_DRAWN_POINTS)
+            points: result
+                .convergence_evenly_spaced(MAX_DRAWN_POINTS)
                 .iter()
                 .map(|p| (p.iteration as f64, p.best_cost))
                 .collect(),

@@ -155,7 +155,7 @@ const MIB: f64 = 1024.0 * 1024.0;
 /// with the smallest population) stays within the estimate plus 8 MiB
 /// (allocator slack), for the largest request each algorithm is accepted
 /// with: 64 waypoints (192 variables), one iteration. Prints the figures
-/// the README's memory table shows.
+/// the memory table of docs/operations.md shows.
 #[test]
 fn the_estimate_bounds_the_peak_rss_of_the_largest_accepted_jobs() {
     let dir = TempDir::new("memory");

@@ -25,7 +25,7 @@ fn algorithms(names: &[&str]) -> Vec<AlgorithmSpec> {
         .collect()
 }
 
-/// The README's paper tables, as the binary before the guided start
+/// The paper tables of docs/science.md, as the binary before the guided start
 /// printed them (tests/fixtures/paper-random-final-costs.json).
 fn recorded_final_costs(scenario: &str, algorithm: &str) -> Vec<f64> {
     let path = concat!(
@@ -38,7 +38,7 @@ fn recorded_final_costs(scenario: &str, algorithm: &str) -> Vec<f64> {
 }
 
 /// The paper's study with `--initialization random` (the paper's own
-/// setting) still reproduces the README's numbers bit for bit: all eight
+/// setting) still reproduces those numbers bit for bit: all eight
 /// algorithms, 20 runs each, on both presets. (The paper's five also run in
 /// the feasibility tests below; the other three run here.)
 #[test]
