@@ -179,25 +179,17 @@ pub async fn get_job(
     Ok(Json(view))
 }
 
-/// Whether `?include=` asks for the convergence curve (the only part a job
+/// Whether `?include=` asks for the convergence curve (the one part a job
 /// document leaves out).
 fn includes_convergence(include: Option<&str>) -> ApiResult<bool> {
-    let mut convergence = false;
-    for part in include.into_iter().flat_map(|list| list.split(',')) {
-        match part.trim() {
-            "convergence" => convergence = true,
-            "" => {}
-            other => {
-                return Err(ApiError::invalid(
-                    "include",
-                    format!(
-                        "{other:?} is not a part a job can include; the one part is: convergence"
-                    ),
-                ))
-            }
-        }
+    match include {
+        None => Ok(false),
+        Some("convergence") => Ok(true),
+        Some(other) => Err(ApiError::invalid(
+            "include",
+            format!("must be convergence (the one part a job document can include), got {other:?}"),
+        )),
     }
-    Ok(convergence)
 }
 
 /// Cancel a job.

@@ -99,7 +99,7 @@ impl AppState {
     // Relative: the host and port that served the document (a server
     // listens where `--bind` says; 127.0.0.1:8080 by default).
     servers((url = "/", description = "The server that serves this document")),
-    components(schemas(error::Problem, crate::export::ExportFormat, types::StudyProgressEvent)),
+    components(schemas(error::Problem, crate::export::ExportFormat, types::JobInclude, types::StudyProgressEvent)),
     tags(
         (name = "jobs", description = "Planning jobs on the solver pool"),
         (name = "terrains", description = "Digital elevation models"),

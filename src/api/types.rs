@@ -629,13 +629,23 @@ pub struct AlgorithmProgress {
     pub best_cost: Option<f64>,
 }
 
+/// What `?include=` may add to a job document (the schema of the query
+/// value, which `api::jobs` reads as text).
+#[allow(dead_code)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobInclude {
+    /// The result's convergence curve.
+    Convergence,
+}
+
 /// Query of `GET /v1/jobs/{id}`.
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 pub struct JobQuery {
-    /// Parts left out of the document by default, comma-separated:
-    /// `convergence` adds the result's convergence curve.
-    #[param(example = "convergence")]
+    /// A part left out of the document by default: `convergence` adds the
+    /// result's convergence curve.
+    #[param(value_type = Option<JobInclude>, example = "convergence")]
     pub include: Option<String>,
 }
 
