@@ -1,5 +1,5 @@
 # Settings that are not secret (every RIDGELINE_* variable is a `serve`
-# flag too; see the README's configuration table).
+# flag too; see the settings table of docs/api.md).
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -24,7 +24,7 @@ data:
   RIDGELINE_WEBHOOK_MAX_ATTEMPTS: "5"
   RIDGELINE_WEBHOOK_INITIAL_BACKOFF_MS: "1000"
   # Memory: two solver threads x 256 MiB, the 128 MiB terrain cache and the
-  # process fit the container's 1Gi limit (README, "Memory, quotas and
+  # process fit the container's 1Gi limit (docs/operations.md, "Memory, quotas and
   # crash loops"); change them together with deployment.yaml's limit.
   RIDGELINE_MAX_JOB_MEMORY_MB: "256"
   RIDGELINE_TERRAIN_CACHE_MB: "128"

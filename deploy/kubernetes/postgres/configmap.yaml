@@ -1,5 +1,5 @@
 # Settings that are not secret, for the PostgreSQL variant (every
-# RIDGELINE_* variable is a `serve` flag too; see the README's configuration
+# RIDGELINE_* variable is a `serve` flag too; see docs/api.md's settings
 # table). As ../configmap.yaml, less the SQLite file: RIDGELINE_STORE is set
 # in deployment.yaml, the database URL comes from the Secret (secret.yaml).
 # Every replica reads this one ConfigMap: replicas sharing a database must
@@ -39,7 +39,7 @@ data:
   RIDGELINE_WEBHOOK_MAX_ATTEMPTS: "5"
   RIDGELINE_WEBHOOK_INITIAL_BACKOFF_MS: "1000"
   # Memory: two solver threads x 256 MiB, the 128 MiB terrain cache and the
-  # process fit the container's 1Gi limit (README, "Memory, quotas and
+  # process fit the container's 1Gi limit (docs/operations.md, "Memory, quotas and
   # crash loops"); change them together with deployment.yaml's limit.
   RIDGELINE_MAX_JOB_MEMORY_MB: "256"
   RIDGELINE_TERRAIN_CACHE_MB: "128"

@@ -23,7 +23,7 @@ spec:
       # Between releases whose schemas differ only by added columns. A
       # release whose migration replaces tables (schema 5: one `runs`
       # table) needs the old pods stopped first: scale to 0, then apply
-      # (README, "Replicas on one PostgreSQL database").
+      # (docs/operations.md, "Replicas on one PostgreSQL database").
       maxUnavailable: 0
       maxSurge: 1
   selector:

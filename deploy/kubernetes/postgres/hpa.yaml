@@ -8,7 +8,7 @@
 #   desired = ceil(ridgeline_queue_depth / 4), kept within 3..10.
 #
 # Needs Prometheus scraping the pods (the prometheus.io/* annotations of
-# deployment.yaml, or a PodMonitor: see README.md) and prometheus-adapter
+# deployment.yaml, or a PodMonitor: see docs/operations.md) and prometheus-adapter
 # serving external.metrics.k8s.io with this rule (the adapter's config.yaml;
 # in the prometheus-community/prometheus-adapter Helm chart, the same list
 # goes under `rules.external`):
