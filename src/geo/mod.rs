@@ -202,6 +202,20 @@ mod tests {
     use super::*;
     use crate::terrain::{flat, TerrainError};
 
+    /// The input the `wkt` fuzz target found: a Transverse Mercator with a
+    /// central meridian of 10^101 degrees. Its grid is resampled (its scale
+    /// is wild) and the inverse longitude overflowed the UTM zone.
+    #[test]
+    fn a_wild_projection_is_refused_not_a_panic() {
+        let text = include_str!("../../fuzz/seeds/wkt/regression-utm-zone-overflow");
+        let crs = GeoReference::from_wkt(text).expect("well-formed WKT");
+        let grid = Terrain::new("t", 11, 11, 10.0, (500_000.0, 5_000_000.0), vec![5.0; 121])
+            .expect("grid");
+        if let Ok(geo) = georeference(grid, &crs, 10_000) {
+            assert!(geo.terrain.extent().x_max.is_finite());
+        }
+    }
+
     #[test]
     fn the_rule_by_kind_of_crs() {
         let grid = || flat(11, 11, 10.0, 5.0).expect("flat");

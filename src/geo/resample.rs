@@ -37,9 +37,16 @@ const EDGE_SAMPLES: usize = 33;
 /// saves 15 of 16 projections of a 16 M-cell resampling.
 const KNOT_STEP: usize = 16;
 
-/// The UTM zone (1–60) and hemisphere of a longitude/latitude.
+/// The UTM zone (1–60) and hemisphere of a longitude/latitude. Clamped in
+/// floating point: a wild projection's inverse can give a longitude far
+/// outside ±180°, whose integer zone would overflow (found by fuzzing).
 pub fn utm_zone_of(lon: f64, lat: f64) -> (u8, bool) {
-    let zone = (((lon + 180.0) / 6.0).floor() as i64 + 1).clamp(1, 60) as u8;
+    let zone = ((lon + 180.0) / 6.0).floor() + 1.0;
+    let zone = if zone.is_nan() {
+        1
+    } else {
+        zone.clamp(1.0, 60.0) as u8
+    };
     (zone, lat < 0.0)
 }
 
@@ -127,11 +134,11 @@ pub fn resample(
                 TerrainError::Crs("a grid without a CRS cannot be put onto UTM".into())
             })?;
             let (lon_c, lat_c) = from.to_wgs84(sx_c, sy_c)?;
-            if !(-84.0..=84.0).contains(&lat_c) {
+            if !(-84.0..=84.0).contains(&lat_c) || !(-180.0..=180.0).contains(&lon_c) {
                 return Err(TerrainError::Unsupported {
                     format: "CRS",
                     message: format!(
-                        "a grid centred at ({lon_c:.4}, {lat_c:.4}) is outside the UTM latitudes (84°S–84°N)"
+                        "a grid centred at ({lon_c:.4}, {lat_c:.4}) is outside the UTM latitudes (84°S–84°N) or longitudes (±180°)"
                     ),
                 });
             }
@@ -255,6 +262,10 @@ mod tests {
         assert_eq!(utm_zone_of(-180.0, 0.0), (1, false));
         assert_eq!(utm_zone_of(180.0, 0.0), (60, false));
         assert_eq!(utm_zone_of(6.0, 45.0), (32, false));
+        // Far outside ±180° (a wild projection's inverse): clamped, no overflow.
+        assert_eq!(utm_zone_of(1.0e300, 10.0), (60, false));
+        assert_eq!(utm_zone_of(-1.0e300, -10.0), (1, true));
+        assert_eq!(utm_zone_of(f64::NAN, 0.0), (1, false));
     }
 
     const WGS84: &str = "+proj=longlat +datum=WGS84 +no_defs";
