@@ -30,6 +30,13 @@ pub fn response(rx: mpsc::Receiver<Event>) -> Response {
     response
 }
 
+/// An event named `name` with id `id` and `data` as JSON (the event alone
+/// if its data cannot be written).
+pub fn event(name: &str, id: &impl std::fmt::Display, data: impl serde::Serialize) -> Event {
+    let event = Event::default().event(name).id(id.to_string());
+    event.clone().json_data(data).unwrap_or(event)
+}
+
 /// The `Last-Event-ID` a reconnecting client sent, read as `T`; an id this
 /// API did not send (another server's, a proxy's, none) is `None`.
 pub fn last_event_id<T: std::str::FromStr>(headers: &axum::http::HeaderMap) -> Option<T> {

@@ -119,9 +119,7 @@ impl EventSink {
         data: impl serde::Serialize,
         seen: Seen,
     ) -> Result<(), Gone> {
-        let event = Event::default().event(name.as_str()).id(seen.to_string());
-        // The event alone if its data cannot be written.
-        let event = event.clone().json_data(data).unwrap_or(event);
+        let event = event_stream::event(name.as_str(), &seen, data);
         self.seen = Some(seen);
         self.tx.send(event).await.map_err(|_| Gone)
     }
